@@ -1,0 +1,138 @@
+//! Components and resources shared by several plugins.
+
+use bevy_ecs::prelude::{Component, Resource};
+use nalgebra::Vector3;
+use safeflight_vehicle::{Input, QuadrotorModel, State};
+use std::sync::Arc;
+
+/// Marks a drone entity and names it.
+#[derive(Component, Clone, Debug)]
+pub struct Drone {
+    /// Name from the scenario, unique in a run.
+    pub name: String,
+    /// Position in the scenario's list of drones (stable ordering for logs and summaries).
+    pub index: usize,
+}
+
+/// The drone's nominal model (parameters, mixer, dynamics).
+#[derive(Component, Clone, Debug)]
+pub struct Vehicle(pub Arc<QuadrotorModel>);
+
+/// State the drone starts in (the plant creates its body from it).
+#[derive(Component, Clone, Debug)]
+pub struct InitialState(pub State);
+
+/// State measured at the start of the step (the plant's truth, no estimator yet).
+#[derive(Component, Clone, Debug, Default)]
+pub struct MeasuredState(pub State);
+
+/// The reference the controller tracks, world frame.
+#[derive(Component, Clone, Debug, Default, PartialEq)]
+pub struct Reference {
+    /// Position [m].
+    pub position: Vector3<f64>,
+    /// Velocity [m/s].
+    pub velocity: Vector3<f64>,
+    /// Acceleration [m/s^2] (feed-forward; the LQR of the paper does not use it).
+    pub acceleration: Vector3<f64>,
+    /// Yaw [rad].
+    pub yaw: f64,
+}
+
+impl Reference {
+    /// A hover reference at `position` with yaw `yaw`.
+    pub fn hover(position: Vector3<f64>, yaw: f64) -> Self {
+        Self { position, yaw, ..Default::default() }
+    }
+
+    /// The reference as a 12-state (zero angles except yaw, zero rates).
+    pub fn to_state(&self) -> State {
+        let mut x = State::zeros();
+        x.fixed_rows_mut::<3>(0).copy_from(&self.position);
+        x.fixed_rows_mut::<3>(3).copy_from(&self.velocity);
+        x[8] = self.yaw;
+        x
+    }
+}
+
+/// The controller's command u_des: motor thrusts [N].
+#[derive(Component, Clone, Debug, Default)]
+pub struct DesiredControl(pub Input);
+
+/// The command sent to the plant u_safe: motor thrusts [N] (the filter's output, or u_des when
+/// no filter runs). The plant clamps it to the motor bounds.
+#[derive(Component, Clone, Debug, Default)]
+pub struct AppliedControl(pub Input);
+
+/// Where a drone is in its mission.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MissionPhase {
+    /// On its way.
+    Flying,
+    /// Done: at its goal and held for the required time.
+    Finished,
+    /// Stopped early (collision policy, failure); the reason is given.
+    Stopped(String),
+}
+
+/// Mission progress of a drone.
+#[derive(Component, Clone, Debug)]
+pub struct MissionStatus {
+    /// Current phase.
+    pub phase: MissionPhase,
+    /// Simulation time at which the drone first reached its goal [s].
+    pub reached_goal_at_s: Option<f64>,
+}
+
+impl Default for MissionStatus {
+    fn default() -> Self {
+        Self { phase: MissionPhase::Flying, reached_goal_at_s: None }
+    }
+}
+
+impl MissionStatus {
+    /// Finished or stopped: nothing more will happen to this drone.
+    pub fn is_done(&self) -> bool {
+        !matches!(self.phase, MissionPhase::Flying)
+    }
+}
+
+/// One contact between a drone and something else.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CollisionRecord {
+    /// Simulation time at which the contact began [s].
+    pub time_s: f64,
+    /// Name of the obstacle, room side or drone touched.
+    pub with: String,
+}
+
+/// Contacts of a drone, in the order they began.
+#[derive(Component, Clone, Debug, Default)]
+pub struct Collisions(pub Vec<CollisionRecord>);
+
+/// A static axis-aligned box obstacle (wall, pillar), world frame.
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct Obstacle {
+    /// Name from the scenario, used in collision reports.
+    pub name: String,
+    /// Centre [m].
+    pub center: Vector3<f64>,
+    /// Half extents [m], all > 0.
+    pub half_extents: Vector3<f64>,
+}
+
+/// The room: an axis-aligned box whose floor, ceiling and sides are walls.
+#[derive(Resource, Clone, Debug, PartialEq)]
+pub struct Room {
+    /// Lower corner [m].
+    pub min: Vector3<f64>,
+    /// Upper corner [m].
+    pub max: Vector3<f64>,
+}
+
+impl Room {
+    /// Whether a sphere of `radius` [m] at `p` lies inside the room.
+    pub fn contains_sphere(&self, p: &Vector3<f64>, radius: f64) -> bool {
+        (0..3).all(|i| p[i] - radius >= self.min[i] && p[i] + radius <= self.max[i])
+    }
+}

@@ -1,0 +1,68 @@
+//! Per-drone telemetry that plugins publish for sinks (the log) without knowing them.
+//!
+//! A plugin (the planner, the safety filter) writes named records of numbers and named
+//! polylines into a drone's [`Telemetry`]; the log plugin writes each record that was updated in
+//! the current step to the channel `/<drone>/<topic>` and each polyline as a line in `/scene`.
+
+use bevy_ecs::prelude::Component;
+use nalgebra::Vector3;
+
+/// One record: the numbers a plugin reported at one step.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TelemetryRecord {
+    /// Step at which the record was last written.
+    pub step: u64,
+    /// Named values, in a fixed order (the order defines the log's schema).
+    pub fields: Vec<(&'static str, f64)>,
+}
+
+/// A named polyline in the world frame (a planned path, a predicted plan).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TelemetryPath {
+    /// Step at which the path was last written.
+    pub step: u64,
+    /// Points [m], world frame.
+    pub points: Vec<Vector3<f64>>,
+    /// Colour `[r, g, b, a]` in 0..1.
+    pub rgba: [f64; 4],
+}
+
+/// A drone's published telemetry, keyed by topic (kept in insertion order: deterministic).
+#[derive(Component, Clone, Debug, Default)]
+pub struct Telemetry {
+    /// Numeric records by topic, e.g. `("filter", ..)`.
+    pub records: Vec<(&'static str, TelemetryRecord)>,
+    /// Polylines by name, e.g. `("planned_path", ..)`.
+    pub paths: Vec<(&'static str, TelemetryPath)>,
+}
+
+impl Telemetry {
+    /// Writes (or overwrites) the record of `topic` at `step`. Reuses the allocation.
+    pub fn set_record(&mut self, topic: &'static str, step: u64, fields: &[(&'static str, f64)]) {
+        let record = match self.records.iter_mut().find(|(t, _)| *t == topic) {
+            Some((_, r)) => r,
+            None => {
+                self.records.push((topic, TelemetryRecord::default()));
+                &mut self.records.last_mut().expect("just pushed").1
+            }
+        };
+        record.step = step;
+        record.fields.clear();
+        record.fields.extend_from_slice(fields);
+    }
+
+    /// Writes (or overwrites) the polyline `name` at `step`.
+    pub fn set_path(&mut self, name: &'static str, step: u64, points: &[Vector3<f64>], rgba: [f64; 4]) {
+        let path = match self.paths.iter_mut().find(|(n, _)| *n == name) {
+            Some((_, p)) => p,
+            None => {
+                self.paths.push((name, TelemetryPath::default()));
+                &mut self.paths.last_mut().expect("just pushed").1
+            }
+        };
+        path.step = step;
+        path.rgba = rgba;
+        path.points.clear();
+        path.points.extend_from_slice(points);
+    }
+}

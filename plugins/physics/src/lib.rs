@@ -1,0 +1,21 @@
+//! The physics plant: rapier3d-f64 owns the truth.
+//!
+//! Each drone is a dynamic rigid body with the vehicle's mass and inertia and a sphere collider;
+//! obstacles and the room's floor, ceiling and sides are static cuboids. One control step holds
+//! the commanded motor thrusts (clamped to the motor bounds) over `substeps` physics steps:
+//! thrust along body +z and the mixer's torques, rotated into the world frame, plus a bounded
+//! random disturbance drawn once per control step from a seeded stream.
+//!
+//! [`Plant`] is usable without the ECS; [`PhysicsPlugin`] wires it into the step schedule.
+#![warn(missing_docs)]
+
+mod convert;
+mod disturbance;
+mod plant;
+mod plugin;
+mod systems;
+
+pub use disturbance::{DisturbanceSettings, DisturbanceStream};
+pub use plant::{ContactStart, DroneId, Plant, PlantSettings};
+pub use plugin::{PhysicsPlugin, PlantBody, PlantResource};
+pub use systems::{actuate_plant, create_bodies, sense_states};

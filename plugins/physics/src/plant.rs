@@ -1,0 +1,227 @@
+//! The rapier world of one run.
+
+use crate::convert::{from_glam, quat_from_glam, quat_to_glam, to_glam};
+use crate::disturbance::DisturbanceStream;
+use nalgebra::{UnitQuaternion, Vector3};
+use rapier3d_f64::glamx::DPose3;
+use rapier3d_f64::prelude::*;
+use safeflight_vehicle::{Input, QuadrotorModel, State};
+use std::sync::Arc;
+
+/// Settings of the plant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlantSettings {
+    /// Gravitational acceleration [m/s^2], along world -z.
+    pub gravity_mps2: f64,
+    /// Physics steps per control step (>= 1).
+    pub substeps: u32,
+    /// Thickness of the room's walls, floor and ceiling [m].
+    pub wall_thickness_m: f64,
+}
+
+impl Default for PlantSettings {
+    fn default() -> Self {
+        Self { gravity_mps2: 9.81, substeps: 10, wall_thickness_m: 0.1 }
+    }
+}
+
+/// Index of a drone in the plant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct DroneId(pub usize);
+
+/// A contact that began during a step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactStart {
+    /// The drone.
+    pub drone: DroneId,
+    /// What it touched: an obstacle's name, a room side (`floor`, `ceiling`, `wall_x_min`, ...)
+    /// or another drone's name.
+    pub with: String,
+    /// Substep within the control step at which it began (0-based).
+    pub substep: u32,
+}
+
+/// Gap below which two shapes are in contact [m].
+pub const CONTACT_TOLERANCE_M: f64 = 1e-4;
+
+struct DroneBody {
+    body: RigidBodyHandle,
+    collider: ColliderHandle,
+    model: Arc<QuadrotorModel>,
+    command: Input,
+    disturbance: Option<DisturbanceStream>,
+    touching: Vec<u32>,
+    frozen: bool,
+}
+
+/// The physics world: drones, obstacles and the room, stepped at the control rate.
+///
+/// ## Performance note
+/// All drones share one rapier world and one step, so contacts between drones are found too.
+/// A control step costs `substeps` rapier steps.
+pub struct Plant {
+    world: PhysicsWorld,
+    settings: PlantSettings,
+    /// Collider names, indexed by the collider's `user_data`.
+    names: Vec<String>,
+    drones: Vec<DroneBody>,
+    touching_now: Vec<u32>,
+}
+
+impl Plant {
+    /// An empty world with gravity along -z.
+    pub fn new(settings: PlantSettings) -> Self {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -settings.gravity_mps2);
+        Self { world, settings, names: Vec::new(), drones: Vec::new(), touching_now: Vec::new() }
+    }
+
+    /// The plant's settings.
+    pub fn settings(&self) -> &PlantSettings {
+        &self.settings
+    }
+
+    fn add_static_box(&mut self, name: &str, center: Vector3<f64>, half_extents: Vector3<f64>) {
+        let id = self.names.len() as u128;
+        self.names.push(name.to_owned());
+        let collider = ColliderBuilder::cuboid(half_extents.x, half_extents.y, half_extents.z)
+            .translation(to_glam(&center))
+            .user_data(id)
+            .build();
+        self.world.colliders.insert(collider);
+    }
+
+    /// Adds a static axis-aligned box obstacle, centre and half extents [m].
+    pub fn add_obstacle(&mut self, name: &str, center: Vector3<f64>, half_extents: Vector3<f64>) {
+        self.add_static_box(name, center, half_extents);
+    }
+
+    /// Encloses the room `[min, max]` [m] with a floor, a ceiling and four sides.
+    pub fn add_room(&mut self, min: Vector3<f64>, max: Vector3<f64>) {
+        let t = self.settings.wall_thickness_m;
+        let c = (min + max) / 2.0;
+        let h = (max - min) / 2.0 + Vector3::repeat(t);
+        let sides = [("wall_x_min", 0, -1.0), ("wall_x_max", 0, 1.0), ("wall_y_min", 1, -1.0), ("wall_y_max", 1, 1.0), ("floor", 2, -1.0), ("ceiling", 2, 1.0)];
+        for (name, axis, sign) in sides {
+            let mut center = c;
+            center[axis] = if sign < 0.0 { min[axis] - t / 2.0 } else { max[axis] + t / 2.0 };
+            let mut half = h;
+            half[axis] = t / 2.0;
+            self.add_static_box(name, center, half);
+        }
+    }
+
+    /// Adds a drone at state `x0` (position, velocity, ZYX angles, body rates). Its collider is
+    /// a sphere of the vehicle's collision radius; mass and inertia come from the vehicle.
+    pub fn add_drone(&mut self, name: &str, model: Arc<QuadrotorModel>, x0: &State, disturbance: Option<DisturbanceStream>) -> DroneId {
+        let p = &model.params;
+        let rotation = UnitQuaternion::from_euler_angles(x0[6], x0[7], x0[8]);
+        let omega_world = rotation * Vector3::new(x0[9], x0[10], x0[11]);
+        let inertia = Vector::new(p.inertia_kg_m2[0], p.inertia_kg_m2[1], p.inertia_kg_m2[2]);
+        let body = RigidBodyBuilder::dynamic()
+            .pose(DPose3::from_parts(Vector::new(x0[0], x0[1], x0[2]), quat_to_glam(&rotation)))
+            .linvel(Vector::new(x0[3], x0[4], x0[5]))
+            .angvel(to_glam(&omega_world))
+            .additional_mass_properties(MassProperties::new(Vector::ZERO, p.mass_kg, inertia))
+            .can_sleep(false)
+            .ccd_enabled(true)
+            .build();
+        let body = self.world.bodies.insert(body);
+        let id = self.names.len() as u128;
+        self.names.push(name.to_owned());
+        let collider = ColliderBuilder::ball(p.collision_radius_m).density(0.0).user_data(id).build();
+        let collider = self.world.colliders.insert_with_parent(collider, body, &mut self.world.bodies);
+        let command = model.hover_input();
+        self.drones.push(DroneBody { body, collider, model, command, disturbance, touching: Vec::new(), frozen: false });
+        DroneId(self.drones.len() - 1)
+    }
+
+    /// Sets the motor thrusts [N] held during the next step; clamped to the motor bounds.
+    /// Returns the clamped command.
+    pub fn set_command(&mut self, id: DroneId, u: &Input) -> Input {
+        let d = &mut self.drones[id.0];
+        d.command = d.model.clamp_input(u);
+        d.command
+    }
+
+    /// Stops simulating a drone: its body becomes fixed where it is (a crashed, disarmed drone).
+    pub fn freeze(&mut self, id: DroneId) {
+        let d = &mut self.drones[id.0];
+        d.frozen = true;
+        if let Some(b) = self.world.bodies.get_mut(d.body) {
+            b.set_linvel(Vector::ZERO, false);
+            b.set_angvel(Vector::ZERO, false);
+            b.set_body_type(RigidBodyType::Fixed, false);
+        }
+    }
+
+    /// The drone's state: position, velocity (world), ZYX Euler angles, body rates.
+    pub fn state(&self, id: DroneId) -> State {
+        let b = &self.world.bodies[self.drones[id.0].body];
+        let q = quat_from_glam(*b.rotation());
+        let (roll, pitch, yaw) = q.euler_angles();
+        let omega_body = q.inverse() * from_glam(b.angvel());
+        let p = from_glam(b.translation());
+        let v = from_glam(b.linvel());
+        State::from_column_slice(&[p.x, p.y, p.z, v.x, v.y, v.z, roll, pitch, yaw, omega_body.x, omega_body.y, omega_body.z])
+    }
+
+    /// Advances the world by one control step of `dt` [s]: `substeps` physics steps holding each
+    /// drone's command and its disturbance sample. Returns the contacts that began.
+    pub fn step(&mut self, dt: f64) -> Vec<ContactStart> {
+        let n = self.settings.substeps.max(1);
+        self.world.integration_parameters.dt = dt / n as f64;
+        let samples: Vec<(Vector3<f64>, Vector3<f64>)> = self
+            .drones
+            .iter_mut()
+            .map(|d| d.disturbance.as_mut().map_or((Vector3::zeros(), Vector3::zeros()), |s| s.sample()))
+            .collect();
+        let mut started = Vec::new();
+        for substep in 0..n {
+            for (d, (force_dist, torque_dist)) in self.drones.iter().zip(&samples) {
+                if d.frozen {
+                    continue;
+                }
+                let body = &mut self.world.bodies[d.body];
+                let rotation = quat_from_glam(*body.rotation());
+                let (thrust, torque) = d.model.mixer.wrench(&d.command);
+                let force = rotation * Vector3::new(0.0, 0.0, thrust) + force_dist;
+                let torque = rotation * (torque + torque_dist);
+                body.reset_forces(false);
+                body.reset_torques(false);
+                body.add_force(to_glam(&force), true);
+                body.add_torque(to_glam(&torque), true);
+            }
+            self.world.step();
+            self.collect_contacts(substep, &mut started);
+        }
+        started
+    }
+
+    fn collect_contacts(&mut self, substep: u32, started: &mut Vec<ContactStart>) {
+        for (i, d) in self.drones.iter_mut().enumerate() {
+            self.touching_now.clear();
+            let me = &self.world.colliders[d.collider];
+            for pair in self.world.narrow_phase.contact_pairs_with(d.collider) {
+                let other = if pair.collider1 == d.collider { pair.collider2 } else { pair.collider1 };
+                let Some(c) = self.world.colliders.get(other) else { continue };
+                // Exact test: the narrow phase only says the shapes are close.
+                let gap = rapier3d_f64::parry::query::distance(me.position(), me.shape(), c.position(), c.shape()).map_or(f64::INFINITY, |d| d.distance);
+                if gap <= CONTACT_TOLERANCE_M {
+                    self.touching_now.push(c.user_data as u32);
+                }
+            }
+            self.touching_now.sort_unstable();
+            self.touching_now.dedup();
+            for &other in &self.touching_now {
+                if d.touching.binary_search(&other).is_err() {
+                    started.push(ContactStart { drone: DroneId(i), with: self.names[other as usize].clone(), substep });
+                }
+            }
+            std::mem::swap(&mut d.touching, &mut self.touching_now);
+        }
+    }
+}
+
+#[cfg(test)]
+mod test;

@@ -1,0 +1,96 @@
+use super::*;
+use safeflight_vehicle::VehicleParams;
+
+fn model() -> Arc<QuadrotorModel> {
+    Arc::new(QuadrotorModel::new(VehicleParams::crazyflie2()))
+}
+
+fn hover_state(z: f64) -> State {
+    let mut x = State::zeros();
+    x[2] = z;
+    x
+}
+
+#[test]
+fn hover_thrust_holds_within_a_millimetre_for_ten_seconds() {
+    let m = model();
+    let mut plant = Plant::new(PlantSettings::default());
+    plant.add_room(Vector3::new(-1.0, -1.0, -0.1), Vector3::new(1.0, 1.0, 2.0));
+    let id = plant.add_drone("cf1", m.clone(), &hover_state(1.0), None);
+    for _ in 0..500 {
+        plant.set_command(id, &m.hover_input());
+        assert!(plant.step(0.02).is_empty());
+    }
+    let x = plant.state(id);
+    let drift = (x.fixed_rows::<3>(0) - Vector3::new(0.0, 0.0, 1.0)).norm();
+    assert!(drift < 1e-3, "drift {drift} m");
+}
+
+/// The input sequence of the model-vs-plant test: hover, then small pulses on each motor, each
+/// followed by the opposite pulse so that the attitude stays small.
+fn pulse_sequence(m: &QuadrotorModel) -> Vec<Input> {
+    let mut seq = vec![m.hover_input(); 10];
+    for motor in 0..4 {
+        for sign in [1.0, -1.0] {
+            let mut u = m.hover_input();
+            u[motor] += sign * 6e-4;
+            seq.extend(std::iter::repeat_n(u, 3));
+            seq.extend(std::iter::repeat_n(m.hover_input(), 2));
+        }
+    }
+    seq.resize(50, m.hover_input());
+    seq
+}
+
+#[test]
+fn plant_agrees_with_the_rk4_model_within_a_millimetre_over_one_second() {
+    let m = model();
+    let mut plant = Plant::new(PlantSettings::default());
+    plant.add_room(Vector3::new(-2.0, -2.0, -0.1), Vector3::new(2.0, 2.0, 3.0));
+    let x0 = hover_state(1.0);
+    let id = plant.add_drone("cf1", m.clone(), &x0, None);
+    let mut x_model = x0;
+    let mut max_err: f64 = 0.0;
+    let mut max_angle: f64 = 0.0;
+    for u in pulse_sequence(&m) {
+        plant.set_command(id, &u);
+        plant.step(0.02);
+        // The model integrates the same 20 ms hold with 10 RK4 substeps.
+        for _ in 0..10 {
+            x_model = m.rk4_step(&x_model, &u, 0.002);
+        }
+        let x_plant = plant.state(id);
+        max_err = max_err.max((x_plant.fixed_rows::<3>(0) - x_model.fixed_rows::<3>(0)).norm());
+        max_angle = max_angle.max(x_model.fixed_rows::<3>(6).amax());
+    }
+    assert!(max_angle > 0.01, "the sequence must excite the attitude (max angle {max_angle})");
+    assert!(max_err < 1e-3, "position error {max_err} m");
+}
+
+#[test]
+fn commands_are_clamped_to_the_motor_bounds() {
+    let m = model();
+    let mut plant = Plant::new(PlantSettings::default());
+    let id = plant.add_drone("cf1", m.clone(), &hover_state(1.0), None);
+    let u = plant.set_command(id, &Input::new(-1.0, 0.0, 0.1, 5.0));
+    assert_eq!(u, Input::new(m.params.motor_thrust_min_n, m.params.motor_thrust_min_n, 0.1, m.params.motor_thrust_max_n));
+}
+
+#[test]
+fn falling_onto_an_obstacle_records_one_contact_with_its_name() {
+    let m = model();
+    let mut plant = Plant::new(PlantSettings::default());
+    plant.add_room(Vector3::new(-1.0, -1.0, -0.1), Vector3::new(1.0, 1.0, 2.0));
+    plant.add_obstacle("table", Vector3::new(0.0, 0.0, 0.25), Vector3::new(0.3, 0.3, 0.25));
+    let id = plant.add_drone("cf1", m.clone(), &hover_state(1.0), None);
+    let mut contacts = Vec::new();
+    for _ in 0..100 {
+        plant.set_command(id, &Input::repeat(m.params.motor_thrust_min_n));
+        contacts.extend(plant.step(0.02));
+    }
+    assert!(!contacts.is_empty());
+    assert_eq!(contacts[0].with, "table");
+    assert_eq!(contacts[0].drone, id);
+    let z = plant.state(id)[2];
+    assert!(z > 0.5 && z < 0.6, "rests on the table top: z = {z}");
+}

@@ -1,0 +1,179 @@
+//! The 12-state nonlinear model, its RK4 discretisation and their Jacobians.
+//!
+//! ```text
+//! p'     = v
+//! v'     = R(phi, theta, psi) e3 T / m - g e3
+//! eta'   = W(phi, theta) omega                 (ZYX Euler rates)
+//! omega' = J^-1 (tau - omega x J omega)
+//! ```
+//! with `(T, tau)` the mixer's wrench of the motor thrusts.
+
+use crate::{Input, Mixer, N_INPUTS, N_STATES, State, VehicleParams};
+use nalgebra::{Matrix3, SMatrix, Vector3};
+
+/// Continuous or discrete state Jacobian (12 x 12).
+pub type StateMatrix = SMatrix<f64, N_STATES, N_STATES>;
+/// Continuous or discrete input Jacobian (12 x 4).
+pub type InputMatrix = SMatrix<f64, N_STATES, N_INPUTS>;
+
+/// The nominal model of one vehicle.
+#[derive(Clone, Debug)]
+pub struct QuadrotorModel {
+    /// The vehicle's parameters.
+    pub params: VehicleParams,
+    /// Its mixer.
+    pub mixer: Mixer,
+    inertia: Vector3<f64>,
+}
+
+/// Direction of the thrust `R e3` and its partial derivatives by roll, pitch and yaw.
+fn thrust_direction(phi: f64, theta: f64, psi: f64) -> (Vector3<f64>, Matrix3<f64>) {
+    let (sf, cf) = phi.sin_cos();
+    let (st, ct) = theta.sin_cos();
+    let (sp, cp) = psi.sin_cos();
+    let dir = Vector3::new(cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf);
+    let d_phi = Vector3::new(-cp * st * sf + sp * cf, -sp * st * sf - cp * cf, -ct * sf);
+    let d_theta = Vector3::new(cp * ct * cf, sp * ct * cf, -st * cf);
+    let d_psi = Vector3::new(-sp * st * cf + cp * sf, cp * st * cf + sp * sf, 0.0);
+    (dir, Matrix3::from_columns(&[d_phi, d_theta, d_psi]))
+}
+
+impl QuadrotorModel {
+    /// Builds the model of a vehicle (the parameters should have been validated).
+    pub fn new(params: VehicleParams) -> Self {
+        let mixer = Mixer::new(&params);
+        let inertia = Vector3::from(params.inertia_kg_m2);
+        Self { params, mixer, inertia }
+    }
+
+    /// Thrust of each motor at hover, `m g / 4` [N].
+    pub fn hover_input(&self) -> Input {
+        Input::repeat(self.params.hover_thrust_per_motor_n())
+    }
+
+    /// Clamps motor thrusts to the vehicle's bounds.
+    pub fn clamp_input(&self, u: &Input) -> Input {
+        u.map(|f| f.clamp(self.params.motor_thrust_min_n, self.params.motor_thrust_max_n))
+    }
+
+    /// Time derivative `x' = f(x, u)`.
+    pub fn derivative(&self, x: &State, u: &Input) -> State {
+        let m = self.params.mass_kg;
+        let g = self.params.gravity_mps2;
+        let (phi, theta, psi) = (x[6], x[7], x[8]);
+        let omega = Vector3::new(x[9], x[10], x[11]);
+        let (thrust, tau) = self.mixer.wrench(u);
+        let (dir, _) = thrust_direction(phi, theta, psi);
+        let acc = dir * (thrust / m) - Vector3::new(0.0, 0.0, g);
+        let (sf, cf) = phi.sin_cos();
+        let (st, ct) = theta.sin_cos();
+        let tt = st / ct;
+        let (p, q, r) = (omega.x, omega.y, omega.z);
+        let euler_rates = Vector3::new(p + sf * tt * q + cf * tt * r, cf * q - sf * r, (sf * q + cf * r) / ct);
+        let j_omega = self.inertia.component_mul(&omega);
+        let omega_dot = (tau - omega.cross(&j_omega)).component_div(&self.inertia);
+        let mut dx = State::zeros();
+        dx.fixed_rows_mut::<3>(0).copy_from(&x.fixed_rows::<3>(3));
+        dx.fixed_rows_mut::<3>(3).copy_from(&acc);
+        dx.fixed_rows_mut::<3>(6).copy_from(&euler_rates);
+        dx.fixed_rows_mut::<3>(9).copy_from(&omega_dot);
+        dx
+    }
+
+    /// Analytic Jacobians `(df/dx, df/du)` of [`Self::derivative`] at `(x, u)`.
+    pub fn jacobians(&self, x: &State, u: &Input) -> (StateMatrix, InputMatrix) {
+        let m = self.params.mass_kg;
+        let (phi, theta, psi) = (x[6], x[7], x[8]);
+        let (p, q, r) = (x[9], x[10], x[11]);
+        let (thrust, _) = self.mixer.wrench(u);
+        let (dir, d_dir) = thrust_direction(phi, theta, psi);
+        let (sf, cf) = phi.sin_cos();
+        let (st, ct) = theta.sin_cos();
+        let tt = st / ct;
+        let sec2 = 1.0 / (ct * ct);
+
+        let mut a = StateMatrix::zeros();
+        a.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
+        a.fixed_view_mut::<3, 3>(3, 6).copy_from(&(d_dir * (thrust / m)));
+        // Euler rates by angles.
+        a[(6, 6)] = cf * tt * q - sf * tt * r;
+        a[(6, 7)] = (sf * q + cf * r) * sec2;
+        a[(7, 6)] = -sf * q - cf * r;
+        a[(8, 6)] = (cf * q - sf * r) / ct;
+        a[(8, 7)] = (sf * q + cf * r) * st * sec2;
+        // Euler rates by body rates: W(phi, theta).
+        #[rustfmt::skip]
+        let w = Matrix3::new(
+            1.0, sf * tt, cf * tt,
+            0.0, cf, -sf,
+            0.0, sf / ct, cf / ct,
+        );
+        a.fixed_view_mut::<3, 3>(6, 9).copy_from(&w);
+        // omega' = J^-1 (tau - omega x J omega): d/domega = -J^-1 ([omega]x J - [J omega]x).
+        let omega = Vector3::new(p, q, r);
+        let j = Matrix3::from_diagonal(&self.inertia);
+        let j_inv = Matrix3::from_diagonal(&self.inertia.map(|i| 1.0 / i));
+        let gyro = omega.cross_matrix() * j - (j * omega).cross_matrix();
+        a.fixed_view_mut::<3, 3>(9, 9).copy_from(&(-j_inv * gyro));
+
+        let mut b = InputMatrix::zeros();
+        let torque_rows = self.mixer.forward.fixed_view::<3, 4>(1, 0);
+        for col in 0..N_INPUTS {
+            b.fixed_view_mut::<3, 1>(3, col).copy_from(&(dir / m));
+        }
+        b.fixed_view_mut::<3, 4>(9, 0).copy_from(&(j_inv * torque_rows));
+        (a, b)
+    }
+
+    /// One classical Runge-Kutta step of length `dt` [s] with `u` held constant.
+    pub fn rk4_step(&self, x: &State, u: &Input, dt: f64) -> State {
+        let k1 = self.derivative(x, u);
+        let k2 = self.derivative(&(x + k1 * (dt / 2.0)), u);
+        let k3 = self.derivative(&(x + k2 * (dt / 2.0)), u);
+        let k4 = self.derivative(&(x + k3 * dt), u);
+        x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0)
+    }
+
+    /// One RK4 step and its exact Jacobians `(x+, dx+/dx, dx+/du)`, by propagating the
+    /// sensitivities through the four stages. This is the discrete model a linear time-varying
+    /// predictor needs.
+    pub fn rk4_step_with_jacobians(&self, x: &State, u: &Input, dt: f64) -> (State, StateMatrix, InputMatrix) {
+        let eye = StateMatrix::identity();
+        let (a1, b1) = self.jacobians(x, u);
+        let k1 = self.derivative(x, u);
+        let (k1x, k1u) = (a1, b1);
+
+        let x2 = x + k1 * (dt / 2.0);
+        let (a2, b2) = self.jacobians(&x2, u);
+        let k2 = self.derivative(&x2, u);
+        let k2x = a2 * (eye + k1x * (dt / 2.0));
+        let k2u = a2 * k1u * (dt / 2.0) + b2;
+
+        let x3 = x + k2 * (dt / 2.0);
+        let (a3, b3) = self.jacobians(&x3, u);
+        let k3 = self.derivative(&x3, u);
+        let k3x = a3 * (eye + k2x * (dt / 2.0));
+        let k3u = a3 * k2u * (dt / 2.0) + b3;
+
+        let x4 = x + k3 * dt;
+        let (a4, b4) = self.jacobians(&x4, u);
+        let k4 = self.derivative(&x4, u);
+        let k4x = a4 * (eye + k3x * dt);
+        let k4u = a4 * k3u * dt + b4;
+
+        let next = x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
+        let ad = eye + (k1x + k2x * 2.0 + k3x * 2.0 + k4x) * (dt / 6.0);
+        let bd = (k1u + k2u * 2.0 + k3u * 2.0 + k4u) * (dt / 6.0);
+        (next, ad, bd)
+    }
+
+    /// Discrete Jacobians of one RK4 step of length `dt` at hover (position and yaw zero, hover
+    /// thrust): the linear model of the LQR.
+    pub fn hover_discrete_jacobians(&self, dt: f64) -> (StateMatrix, InputMatrix) {
+        let (_, ad, bd) = self.rk4_step_with_jacobians(&State::zeros(), &self.hover_input(), dt);
+        (ad, bd)
+    }
+}
+
+#[cfg(test)]
+mod test;
