@@ -1,0 +1,32 @@
+//! The tracking system.
+
+use crate::Lqr;
+use bevy_app::{App, Plugin};
+use bevy_ecs::prelude::*;
+use safeflight_core::{AppliedControl, DesiredControl, MeasuredState, Reference, SimStep, SimSystems};
+use std::sync::Arc;
+
+/// A drone's LQR.
+#[derive(Component, Clone, Debug)]
+pub struct LqrController(pub Arc<Lqr>);
+
+/// Adds [`track_references`] to [`SimSystems::Control`].
+pub struct LqrControlPlugin;
+
+impl Plugin for LqrControlPlugin {
+    fn build(&self, app: &mut App) {
+        app.add_systems(SimStep, track_references.in_set(SimSystems::Control));
+    }
+}
+
+/// `u_des = u_hover - K (x - x_ref)` for every drone. It also writes u_des to the applied
+/// control; a safety filter running later in [`SimSystems::Filter`] rewrites it.
+pub fn track_references(
+    mut drones: Query<(&LqrController, &MeasuredState, &Reference, &mut DesiredControl, &mut AppliedControl)>,
+) {
+    for (lqr, x, reference, mut u_des, mut u_applied) in &mut drones {
+        let u = lqr.0.control(&x.0, &reference.to_state());
+        u_des.0 = u;
+        u_applied.0 = u;
+    }
+}
