@@ -1,1 +1,17 @@
+//! safeflight: a headless simulator and toolkit for safe kinodynamic motion planning of
+//! quadrotors (Crazyflie 2.0), after Tavoulareas & Cescon.
+//!
+//! This crate holds the application: scenario files, the assembly of the bevy `App` from the
+//! plugin crates under `plugins/`, the run loop, the summary and the command line.
+#![warn(missing_docs)]
 
+pub mod app;
+pub mod cli;
+pub mod scenario;
+pub mod simulation;
+pub mod summary;
+
+pub use app::{RunOptions, build_app};
+pub use scenario::LoadedScenario;
+pub use simulation::{RunEnd, Simulation};
+pub use summary::Summary;

@@ -5,8 +5,16 @@ use nalgebra::{SMatrix, SVector};
 use safeflight_vehicle::{Input, N_INPUTS, N_STATES, QuadrotorModel, State, wrap_angle};
 use serde::{Deserialize, Serialize};
 
-/// Diagonal LQR weights, per state block (x, y, z order within each block). Defaults are the
-/// published ones (MODEL.md): position 5, velocity 0.1, angles 0.1, rates 0.1, inputs 0.1 per N^2.
+/// Diagonal LQR weights, per state block (x, y, z order within each block).
+///
+/// Defaults are the published ones (MODEL.md: position 5, velocity 0.1, angles 0.1, rates 0.1,
+/// inputs 0.1 per N^2) except the vertical velocity, weighted 1.0 instead of 0.1. Why: the
+/// vertical loop saturates asymmetrically. Braking a climb can use at most
+/// `g - 4 f_min / m = 5.6 m/s^2` (motors at their minimum thrust), while the published weights
+/// give a switching slope `K_z / K_vz = 6.5 1/s`, which from a 1 m step asks for more braking
+/// than exists: 51 % overshoot on the plant. With `q_vz = 1.0` the slope is 2.2 1/s, the step
+/// overshoots by under 10 %, and the horizontal loops (the ones the angle bounds constrain) are
+/// unchanged. `tests/control.rs` checks all three axes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LqrWeights {
@@ -24,7 +32,7 @@ pub struct LqrWeights {
 
 impl Default for LqrWeights {
     fn default() -> Self {
-        Self { position: [5.0; 3], velocity: [0.1; 3], angles: [0.1; 3], rates: [0.1; 3], motor: 0.1 }
+        Self { position: [5.0; 3], velocity: [0.1, 0.1, 1.0], angles: [0.1; 3], rates: [0.1; 3], motor: 0.1 }
     }
 }
 

@@ -1,0 +1,49 @@
+//! MCAP log sink of a safeflight run, readable by Foxglove, Lichtblick and PlotJuggler.
+//!
+//! One file per run, zstd-compressed chunks, a summary and an index. Messages are JSON
+//! (`message_encoding = "json"`) with inlined JSON Schemas (`jsonschema`, no `$ref`). Time stamps
+//! are simulation time (`log_time = publish_time = SimClock::time_ns()`), so two runs of one seed
+//! give byte-identical files.
+//!
+//! # Channels
+//! | topic | schema | when |
+//! |---|---|---|
+//! | `/tf` | `foxglove.FrameTransform` (`world` -> drone name, ZYX angles) | each logged step, per drone |
+//! | `/scene` | `foxglove.SceneUpdate` (room edges, obstacle cubes, telemetry paths) | every `scene_period_s`, and when a path changes |
+//! | `/<drone>/state` | `safeflight.State` (x, y, z, vx, vy, vz, roll, pitch, yaw, p, q, r) | each logged step |
+//! | `/<drone>/reference` | `safeflight.Reference` (x, y, z, vx, vy, vz, yaw) | each logged step |
+//! | `/<drone>/u_des`, `/<drone>/u_safe` | `safeflight.MotorThrusts` (f1..f4, total [N]) | each logged step |
+//! | `/<drone>/status` | `safeflight.Event` (step, time_s, severity, message) | journal entries of the drone |
+//! | `/events` | `safeflight.Event` | journal entries of no drone |
+//! | `/<drone>/<topic>` | `safeflight.telemetry.<topic>` (the record's fields) | when the record's `step` is the current step |
+//!
+//! Every numeric message also carries `timestamp: {sec, nsec}`. The file holds a metadata record
+//! `safeflight` (scenario, seed, version, scenario_file) and the scenario text as an attachment.
+//!
+//! Logging is a sink: the simulation runs without this plugin. With it, the runner calls
+//! [`finish_log`] on every exit path.
+#![warn(missing_docs)]
+
+mod error;
+pub mod foxglove;
+mod messages;
+mod plugin;
+mod recorder;
+mod scene;
+pub mod schemas;
+mod settings;
+mod systems;
+
+pub use error::{LogError, SettingsError};
+pub use plugin::{McapLog, McapLogPlugin, finish_log};
+pub use recorder::{
+    DroneId, EVENTS_TOPIC, METADATA_NAME, McapRecorder, RunInfo, SCENE_TOPIC, ScenePath, TF_TOPIC,
+    WORLD_FRAME,
+};
+pub use settings::LogSettings;
+pub use systems::{log_drones, log_events, log_scene};
+
+/// Everything a runner usually needs.
+pub mod prelude {
+    pub use crate::{LogError, LogSettings, McapLogPlugin, McapRecorder, RunInfo, finish_log};
+}

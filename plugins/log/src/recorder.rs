@@ -1,0 +1,546 @@
+//! The MCAP writer: a plain struct, no ECS.
+
+use crate::foxglove::{FrameTransform, Quaternion, Time, Vector3};
+use crate::messages::{EventMsg, RecordMsg, ReferenceMsg, StateMsg, ThrustMsg};
+use crate::scene::{self, PathLine};
+use crate::schemas::{self, MESSAGE_ENCODING, SCHEMA_ENCODING, names};
+use crate::{LogError, LogSettings};
+use mcap::records::{MessageHeader, Metadata};
+use safeflight_core::{JournalEntry, Obstacle, Reference, Room, TelemetryPath};
+use safeflight_vehicle::{Input, State, StateIndex};
+use serde::Serialize;
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
+
+/// Frame of the world (parent of every drone's frame, frame of the scene).
+pub const WORLD_FRAME: &str = "world";
+/// Name of the run's metadata record.
+pub const METADATA_NAME: &str = "safeflight";
+/// Topic of the transforms world -> drone.
+pub const TF_TOPIC: &str = "/tf";
+/// Topic of the scene (room, obstacles, paths).
+pub const SCENE_TOPIC: &str = "/scene";
+/// Topic of the events that concern no drone.
+pub const EVENTS_TOPIC: &str = "/events";
+
+/// What identifies a run; written once, as metadata and an attachment.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunInfo {
+    /// Name of the scenario.
+    pub scenario_name: String,
+    /// Seed of the run's RNG.
+    pub seed: u64,
+    /// Version of the program that wrote the log.
+    pub program_version: String,
+    /// File name of the scenario (the attachment's name).
+    pub scenario_file_name: String,
+    /// Text of the scenario file (the attachment's content).
+    pub scenario_text: String,
+}
+
+/// Handle of a drone's channels in a [`McapRecorder`] (from [`McapRecorder::drone`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DroneId(usize);
+
+/// A polyline to draw in the scene as entity `<drone>/<name>`.
+#[derive(Clone, Copy, Debug)]
+pub struct ScenePath<'a> {
+    /// Owner.
+    pub drone: DroneId,
+    /// Name of the path (`Telemetry::paths` key).
+    pub name: &'static str,
+    /// The points and colour.
+    pub path: &'a TelemetryPath,
+}
+
+struct Channel {
+    id: u16,
+    sequence: u32,
+    topic: String,
+}
+
+struct RecordChannel {
+    topic: &'static str,
+    fields: Vec<&'static str>,
+    channel: usize,
+}
+
+struct DroneChannels {
+    name: String,
+    state: usize,
+    reference: usize,
+    u_des: usize,
+    u_safe: usize,
+    status: usize,
+    records: Vec<RecordChannel>,
+    /// Entity ids of the drone's paths, formatted once.
+    path_ids: Vec<(&'static str, String)>,
+}
+
+/// Where the bytes go: a seekable stream (a buffered file in practice).
+trait Sink: Write + Seek + Send + Sync {}
+impl<T: Write + Seek + Send + Sync> Sink for T {}
+
+type Writer = mcap::Writer<Box<dyn Sink>>;
+
+#[derive(Default)]
+struct SchemaIds {
+    state: u16,
+    reference: u16,
+    thrusts: u16,
+    event: u16,
+}
+
+/// Writes one run to one MCAP file: JSON messages with inlined JSON Schemas, zstd chunks, a
+/// summary and an index.
+///
+/// Channels are registered once (per drone on first use) and addressed by cached ids; messages
+/// are serialised into one reused buffer. Time stamps are given by the caller in simulation
+/// nanoseconds (`log_time = publish_time`), so two runs of one seed give byte-identical files
+/// (compression runs single-threaded for that reason).
+///
+/// A write error never panics: the first one is stored, later messages are skipped, and
+/// [`finish`](Self::finish) still indexes what was written and then returns the error. Dropping
+/// an unfinished recorder (an early return, a panic unwinding) finishes the file.
+///
+/// ```
+/// # use safeflight_log::{McapRecorder, RunInfo, LogSettings};
+/// # let path = std::env::temp_dir().join(format!("doc_recorder_{}.mcap", std::process::id()));
+/// let mut rec = McapRecorder::create(&path, &RunInfo::default(), &LogSettings::default()).unwrap();
+/// let cf1 = rec.drone("cf1");
+/// rec.write_state(cf1, 20_000_000, &safeflight_vehicle::State::zeros());
+/// assert_eq!(rec.finish().unwrap(), path);
+/// # std::fs::remove_file(&path).unwrap();
+/// ```
+///
+/// ## Performance note
+/// A drone step (state, tf, reference, two controls) is five small JSON objects (~1.2 kB) and
+/// no allocation besides the compressor's; topic strings are formatted only at registration.
+pub struct McapRecorder {
+    path: PathBuf,
+    writer: Option<Writer>,
+    error: Option<LogError>,
+    buf: Vec<u8>,
+    channels: Vec<Channel>,
+    schemas: SchemaIds,
+    tf: usize,
+    scene: usize,
+    events: usize,
+    drones: Vec<DroneChannels>,
+}
+
+impl McapRecorder {
+    /// Creates (truncates) the file at `path` and writes the run's metadata record
+    /// ([`METADATA_NAME`]: scenario, seed, version, scenario_file), the scenario text as an
+    /// attachment and the global channels `/tf`, `/scene`, `/events`.
+    pub fn create(
+        path: impl AsRef<Path>,
+        run: &RunInfo,
+        settings: &LogSettings,
+    ) -> Result<Self, LogError> {
+        settings.validate()?;
+        let path = path.as_ref().to_path_buf();
+        let file = File::create(&path).map_err(|source| LogError::Create {
+            path: path.clone(),
+            source,
+        })?;
+        Self::with_writer(BufWriter::new(file), path, run, settings)
+    }
+
+    /// Like [`create`](Self::create), into any seekable stream (an in-memory buffer, a test
+    /// double); `path` only names the destination in errors and in [`finish`](Self::finish)'s
+    /// result. The stream is flushed by `finish`.
+    pub fn with_writer<W>(
+        writer: W,
+        path: PathBuf,
+        run: &RunInfo,
+        settings: &LogSettings,
+    ) -> Result<Self, LogError>
+    where
+        W: Write + Seek + Send + Sync + 'static,
+    {
+        settings.validate()?;
+        let sink: Box<dyn Sink> = Box::new(writer);
+        let writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(settings.chunk_size_bytes))
+            .compression_threads(0)
+            .create(sink)
+            .map_err(|source| LogError::Write {
+                path: path.clone(),
+                source,
+            })?;
+        let mut rec = Self {
+            path,
+            writer: Some(writer),
+            error: None,
+            buf: Vec::with_capacity(4096),
+            channels: Vec::new(),
+            schemas: SchemaIds::default(),
+            tf: 0,
+            scene: 0,
+            events: 0,
+            drones: Vec::new(),
+        };
+        rec.write_run_info(run);
+        let tf = rec.add_schema(names::FRAME_TRANSFORM, &schemas::frame_transform());
+        let scene = rec.add_schema(names::SCENE_UPDATE, &schemas::scene_update());
+        rec.schemas = SchemaIds {
+            state: rec.add_schema(names::STATE, &schemas::state()),
+            reference: rec.add_schema(names::REFERENCE, &schemas::reference()),
+            thrusts: rec.add_schema(names::MOTOR_THRUSTS, &schemas::motor_thrusts()),
+            event: rec.add_schema(names::EVENT, &schemas::event()),
+        };
+        rec.tf = rec.add_channel(tf, TF_TOPIC.into());
+        rec.scene = rec.add_channel(scene, SCENE_TOPIC.into());
+        rec.events = rec.add_channel(rec.schemas.event, EVENTS_TOPIC.into());
+        match rec.error.take() {
+            Some(e) => Err(e),
+            None => Ok(rec),
+        }
+    }
+
+    /// The file written.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Whether [`finish`](Self::finish) has run.
+    pub fn is_finished(&self) -> bool {
+        self.writer.is_none()
+    }
+
+    /// The first write error so far, if any (reported again by [`finish`](Self::finish)).
+    pub fn error(&self) -> Option<&LogError> {
+        self.error.as_ref()
+    }
+
+    /// The handle of drone `name`; registers its channels `/<name>/state`, `reference`, `u_des`,
+    /// `u_safe` and `status` the first time.
+    pub fn drone(&mut self, name: &str) -> DroneId {
+        if let Some(i) = self.drones.iter().position(|d| d.name == name) {
+            return DroneId(i);
+        }
+        let s = &self.schemas;
+        let (state, reference, thrusts, event) = (s.state, s.reference, s.thrusts, s.event);
+        let drone = DroneChannels {
+            name: name.to_owned(),
+            state: self.add_channel(state, format!("/{name}/state")),
+            reference: self.add_channel(reference, format!("/{name}/reference")),
+            u_des: self.add_channel(thrusts, format!("/{name}/u_des")),
+            u_safe: self.add_channel(thrusts, format!("/{name}/u_safe")),
+            status: self.add_channel(event, format!("/{name}/status")),
+            records: Vec::new(),
+            path_ids: Vec::new(),
+        };
+        self.drones.push(drone);
+        DroneId(self.drones.len() - 1)
+    }
+
+    /// Writes `/<drone>/state` at `time_ns` [ns of simulation time].
+    pub fn write_state(&mut self, drone: DroneId, time_ns: u64, state: &State) {
+        let slot = self.drones[drone.0].state;
+        self.write(slot, time_ns, &StateMsg::new(Time::from_ns(time_ns), state));
+    }
+
+    /// Writes the transform `world -> <drone>` on `/tf` from the state's position and ZYX angles.
+    pub fn write_transform(&mut self, drone: DroneId, time_ns: u64, state: &State) {
+        let (p, a) = (StateIndex::POS, StateIndex::ROLL);
+        let msg = FrameTransform {
+            timestamp: Time::from_ns(time_ns),
+            parent_frame_id: WORLD_FRAME,
+            child_frame_id: &self.drones[drone.0].name,
+            translation: Vector3 {
+                x: state[p],
+                y: state[p + 1],
+                z: state[p + 2],
+            },
+            rotation: Quaternion::from_euler_zyx(state[a], state[a + 1], state[a + 2]),
+        };
+        let channel = &mut self.channels[self.tf];
+        write_message(
+            &mut self.writer,
+            &mut self.error,
+            &mut self.buf,
+            channel,
+            &self.path,
+            time_ns,
+            &msg,
+        );
+    }
+
+    /// Writes `/<drone>/reference`.
+    pub fn write_reference(&mut self, drone: DroneId, time_ns: u64, reference: &Reference) {
+        let slot = self.drones[drone.0].reference;
+        self.write(
+            slot,
+            time_ns,
+            &ReferenceMsg::new(Time::from_ns(time_ns), reference),
+        );
+    }
+
+    /// Writes `/<drone>/u_des`: the controller's motor thrusts [N].
+    pub fn write_u_des(&mut self, drone: DroneId, time_ns: u64, u: &Input) {
+        let slot = self.drones[drone.0].u_des;
+        self.write(slot, time_ns, &ThrustMsg::new(Time::from_ns(time_ns), u));
+    }
+
+    /// Writes `/<drone>/u_safe`: the motor thrusts sent to the plant [N].
+    pub fn write_u_safe(&mut self, drone: DroneId, time_ns: u64, u: &Input) {
+        let slot = self.drones[drone.0].u_safe;
+        self.write(slot, time_ns, &ThrustMsg::new(Time::from_ns(time_ns), u));
+    }
+
+    /// Writes a journal entry on `/<drone>/status`, or on `/events` when `drone` is `None`.
+    pub fn write_event(&mut self, drone: Option<DroneId>, time_ns: u64, entry: &JournalEntry) {
+        let slot = drone.map_or(self.events, |d| self.drones[d.0].status);
+        self.write(slot, time_ns, &EventMsg::new(Time::from_ns(time_ns), entry));
+    }
+
+    /// Writes a telemetry record on `/<drone>/<topic>`; its schema lists the field names. A
+    /// record whose field names change gets a new schema (and channel) on the same topic.
+    pub fn write_record(
+        &mut self,
+        drone: DroneId,
+        time_ns: u64,
+        topic: &'static str,
+        fields: &[(&'static str, f64)],
+    ) {
+        let same_fields = |r: &RecordChannel| {
+            r.fields.len() == fields.len() && r.fields.iter().zip(fields).all(|(a, (b, _))| a == b)
+        };
+        let d = &self.drones[drone.0];
+        let slot = match d.records.iter().position(|r| r.topic == topic) {
+            Some(i) if same_fields(&d.records[i]) => d.records[i].channel,
+            found => {
+                let names: Vec<&'static str> = fields.iter().map(|(n, _)| *n).collect();
+                let schema = self.add_schema(
+                    &format!("safeflight.telemetry.{topic}"),
+                    &schemas::telemetry(topic, &names),
+                );
+                let channel =
+                    self.add_channel(schema, format!("/{}/{topic}", self.drones[drone.0].name));
+                let record = RecordChannel {
+                    topic,
+                    fields: names,
+                    channel,
+                };
+                let records = &mut self.drones[drone.0].records;
+                match found {
+                    Some(i) => records[i] = record,
+                    None => records.push(record),
+                }
+                channel
+            }
+        };
+        self.write(
+            slot,
+            time_ns,
+            &RecordMsg {
+                timestamp: Time::from_ns(time_ns),
+                fields,
+            },
+        );
+    }
+
+    /// Writes one `/scene` update: the room's 12 edges (entity `room`), each obstacle as a cube
+    /// (entity `obstacle/<name>`) and each path as a line strip (entity `<drone>/<path>`), all in
+    /// frame `world` with infinite lifetime. Pass no room and no obstacles to update only paths.
+    pub fn write_scene(
+        &mut self,
+        time_ns: u64,
+        room: Option<&Room>,
+        obstacles: &[&Obstacle],
+        paths: &[ScenePath<'_>],
+    ) {
+        for p in paths {
+            let ids = &mut self.drones[p.drone.0].path_ids;
+            if !ids.iter().any(|(n, _)| *n == p.name) {
+                let id = format!("{}/{}", self.drones[p.drone.0].name, p.name);
+                self.drones[p.drone.0].path_ids.push((p.name, id));
+            }
+        }
+        let lines: Vec<PathLine> = paths
+            .iter()
+            .map(|p| {
+                let ids = &self.drones[p.drone.0].path_ids;
+                let id = ids
+                    .iter()
+                    .find(|(n, _)| *n == p.name)
+                    .map_or("", |(_, id)| id);
+                PathLine { id, path: p.path }
+            })
+            .collect();
+        scene::with_scene_update(time_ns, room, obstacles, &lines, |msg| {
+            let channel = &mut self.channels[self.scene];
+            write_message(
+                &mut self.writer,
+                &mut self.error,
+                &mut self.buf,
+                channel,
+                &self.path,
+                time_ns,
+                msg,
+            );
+        });
+    }
+
+    /// Writes the summary and the index, flushes the file and returns its path; then reports the
+    /// first write error of the run, if any. Later calls return [`LogError::AlreadyFinished`].
+    pub fn finish(&mut self) -> Result<PathBuf, LogError> {
+        let Some(mut writer) = self.writer.take() else {
+            return Err(LogError::AlreadyFinished {
+                path: self.path.clone(),
+            });
+        };
+        let finished = writer.finish();
+        let flushed = writer.into_inner().flush();
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        finished.map_err(|source| LogError::Write {
+            path: self.path.clone(),
+            source,
+        })?;
+        flushed.map_err(|source| LogError::Flush {
+            path: self.path.clone(),
+            source,
+        })?;
+        Ok(self.path.clone())
+    }
+
+    fn write<T: Serialize>(&mut self, slot: usize, time_ns: u64, msg: &T) {
+        write_message(
+            &mut self.writer,
+            &mut self.error,
+            &mut self.buf,
+            &mut self.channels[slot],
+            &self.path,
+            time_ns,
+            msg,
+        );
+    }
+
+    fn write_run_info(&mut self, run: &RunInfo) {
+        let Some(writer) = self.writer.as_mut() else {
+            return;
+        };
+        let metadata = BTreeMap::from([
+            ("scenario".to_owned(), run.scenario_name.clone()),
+            ("seed".to_owned(), run.seed.to_string()),
+            ("version".to_owned(), run.program_version.clone()),
+            ("scenario_file".to_owned(), run.scenario_file_name.clone()),
+        ]);
+        let name = if run.scenario_file_name.is_empty() {
+            "scenario"
+        } else {
+            run.scenario_file_name.as_str()
+        };
+        let result = writer
+            .write_metadata(&Metadata {
+                name: METADATA_NAME.into(),
+                metadata,
+            })
+            .and_then(|()| {
+                writer.attach(&mcap::Attachment {
+                    log_time: 0,
+                    create_time: 0,
+                    name: name.into(),
+                    media_type: "text/plain".into(),
+                    data: Cow::Borrowed(run.scenario_text.as_bytes()),
+                })
+            });
+        self.keep_error(result);
+    }
+
+    fn add_schema(&mut self, name: &str, schema: &serde_json::Value) -> u16 {
+        let Some(writer) = self.writer.as_mut() else {
+            return 0;
+        };
+        let result = writer.add_schema(name, SCHEMA_ENCODING, &schemas::to_bytes(schema));
+        self.keep_error(result).unwrap_or(0)
+    }
+
+    fn add_channel(&mut self, schema_id: u16, topic: String) -> usize {
+        let id = match self.writer.as_mut() {
+            Some(writer) => {
+                let result =
+                    writer.add_channel(schema_id, &topic, MESSAGE_ENCODING, &BTreeMap::new());
+                self.keep_error(result).unwrap_or(0)
+            }
+            None => 0,
+        };
+        self.channels.push(Channel {
+            id,
+            sequence: 0,
+            topic,
+        });
+        self.channels.len() - 1
+    }
+
+    fn keep_error<T>(&mut self, result: mcap::McapResult<T>) -> Option<T> {
+        match result {
+            Ok(v) => Some(v),
+            Err(source) => {
+                if self.error.is_none() {
+                    self.error = Some(LogError::Write {
+                        path: self.path.clone(),
+                        source,
+                    });
+                }
+                None
+            }
+        }
+    }
+}
+
+/// Serialises `msg` into `buf` and writes it on `channel`; stores the first error, skips all
+/// writes after one.
+fn write_message<T: Serialize>(
+    writer: &mut Option<Writer>,
+    error: &mut Option<LogError>,
+    buf: &mut Vec<u8>,
+    channel: &mut Channel,
+    path: &Path,
+    time_ns: u64,
+    msg: &T,
+) {
+    let Some(writer) = writer.as_mut() else {
+        return;
+    };
+    if error.is_some() {
+        return;
+    }
+    buf.clear();
+    if let Err(source) = serde_json::to_writer(&mut *buf, msg) {
+        *error = Some(LogError::Encode {
+            topic: channel.topic.clone(),
+            source,
+        });
+        return;
+    }
+    let header = MessageHeader {
+        channel_id: channel.id,
+        sequence: channel.sequence,
+        log_time: time_ns,
+        publish_time: time_ns,
+    };
+    channel.sequence = channel.sequence.wrapping_add(1);
+    if let Err(source) = writer.write_to_known_channel(&header, buf) {
+        *error = Some(LogError::Write {
+            path: path.to_path_buf(),
+            source,
+        });
+    }
+}
+
+impl Drop for McapRecorder {
+    fn drop(&mut self) {
+        if self.writer.is_some() {
+            let _ = self.finish();
+        }
+    }
+}

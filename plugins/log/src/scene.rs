@@ -1,0 +1,177 @@
+//! The scene drawn on `/scene`: the room's edges, the obstacles as boxes, the telemetry paths as
+//! line strips; every entity in frame `world`, with infinite lifetime and a stable id.
+
+use crate::WORLD_FRAME;
+use crate::foxglove::{
+    Color, CubePrimitive, Duration, EmptyArray, KeyValuePair, LinePrimitive, LineType, Pose,
+    Quaternion, SceneEntity, SceneUpdate, Time, Vector3,
+};
+use nalgebra::Vector3 as NaVector3;
+use safeflight_core::{Obstacle, Room, TelemetryPath};
+
+/// A path to draw and its entity id (`<drone>/<path name>`).
+pub(crate) struct PathLine<'a> {
+    pub id: &'a str,
+    pub path: &'a TelemetryPath,
+}
+
+/// Builds the update (entity `room`, then `obstacle/<name>` in the given order, then the paths)
+/// and hands it to `f`. The entities borrow buffers that live only for this call.
+pub(crate) fn with_scene_update<R>(
+    time_ns: u64,
+    room: Option<&Room>,
+    obstacles: &[&Obstacle],
+    paths: &[PathLine<'_>],
+    f: impl FnOnce(&SceneUpdate<'_>) -> R,
+) -> R {
+    let timestamp = Time::from_ns(time_ns);
+    let room_points = room
+        .filter(|r| room_is_drawable(r))
+        .map(|r| box_edges(&r.min, &r.max));
+    let room_line = room_points.as_deref().map(room_lines);
+    let cubes: Vec<CubePrimitive> = obstacles.iter().map(|o| obstacle_cube(o)).collect();
+    let obstacle_ids: Vec<String> = obstacles
+        .iter()
+        .map(|o| format!("obstacle/{}", o.name))
+        .collect();
+    let obstacle_meta: Vec<[KeyValuePair; 1]> = obstacles
+        .iter()
+        .map(|o| {
+            [KeyValuePair {
+                key: "name",
+                value: &o.name,
+            }]
+        })
+        .collect();
+    let path_points: Vec<Vec<Vector3>> = paths
+        .iter()
+        .map(|p| p.path.points.iter().map(Vector3::from).collect())
+        .collect();
+    let path_lines: Vec<LinePrimitive> = paths
+        .iter()
+        .zip(&path_points)
+        .map(|(p, points)| LinePrimitive {
+            kind: LineType::LineStrip,
+            pose: Pose::IDENTITY,
+            thickness: 0.02,
+            scale_invariant: false,
+            points,
+            color: Color::from_rgba(p.path.rgba),
+            colors: EmptyArray,
+            indices: EmptyArray,
+        })
+        .collect();
+    let entity = |id, metadata, cubes, lines| SceneEntity {
+        timestamp,
+        frame_id: WORLD_FRAME,
+        id,
+        lifetime: Duration::default(),
+        frame_locked: false,
+        metadata,
+        arrows: EmptyArray,
+        cubes,
+        spheres: EmptyArray,
+        cylinders: EmptyArray,
+        lines,
+        triangles: EmptyArray,
+        texts: EmptyArray,
+        models: EmptyArray,
+    };
+    let mut entities = Vec::with_capacity(1 + obstacles.len() + paths.len());
+    if let Some(line) = &room_line {
+        entities.push(entity("room", &[], &[], std::slice::from_ref(line)));
+    }
+    for ((cube, id), meta) in cubes.iter().zip(&obstacle_ids).zip(&obstacle_meta) {
+        entities.push(entity(id, meta, std::slice::from_ref(cube), &[]));
+    }
+    for (p, line) in paths.iter().zip(&path_lines) {
+        entities.push(entity(p.id, &[], &[], std::slice::from_ref(line)));
+    }
+    f(&SceneUpdate {
+        deletions: EmptyArray,
+        entities: &entities,
+    })
+}
+
+/// The 12 edges of an axis-aligned box as a `LINE_LIST` (24 points).
+fn box_edges(min: &NaVector3<f64>, max: &NaVector3<f64>) -> Vec<Vector3> {
+    let corner = |i: usize| Vector3 {
+        x: if i & 1 == 0 { min.x } else { max.x },
+        y: if i & 2 == 0 { min.y } else { max.y },
+        z: if i & 4 == 0 { min.z } else { max.z },
+    };
+    let mut points = Vec::with_capacity(24);
+    for i in 0..8 {
+        for bit in [1, 2, 4] {
+            if i & bit == 0 {
+                points.push(corner(i));
+                points.push(corner(i | bit));
+            }
+        }
+    }
+    points
+}
+
+/// The room's edges as a line primitive over `points` (from [`box_edges`]).
+fn room_lines(points: &[Vector3]) -> LinePrimitive<'_> {
+    LinePrimitive {
+        kind: LineType::LineList,
+        pose: Pose::IDENTITY,
+        thickness: 0.02,
+        scale_invariant: false,
+        points,
+        color: Color {
+            r: 0.8,
+            g: 0.8,
+            b: 0.8,
+            a: 1.0,
+        },
+        colors: EmptyArray,
+        indices: EmptyArray,
+    }
+}
+
+/// An obstacle as a semi-transparent cube of full size `2 * half_extents`.
+fn obstacle_cube(o: &Obstacle) -> CubePrimitive {
+    CubePrimitive {
+        pose: Pose {
+            position: (&o.center).into(),
+            orientation: Quaternion::IDENTITY,
+        },
+        size: (&(2.0 * o.half_extents)).into(),
+        color: Color {
+            r: 0.85,
+            g: 0.35,
+            b: 0.2,
+            a: 0.5,
+        },
+    }
+}
+
+/// Whether the room is worth drawing (finite, non-empty).
+fn room_is_drawable(room: &Room) -> bool {
+    (0..3).all(|i| room.min[i].is_finite() && room.max[i].is_finite() && room.min[i] < room.max[i])
+}
+
+#[cfg(test)]
+mod test {
+    use super::*;
+
+    #[test]
+    fn box_has_twelve_unit_edges() {
+        let pts = box_edges(&NaVector3::zeros(), &NaVector3::new(1.0, 2.0, 3.0));
+        assert_eq!(pts.len(), 24);
+        let mut lengths: Vec<f64> = pts
+            .chunks(2)
+            .map(|s| {
+                ((s[0].x - s[1].x).powi(2) + (s[0].y - s[1].y).powi(2) + (s[0].z - s[1].z).powi(2))
+                    .sqrt()
+            })
+            .collect();
+        lengths.sort_by(f64::total_cmp);
+        assert_eq!(
+            lengths,
+            [1.0, 1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 2.0, 3.0, 3.0, 3.0, 3.0]
+        );
+    }
+}

@@ -1,0 +1,62 @@
+//! Settings of the log sink.
+
+use crate::SettingsError;
+
+/// What the log writes and how often.
+///
+/// ```
+/// use safeflight_log::LogSettings;
+/// let settings = LogSettings { every_n_steps: 5, ..Default::default() };
+/// assert!(settings.validate().is_ok());
+/// assert!(LogSettings { scene_period_s: 0.0, ..Default::default() }.validate().is_err());
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct LogSettings {
+    /// Period [s of simulation time] at which the whole scene (room, obstacles, paths) is
+    /// re-published on `/scene`, so that seeking in a viewer always shows it. Rounded to a whole
+    /// number of steps (at least one); the scene is always published at step 0.
+    pub scene_period_s: f64,
+    /// Decimation of the per-step channels (state, reference, controls, `/tf`, telemetry
+    /// records): they are written at steps `0, n, 2n, ...`. Events and path updates are never
+    /// decimated. 1 logs every step.
+    pub every_n_steps: u32,
+    /// Target uncompressed size of an MCAP chunk [bytes]. Smaller chunks seek finer, larger
+    /// chunks compress better.
+    pub chunk_size_bytes: u64,
+}
+
+impl Default for LogSettings {
+    fn default() -> Self {
+        Self {
+            scene_period_s: 1.0,
+            every_n_steps: 1,
+            chunk_size_bytes: 1024 * 1024,
+        }
+    }
+}
+
+impl LogSettings {
+    /// Checks every field; returns the first problem found.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        if !(self.scene_period_s.is_finite() && self.scene_period_s > 0.0) {
+            return Err(SettingsError::ScenePeriod(self.scene_period_s));
+        }
+        if self.every_n_steps == 0 {
+            return Err(SettingsError::EveryNSteps(self.every_n_steps));
+        }
+        if self.chunk_size_bytes < 1024 {
+            return Err(SettingsError::ChunkSize(self.chunk_size_bytes));
+        }
+        Ok(())
+    }
+
+    /// The scene period in whole steps of `dt_s` [s] (at least 1).
+    pub fn scene_period_steps(&self, dt_s: f64) -> u64 {
+        let steps = (self.scene_period_s / dt_s).round();
+        if steps.is_finite() && steps >= 1.0 {
+            steps as u64
+        } else {
+            1
+        }
+    }
+}

@@ -1,0 +1,122 @@
+//! The log systems: read the components, call the recorder. Drones are visited in the order of
+//! [`Drone::index`] so that files are deterministic.
+
+use crate::McapLog;
+use crate::recorder::ScenePath;
+use bevy_ecs::prelude::*;
+use safeflight_core::{
+    AppliedControl, DesiredControl, Drone, Journal, MeasuredState, Obstacle, Reference, Room,
+    SimClock, Telemetry,
+};
+
+/// Fills `order` with the drones' entities sorted by [`Drone::index`].
+fn sort_drones<'a>(
+    order: &mut Vec<(usize, Entity)>,
+    drones: impl Iterator<Item = (Entity, &'a Drone)>,
+) {
+    order.clear();
+    order.extend(drones.map(|(e, d)| (d.index, e)));
+    order.sort_by_key(|&(index, _)| index);
+}
+
+/// The per-drone components the log reads.
+type DroneData = (
+    Entity,
+    &'static Drone,
+    &'static MeasuredState,
+    Option<&'static Reference>,
+    Option<&'static DesiredControl>,
+    Option<&'static AppliedControl>,
+    Option<&'static Telemetry>,
+);
+
+/// Writes each drone's state, `/tf`, reference, u_des, u_safe and the telemetry records updated
+/// this step (at the decimated steps only). Drones without a [`MeasuredState`] are skipped;
+/// the other components are optional.
+pub fn log_drones(
+    clock: Res<SimClock>,
+    log: Option<ResMut<McapLog>>,
+    drones: Query<DroneData>,
+    mut order: Local<Vec<(usize, Entity)>>,
+) {
+    let Some(mut log) = log else { return };
+    let step = clock.step;
+    if !step.is_multiple_of(u64::from(log.settings.every_n_steps)) {
+        return;
+    }
+    let t = clock.time_ns();
+    sort_drones(&mut order, drones.iter().map(|(e, d, ..)| (e, d)));
+    let rec = &mut log.recorder;
+    for &(_, entity) in order.iter() {
+        let Ok((_, drone, state, reference, u_des, u_safe, telemetry)) = drones.get(entity) else {
+            continue;
+        };
+        let id = rec.drone(&drone.name);
+        rec.write_state(id, t, &state.0);
+        rec.write_transform(id, t, &state.0);
+        if let Some(r) = reference {
+            rec.write_reference(id, t, r);
+        }
+        if let Some(u) = u_des {
+            rec.write_u_des(id, t, &u.0);
+        }
+        if let Some(u) = u_safe {
+            rec.write_u_safe(id, t, &u.0);
+        }
+        for (topic, record) in telemetry.iter().flat_map(|t| &t.records) {
+            if record.step == step {
+                rec.write_record(id, t, topic, &record.fields);
+            }
+        }
+    }
+}
+
+/// Writes `/scene`: everything every `scene_period_s` (and at step 0), and in between the paths
+/// whose `step` is the current step.
+pub fn log_scene(
+    clock: Res<SimClock>,
+    log: Option<ResMut<McapLog>>,
+    room: Option<Res<Room>>,
+    obstacles: Query<&Obstacle>,
+    drones: Query<(Entity, &Drone, &Telemetry)>,
+    mut order: Local<Vec<(usize, Entity)>>,
+) {
+    let Some(mut log) = log else { return };
+    let step = clock.step;
+    let periodic = step.is_multiple_of(log.settings.scene_period_steps(clock.dt_s));
+    sort_drones(&mut order, drones.iter().map(|(e, d, _)| (e, d)));
+    let rec = &mut log.recorder;
+    let mut paths = Vec::new();
+    for &(_, entity) in order.iter() {
+        let Ok((_, drone, telemetry)) = drones.get(entity) else {
+            continue;
+        };
+        for (name, path) in &telemetry.paths {
+            if periodic || path.step == step {
+                paths.push(ScenePath {
+                    drone: rec.drone(&drone.name),
+                    name,
+                    path,
+                });
+            }
+        }
+    }
+    if periodic {
+        let mut boxes: Vec<&Obstacle> = obstacles.iter().collect();
+        boxes.sort_by(|a, b| a.name.cmp(&b.name));
+        rec.write_scene(clock.time_ns(), room.as_deref(), &boxes, &paths);
+    } else if !paths.is_empty() {
+        rec.write_scene(clock.time_ns(), None, &[], &paths);
+    }
+}
+
+/// Writes the journal entries added this step: on `/<drone>/status`, or `/events`.
+pub fn log_events(
+    clock: Res<SimClock>,
+    log: Option<ResMut<McapLog>>,
+    journal: Option<Res<Journal>>,
+) {
+    if let (Some(mut log), Some(journal)) = (log, journal) {
+        log.write_new_events(&journal, clock.time_ns());
+    }
+}

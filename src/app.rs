@@ -1,0 +1,139 @@
+//! Assembly of the simulation `App` from a scenario: resources, entities and plugins.
+
+use crate::scenario::{CollisionPolicySpec, LoadedScenario, MissionSpec};
+use bevy_app::App;
+use nalgebra::Vector3;
+use safeflight_control::{Lqr, LqrControlPlugin, LqrController};
+use safeflight_core::{
+    AppliedControl, Collisions, DesiredControl, Drone, InitialState, MeasuredState, MissionStatus, Obstacle, Reference,
+    Room, SimCorePlugin, Telemetry, Vehicle,
+};
+use safeflight_log::{LogSettings, McapLogPlugin, RunInfo};
+use safeflight_mission::{AngleBounds, CollisionPolicy, FlightStats, Goal, Mission, MissionPlugin, RouteFollower, Waypoint};
+use safeflight_physics::{DisturbanceSettings, PhysicsPlugin, PlantSettings};
+use safeflight_vehicle::{QuadrotorModel, State};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// Overrides and outputs of one run.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Seed to use instead of the scenario's.
+    pub seed: Option<u64>,
+    /// Duration [s] to use instead of the scenario's.
+    pub duration_s: Option<f64>,
+    /// Where to write the MCAP log; `None` writes no log.
+    pub log_path: Option<PathBuf>,
+}
+
+/// Why the app could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// The LQR design failed for a drone.
+    #[error("drone `{drone}`: LQR design failed: {source}")]
+    Lqr {
+        /// The drone.
+        drone: String,
+        /// The cause.
+        source: safeflight_control::DareError,
+    },
+    /// The log could not be created.
+    #[error("cannot create the log: {0}")]
+    Log(#[from] safeflight_log::LogError),
+    /// An override is out of range.
+    #[error("--{option} = {value}: {allowed}")]
+    Option {
+        /// The option.
+        option: &'static str,
+        /// Its value.
+        value: String,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+}
+
+fn v3(a: &[f64; 3]) -> Vector3<f64> {
+    Vector3::from(*a)
+}
+
+/// Builds the app of a scenario, ready to step.
+pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, SetupError> {
+    let s = &loaded.scenario;
+    let seed = options.seed.unwrap_or(s.seed);
+    let dt = 1.0 / s.control_rate_hz;
+    let mut app = App::empty();
+    app.add_plugins(SimCorePlugin { dt_s: dt });
+    app.insert_resource(Room { min: v3(&s.room.min), max: v3(&s.room.max) });
+    app.insert_resource(AngleBounds { roll_rad: s.angle_bounds_rad.roll, pitch_rad: s.angle_bounds_rad.pitch, yaw_rad: s.angle_bounds_rad.yaw });
+    app.insert_resource(match s.on_collision {
+        CollisionPolicySpec::Continue => CollisionPolicy::Continue,
+        CollisionPolicySpec::StopDrone => CollisionPolicy::StopDrone,
+        CollisionPolicySpec::StopRun => CollisionPolicy::StopRun,
+    });
+    let gravity = s.gravity_mps2.unwrap_or(loaded.vehicles[0].gravity_mps2);
+    app.add_plugins(PhysicsPlugin {
+        settings: PlantSettings { gravity_mps2: gravity, substeps: s.physics_substeps, ..Default::default() },
+        disturbance: DisturbanceSettings {
+            force_box_n: v3(&s.disturbance.force_box_n),
+            torque_box_nm: v3(&s.disturbance.torque_box_nm),
+            wind_force_n: v3(&s.disturbance.wind_force_n),
+        },
+        seed,
+    });
+    app.add_plugins((LqrControlPlugin, MissionPlugin));
+    if let Some(path) = &options.log_path {
+        let run = RunInfo {
+            scenario_name: s.name.clone(),
+            seed,
+            program_version: concat!("safeflight ", env!("CARGO_PKG_VERSION")).to_owned(),
+            scenario_file_name: match loaded.origin.strip_prefix("builtin:") {
+                Some(name) => format!("{name}.ron"),
+                None => loaded.origin.rsplit('/').next().unwrap_or(&loaded.origin).to_owned(),
+            },
+            scenario_text: loaded.text.clone(),
+        };
+        let settings = LogSettings { scene_period_s: s.log.scene_period_s, ..Default::default() };
+        app.add_plugins(McapLogPlugin::create(path, &run, settings)?);
+    }
+
+    for o in &s.obstacles {
+        app.world_mut().spawn(Obstacle { name: o.name.clone(), center: v3(&o.center), half_extents: v3(&o.half_extents) });
+    }
+    for (index, (d, params)) in s.drones.iter().zip(&loaded.vehicles).enumerate() {
+        let mut params = params.clone();
+        params.gravity_mps2 = gravity;
+        let model = Arc::new(QuadrotorModel::new(params));
+        let lqr = Lqr::design(&model, &s.controller.lqr, dt).map_err(|source| SetupError::Lqr { drone: d.name.clone(), source })?;
+        let start = v3(&d.start);
+        let mut x0 = State::zeros();
+        x0.fixed_rows_mut::<3>(0).copy_from(&start);
+        x0[8] = d.start_yaw_rad;
+        let (mission, goal) = match &d.mission {
+            MissionSpec::Waypoints(w) => {
+                let waypoints: Vec<Waypoint> = w
+                    .waypoints
+                    .iter()
+                    .map(|p| Waypoint { position: v3(&p.position), yaw: p.yaw_rad, hold_s: p.hold_s })
+                    .collect();
+                let last = waypoints.last().expect("validated: at least one waypoint").clone();
+                let goal = Goal { center: last.position, radius_m: w.goal_radius_m, hold_s: 0.0 };
+                (Mission::Waypoints(RouteFollower::new(start, d.start_yaw_rad, waypoints, w.max_speed_mps)), goal)
+            }
+        };
+        let hover = model.hover_input();
+        app.world_mut().spawn((
+            (Drone { name: d.name.clone(), index }, Vehicle(model), InitialState(x0), MeasuredState(x0)),
+            (Reference::hover(start, d.start_yaw_rad), DesiredControl(hover), AppliedControl(hover)),
+            (LqrController(Arc::new(lqr)), mission, goal),
+            (MissionStatus::default(), Collisions::default(), FlightStats::default(), Telemetry::default()),
+        ));
+    }
+    app.finish();
+    app.cleanup();
+    Ok(app)
+}
+
+/// Number of control steps of a run of `duration_s` at `rate_hz`.
+pub fn step_count(duration_s: f64, rate_hz: f64) -> u64 {
+    (duration_s * rate_hz - 1e-9).ceil().max(0.0) as u64
+}

@@ -1,0 +1,173 @@
+//! The command line: `safeflight run | check | scenarios`.
+
+use crate::app::RunOptions;
+use crate::scenario::{BUILTIN_SCENARIOS, DEFAULT_SCENARIO, LoadedScenario};
+use crate::simulation::{Progress, Simulation};
+use clap::{Args, Parser, Subcommand};
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// Exit status of a run that was interrupted (128 + SIGINT).
+const EXIT_INTERRUPTED: u8 = 130;
+/// Exit status of bad input.
+const EXIT_BAD_INPUT: u8 = 2;
+/// Exit status of an internal failure.
+const EXIT_FAILURE: u8 = 1;
+
+/// Headless simulator of safe kinodynamic motion planning for quadrotors.
+#[derive(Parser, Debug)]
+#[command(name = "safeflight", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do (default: `run` on the built-in paper_maze scenario).
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// Sub-commands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a scenario and print its summary.
+    Run(RunArgs),
+    /// Validate scenario files without running them.
+    Check {
+        /// Scenario files (or built-in names).
+        #[arg(required = true)]
+        files: Vec<String>,
+    },
+    /// List the built-in scenarios.
+    Scenarios,
+}
+
+/// Arguments of `run`.
+#[derive(Args, Debug, Default)]
+pub struct RunArgs {
+    /// Scenario file, or the name of a built-in scenario (default: paper_maze).
+    pub scenario: Option<String>,
+    /// MCAP log to write (default: out/<scenario>-seed<seed>.mcap).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub out: Option<PathBuf>,
+    /// Write no log.
+    #[arg(long, conflicts_with = "out")]
+    pub no_log: bool,
+    /// Seed instead of the scenario's.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Duration [s] instead of the scenario's.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// Also write the summary as JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    pub summary_json: Option<PathBuf>,
+    /// No progress bar; print the summary only.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs the command line and returns the exit status.
+pub fn main_with(cli: Cli) -> ExitCode {
+    match cli.command.unwrap_or(Command::Run(RunArgs::default())) {
+        Command::Run(args) => run(args),
+        Command::Check { files } => check(&files),
+        Command::Scenarios => {
+            for (name, text) in BUILTIN_SCENARIOS {
+                let first = text.lines().find(|l| l.starts_with("//")).unwrap_or("").trim_start_matches("//").trim();
+                println!("{name:<16} {first}");
+            }
+            ExitCode::SUCCESS
+        }
+    }
+}
+
+fn check(files: &[String]) -> ExitCode {
+    let mut ok = true;
+    for f in files {
+        match LoadedScenario::from_arg(f) {
+            Ok(l) => println!("{}: ok ({} drone(s), {} obstacle(s))", l.origin, l.scenario.drones.len(), l.scenario.obstacles.len()),
+            Err(e) => {
+                eprintln!("error: {e}");
+                ok = false;
+            }
+        }
+    }
+    if ok { ExitCode::SUCCESS } else { ExitCode::from(EXIT_BAD_INPUT) }
+}
+
+fn run(args: RunArgs) -> ExitCode {
+    let loaded = match LoadedScenario::from_arg(args.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO)) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let seed = args.seed.unwrap_or(loaded.scenario.seed);
+    let log_path = if args.no_log || !loaded.scenario.log.enabled {
+        None
+    } else {
+        Some(args.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/{}-seed{seed}.mcap", loaded.scenario.name))))
+    };
+    if let Some(dir) = log_path.as_ref().and_then(|p| p.parent()).filter(|d| !d.as_os_str().is_empty()) {
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            eprintln!("error: cannot create the log's folder {}: {e}", dir.display());
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    }
+    let options = RunOptions { seed: args.seed, duration_s: args.duration, log_path };
+    let mut sim = match Simulation::new(loaded, &options) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupt.clone();
+        // A second Ctrl-C while the log is being finished must not kill the process either.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    }
+    let show_progress = !args.quiet;
+    let tty = std::io::stderr().is_terminal();
+    let every = if tty { Duration::from_millis(100) } else { Duration::from_secs(5) };
+    let mut progress = |p: Progress| {
+        if show_progress {
+            print_progress(&p, tty);
+        }
+    };
+    let summary = sim.run(&interrupt, every, &mut progress);
+    if show_progress && tty {
+        eprintln!();
+    }
+    print!("{}", summary.to_text());
+    if let Some(path) = &args.summary_json {
+        if let Err(e) = std::fs::write(path, summary.to_json()) {
+            eprintln!("error: cannot write the summary to {}: {e}", path.display());
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    }
+    if summary.log_error.is_some() {
+        return ExitCode::from(EXIT_FAILURE);
+    }
+    if interrupt.load(Ordering::Relaxed) {
+        return ExitCode::from(EXIT_INTERRUPTED);
+    }
+    if summary.completed { ExitCode::SUCCESS } else { ExitCode::from(EXIT_FAILURE) }
+}
+
+fn print_progress(p: &Progress, tty: bool) {
+    let frac = if p.total_steps > 0 { p.step as f64 / p.total_steps as f64 } else { 1.0 };
+    let rtf = if p.wall_time_s > 0.0 { p.sim_time_s / p.wall_time_s } else { 0.0 };
+    let mut err = std::io::stderr().lock();
+    if tty {
+        let width = 30;
+        let filled = ((frac * width as f64).round() as usize).min(width);
+        let _ = write!(err, "\r[{}{}] {:6.2} s simulated, {:6.0}x real time ", "#".repeat(filled), ".".repeat(width - filled), p.sim_time_s, rtf);
+    } else {
+        let _ = writeln!(err, "progress: {:5.1} % ({:.2} s simulated, {:.0}x real time)", frac * 100.0, p.sim_time_s, rtf);
+    }
+    let _ = err.flush();
+}

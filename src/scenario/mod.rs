@@ -1,0 +1,11 @@
+//! Scenario files (RON): the typed format, loading with file/line/column errors, validation.
+//!
+//! Every struct denies unknown fields, so a typo is an error and never a silent default.
+//! Units are in the field names. See `README.md` for an annotated example.
+
+mod load;
+mod types;
+mod validate;
+
+pub use load::{LoadedScenario, ScenarioError, BUILTIN_SCENARIOS, DEFAULT_SCENARIO};
+pub use types::*;

@@ -1,0 +1,223 @@
+//! The scenario format.
+
+use safeflight_control::LqrWeights;
+use serde::{Deserialize, Serialize};
+
+/// A 3-vector in a scenario file, written `(x, y, z)`.
+pub type Vec3 = [f64; 3];
+
+/// A whole scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name used in logs and summaries.
+    pub name: String,
+    /// Seed of every random stream of the run (disturbances, later the planner).
+    #[serde(default)]
+    pub seed: u64,
+    /// Simulated duration [s]; the run ends earlier when every drone has finished.
+    pub duration_s: f64,
+    /// Control rate [Hz] (the paper: 50).
+    #[serde(default = "default_rate")]
+    pub control_rate_hz: f64,
+    /// Physics steps per control step.
+    #[serde(default = "default_substeps")]
+    pub physics_substeps: u32,
+    /// Gravitational acceleration [m/s^2]; `None` takes the vehicle file's.
+    #[serde(default)]
+    pub gravity_mps2: Option<f64>,
+    /// The room: its floor, ceiling and sides are walls.
+    pub room: RoomSpec,
+    /// Static obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
+    /// The drones.
+    pub drones: Vec<DroneSpec>,
+    /// Controller settings shared by all drones.
+    #[serde(default)]
+    pub controller: ControllerSpec,
+    /// Bounded disturbance acting on every drone.
+    #[serde(default)]
+    pub disturbance: DisturbanceSpec,
+    /// The angle bounds of the constraint set (and of the summary's violation count).
+    #[serde(default)]
+    pub angle_bounds_rad: AngleBoundsSpec,
+    /// What a collision does.
+    #[serde(default)]
+    pub on_collision: CollisionPolicySpec,
+    /// Log settings.
+    #[serde(default)]
+    pub log: LogSpec,
+}
+
+fn default_rate() -> f64 {
+    50.0
+}
+fn default_substeps() -> u32 {
+    10
+}
+
+/// An axis-aligned room.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoomSpec {
+    /// Lower corner [m].
+    pub min: Vec3,
+    /// Upper corner [m].
+    pub max: Vec3,
+}
+
+/// A named obstacle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    /// Unique name, used in collision reports.
+    pub name: String,
+    /// Centre of the box [m].
+    pub center: Vec3,
+    /// Half extents of the box [m], all > 0.
+    pub half_extents: Vec3,
+}
+
+/// One drone.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DroneSpec {
+    /// Unique name (the log's frame and topic prefix).
+    pub name: String,
+    /// Vehicle: a built-in name (`crazyflie2`, `crazyflie2_crazyswarm2`) or the path of a
+    /// vehicle RON file, relative to the scenario file.
+    #[serde(default = "default_vehicle")]
+    pub vehicle: String,
+    /// Start position [m]; the drone starts hovering there.
+    pub start: Vec3,
+    /// Start yaw [rad].
+    #[serde(default)]
+    pub start_yaw_rad: f64,
+    /// What the drone does.
+    pub mission: MissionSpec,
+}
+
+fn default_vehicle() -> String {
+    "crazyflie2".into()
+}
+
+/// A mission.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum MissionSpec {
+    /// Fly through waypoints in order; the last one is the goal.
+    Waypoints(WaypointsSpec),
+}
+
+/// A waypoint route.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointsSpec {
+    /// Speed of the reference along the route [m/s]; `None` makes each waypoint a step.
+    #[serde(default)]
+    pub max_speed_mps: Option<f64>,
+    /// The waypoints (at least one).
+    pub waypoints: Vec<WaypointSpec>,
+    /// Radius of the goal region around the last waypoint [m].
+    #[serde(default = "default_goal_radius")]
+    pub goal_radius_m: f64,
+}
+
+fn default_goal_radius() -> f64 {
+    0.1
+}
+
+/// One waypoint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointSpec {
+    /// Position [m].
+    pub position: Vec3,
+    /// Yaw from this waypoint on [rad]; `None` keeps the previous one.
+    #[serde(default)]
+    pub yaw_rad: Option<f64>,
+    /// Time the reference stays here before moving on [s]; at the last waypoint, the time the
+    /// drone must stay in the goal region before its mission is finished.
+    #[serde(default)]
+    pub hold_s: f64,
+}
+
+/// Controller settings.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// LQR weights (default: the published ones).
+    #[serde(default)]
+    pub lqr: LqrWeights,
+}
+
+/// Bounded disturbance: uniform in a box each control step, plus a constant wind force.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceSpec {
+    /// Half widths of the force box [N], world frame.
+    #[serde(default)]
+    pub force_box_n: Vec3,
+    /// Half widths of the torque box [N m], body frame.
+    #[serde(default)]
+    pub torque_box_nm: Vec3,
+    /// Constant wind force [N], world frame.
+    #[serde(default)]
+    pub wind_force_n: Vec3,
+}
+
+/// Angle bounds [rad].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AngleBoundsSpec {
+    /// |roll| bound [rad].
+    pub roll: f64,
+    /// |pitch| bound [rad].
+    pub pitch: f64,
+    /// |yaw| bound [rad].
+    pub yaw: f64,
+}
+
+impl Default for AngleBoundsSpec {
+    fn default() -> Self {
+        Self { roll: 0.2, pitch: 0.05, yaw: 0.2 }
+    }
+}
+
+/// What a collision does.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CollisionPolicySpec {
+    /// Record it and fly on.
+    Continue,
+    /// Record it and stop that drone.
+    StopDrone,
+    /// Record it and end the run.
+    #[default]
+    StopRun,
+}
+
+/// Log settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LogSpec {
+    /// Write an MCAP log.
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// How often the static scene is re-published [s of simulated time].
+    #[serde(default = "one_second")]
+    pub scene_period_s: f64,
+}
+
+fn yes() -> bool {
+    true
+}
+fn one_second() -> f64 {
+    1.0
+}
+
+impl Default for LogSpec {
+    fn default() -> Self {
+        Self { enabled: true, scene_period_s: 1.0 }
+    }
+}

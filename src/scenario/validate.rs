@@ -1,0 +1,153 @@
+//! Semantic checks after parsing: each error names the field and what is allowed.
+
+use super::{MissionSpec, Scenario, Vec3};
+use safeflight_vehicle::VehicleParams;
+
+type Invalid = (String, String);
+
+fn finite(field: &str, v: f64) -> Result<(), Invalid> {
+    if v.is_finite() { Ok(()) } else { Err((field.to_owned(), format!("= {v}: must be a finite number"))) }
+}
+
+fn finite3(field: &str, v: &Vec3) -> Result<(), Invalid> {
+    for (i, x) in v.iter().enumerate() {
+        finite(&format!("{field}[{i}]"), *x)?;
+    }
+    Ok(())
+}
+
+fn positive(field: &str, v: f64) -> Result<(), Invalid> {
+    finite(field, v)?;
+    if v > 0.0 { Ok(()) } else { Err((field.to_owned(), format!("= {v}: must be > 0"))) }
+}
+
+fn non_negative(field: &str, v: f64) -> Result<(), Invalid> {
+    finite(field, v)?;
+    if v >= 0.0 { Ok(()) } else { Err((field.to_owned(), format!("= {v}: must be >= 0"))) }
+}
+
+fn fmt3(v: &Vec3) -> String {
+    format!("({}, {}, {})", v[0], v[1], v[2])
+}
+
+/// Where a sphere of `radius` at `p` conflicts with the room or an obstacle, if anywhere.
+fn placement_problem(s: &Scenario, p: &Vec3, radius: f64) -> Option<String> {
+    const AXES: [&str; 3] = ["x", "y", "z"];
+    for i in 0..3 {
+        let (lo, hi) = (s.room.min[i] + radius, s.room.max[i] - radius);
+        if p[i] < lo || p[i] > hi {
+            return Some(format!(
+                "= {}: outside the room: {} must lie in [{lo:.4}, {hi:.4}] (the room shrunk by the vehicle's radius {radius} m)",
+                fmt3(p),
+                AXES[i]
+            ));
+        }
+    }
+    for o in &s.obstacles {
+        let (c, h) = (&o.center, &o.half_extents);
+        let d2: f64 = (0..3).map(|i| ((p[i] - c[i]).abs() - h[i]).max(0.0).powi(2)).sum();
+        if d2 < radius * radius {
+            return Some(format!(
+                "= {}: inside obstacle `{}` (a sphere of the vehicle's radius {radius} m there touches it)",
+                fmt3(p),
+                o.name
+            ));
+        }
+    }
+    None
+}
+
+/// Checks everything that parsing cannot.
+pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid> {
+    if s.name.trim().is_empty() {
+        return Err(("name".into(), "must not be empty".into()));
+    }
+    positive("duration_s", s.duration_s)?;
+    positive("control_rate_hz", s.control_rate_hz)?;
+    if s.control_rate_hz > 10_000.0 {
+        return Err(("control_rate_hz".into(), format!("= {}: must be in (0, 10000]", s.control_rate_hz)));
+    }
+    if s.physics_substeps == 0 || s.physics_substeps > 1000 {
+        return Err(("physics_substeps".into(), format!("= {}: must be in 1..=1000", s.physics_substeps)));
+    }
+    if let Some(g) = s.gravity_mps2 {
+        positive("gravity_mps2", g)?;
+    }
+    finite3("room.min", &s.room.min)?;
+    finite3("room.max", &s.room.max)?;
+    for i in 0..3 {
+        if s.room.min[i] >= s.room.max[i] {
+            return Err((
+                format!("room.min[{i}]"),
+                format!("= {}: must be < room.max[{i}] = {}", s.room.min[i], s.room.max[i]),
+            ));
+        }
+    }
+    for (k, o) in s.obstacles.iter().enumerate() {
+        let f = format!("obstacles[{k}]");
+        if o.name.trim().is_empty() {
+            return Err((format!("{f}.name"), "must not be empty".into()));
+        }
+        if s.obstacles[..k].iter().any(|p| p.name == o.name) {
+            return Err((format!("{f}.name"), format!("= \"{}\": obstacle names must be unique", o.name)));
+        }
+        finite3(&format!("{f}.center"), &o.center)?;
+        for i in 0..3 {
+            positive(&format!("{f}.half_extents[{i}]"), o.half_extents[i])?;
+        }
+    }
+    if s.drones.is_empty() {
+        return Err(("drones".into(), "must list at least one drone".into()));
+    }
+    for (k, (d, v)) in s.drones.iter().zip(vehicles).enumerate() {
+        let f = format!("drones[{k}]");
+        if d.name.trim().is_empty() || d.name.contains(['/', ' ']) {
+            return Err((format!("{f}.name"), format!("= \"{}\": must be non-empty, without spaces or '/'", d.name)));
+        }
+        if s.drones[..k].iter().any(|p| p.name == d.name) {
+            return Err((format!("{f}.name"), format!("= \"{}\": drone names must be unique", d.name)));
+        }
+        let r = v.collision_radius_m;
+        finite3(&format!("{f}.start"), &d.start)?;
+        finite(&format!("{f}.start_yaw_rad"), d.start_yaw_rad)?;
+        if let Some(problem) = placement_problem(s, &d.start, r) {
+            return Err((format!("{f}.start"), problem));
+        }
+        match &d.mission {
+            MissionSpec::Waypoints(w) => {
+                let f = format!("{f}.mission.Waypoints");
+                if let Some(v) = w.max_speed_mps {
+                    positive(&format!("{f}.max_speed_mps"), v)?;
+                }
+                positive(&format!("{f}.goal_radius_m"), w.goal_radius_m)?;
+                if w.waypoints.is_empty() {
+                    return Err((format!("{f}.waypoints"), "must list at least one waypoint".into()));
+                }
+                for (j, wp) in w.waypoints.iter().enumerate() {
+                    let f = format!("{f}.waypoints[{j}]");
+                    finite3(&format!("{f}.position"), &wp.position)?;
+                    if let Some(y) = wp.yaw_rad {
+                        finite(&format!("{f}.yaw_rad"), y)?;
+                    }
+                    non_negative(&format!("{f}.hold_s"), wp.hold_s)?;
+                    if let Some(problem) = placement_problem(s, &wp.position, r) {
+                        return Err((format!("{f}.position"), problem));
+                    }
+                }
+            }
+        }
+    }
+    s.controller.lqr.validate().map_err(|block| {
+        (format!("controller.lqr.{block}"), "weights must be finite and >= 0 (motor: > 0)".to_owned())
+    })?;
+    finite3("disturbance.wind_force_n", &s.disturbance.wind_force_n)?;
+    for i in 0..3 {
+        non_negative(&format!("disturbance.force_box_n[{i}]"), s.disturbance.force_box_n[i])?;
+        non_negative(&format!("disturbance.torque_box_nm[{i}]"), s.disturbance.torque_box_nm[i])?;
+    }
+    positive("angle_bounds_rad.roll", s.angle_bounds_rad.roll)?;
+    positive("angle_bounds_rad.pitch", s.angle_bounds_rad.pitch)?;
+    positive("angle_bounds_rad.yaw", s.angle_bounds_rad.yaw)?;
+    positive("log.scene_period_s", s.log.scene_period_s)?;
+    Ok(())
+}

@@ -1,0 +1,216 @@
+//! The run's summary: what a user reads at the end, and its JSON form.
+
+use crate::scenario::LoadedScenario;
+use crate::simulation::RunEnd;
+use bevy_ecs::prelude::*;
+use safeflight_core::{Collisions, Drone, MissionPhase, MissionStatus, SimClock};
+use safeflight_mission::{AngleBounds, FlightStats};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Roll, pitch and yaw values [rad].
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Angles {
+    /// Roll [rad].
+    pub roll: f64,
+    /// Pitch [rad].
+    pub pitch: f64,
+    /// Yaw [rad].
+    pub yaw: f64,
+}
+
+impl Angles {
+    fn from(v: &nalgebra::Vector3<f64>) -> Self {
+        Self { roll: v.x, pitch: v.y, yaw: v.z }
+    }
+}
+
+/// One collision.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct CollisionSummary {
+    /// Simulation time [s].
+    pub time_s: f64,
+    /// What was hit.
+    pub with: String,
+}
+
+/// What happened to one drone.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct DroneSummary {
+    /// Its name.
+    pub name: String,
+    /// Whether it reached its goal region.
+    pub reached_goal: bool,
+    /// When it first reached it [s].
+    pub time_to_goal_s: Option<f64>,
+    /// Mission state at the end: `flying`, `finished` or `stopped: REASON`.
+    pub mission: String,
+    /// Number of collisions.
+    pub collisions: usize,
+    /// The collisions.
+    pub collision_events: Vec<CollisionSummary>,
+    /// Largest |roll|, |pitch|, |yaw| [rad].
+    pub max_abs_angle_rad: Angles,
+    /// Largest excess over each bound [rad].
+    pub max_violation_rad: Angles,
+    /// Steps at which any bound was exceeded.
+    pub violation_steps: u64,
+    /// Steps at which roll, pitch, yaw were exceeded.
+    pub violation_steps_per_axis: [u64; 3],
+    /// Largest speed [m/s].
+    pub max_speed_mps: f64,
+    /// Path length [m].
+    pub distance_m: f64,
+}
+
+/// The summary of a run.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Where the scenario came from.
+    pub scenario_file: String,
+    /// Seed.
+    pub seed: u64,
+    /// Program version.
+    pub version: String,
+    /// Steps run.
+    pub steps: u64,
+    /// Simulated time [s].
+    pub sim_time_s: f64,
+    /// Wall time of the step loop [s].
+    pub wall_time_s: f64,
+    /// Simulated time over wall time.
+    pub real_time_factor: f64,
+    /// Why the run ended.
+    pub end: String,
+    /// Whether the run completed (not interrupted, no internal failure).
+    pub completed: bool,
+    /// The angle bounds the violations refer to [rad].
+    pub angle_bounds_rad: Angles,
+    /// The log file, if any.
+    pub log_path: Option<PathBuf>,
+    /// An error while writing the log, if any.
+    pub log_error: Option<String>,
+    /// Per drone, in scenario order.
+    pub drones: Vec<DroneSummary>,
+}
+
+impl Summary {
+    /// Reads the summary off a finished world.
+    pub fn collect(
+        world: &mut World,
+        loaded: &LoadedScenario,
+        seed: u64,
+        end: RunEnd,
+        wall_time_s: f64,
+        log_path: Option<PathBuf>,
+        log_error: Option<String>,
+    ) -> Self {
+        let clock = world.resource::<SimClock>().clone();
+        let bounds = world.resource::<AngleBounds>().clone();
+        let mut query = world.query::<(&Drone, &MissionStatus, &Collisions, &FlightStats)>();
+        let mut drones: Vec<(usize, DroneSummary)> = query
+            .iter(world)
+            .map(|(d, status, collisions, stats)| {
+                let summary = DroneSummary {
+                    name: d.name.clone(),
+                    reached_goal: status.reached_goal_at_s.is_some(),
+                    time_to_goal_s: status.reached_goal_at_s,
+                    mission: match &status.phase {
+                        MissionPhase::Flying => "flying".into(),
+                        MissionPhase::Finished => "finished".into(),
+                        MissionPhase::Stopped(reason) => format!("stopped: {reason}"),
+                    },
+                    collisions: collisions.0.len(),
+                    collision_events: collisions.0.iter().map(|c| CollisionSummary { time_s: c.time_s, with: c.with.clone() }).collect(),
+                    max_abs_angle_rad: Angles::from(&stats.max_abs_angle_rad),
+                    max_violation_rad: Angles::from(&stats.max_violation_rad),
+                    violation_steps: stats.violation_steps,
+                    violation_steps_per_axis: stats.violation_steps_per_axis,
+                    max_speed_mps: stats.max_speed_mps,
+                    distance_m: stats.distance_m,
+                };
+                (d.index, summary)
+            })
+            .collect();
+        drones.sort_by_key(|(i, _)| *i);
+        let sim_time_s = clock.time_s();
+        Self {
+            scenario: loaded.scenario.name.clone(),
+            scenario_file: loaded.origin.clone(),
+            seed,
+            version: env!("CARGO_PKG_VERSION").into(),
+            steps: clock.step,
+            sim_time_s,
+            wall_time_s,
+            real_time_factor: if wall_time_s > 0.0 { sim_time_s / wall_time_s } else { f64::INFINITY },
+            completed: !matches!(end, RunEnd::Interrupted | RunEnd::Failed(_)),
+            end: end.describe(),
+            angle_bounds_rad: Angles { roll: bounds.roll_rad, pitch: bounds.pitch_rad, yaw: bounds.yaw_rad },
+            log_path,
+            log_error,
+            drones: drones.into_iter().map(|(_, d)| d).collect(),
+        }
+    }
+
+    /// The summary as pretty JSON.
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("a summary serialises");
+        s.push('\n');
+        s
+    }
+
+    /// The summary as text for the terminal.
+    pub fn to_text(&self) -> String {
+        let mut out = String::new();
+        let b = &self.angle_bounds_rad;
+        let _ = writeln!(out, "safeflight {}: scenario `{}` ({}), seed {}", self.version, self.scenario, self.scenario_file, self.seed);
+        let _ = writeln!(
+            out,
+            "  {} steps, {:.2} s simulated in {:.3} s wall ({:.0}x real time); ended: {}",
+            self.steps, self.sim_time_s, self.wall_time_s, self.real_time_factor, self.end
+        );
+        match (&self.log_path, &self.log_error) {
+            (Some(p), None) => {
+                let _ = writeln!(out, "  log: {}", p.display());
+            }
+            (p, Some(e)) => {
+                let _ = writeln!(out, "  log: {} -- ERROR: {e}", p.as_ref().map_or("-".into(), |p| p.display().to_string()));
+            }
+            (None, None) => {
+                let _ = writeln!(out, "  log: none");
+            }
+        }
+        for d in &self.drones {
+            let goal = match d.time_to_goal_s {
+                Some(t) => format!("reached its goal at {t:.2} s"),
+                None => "did NOT reach its goal".into(),
+            };
+            let collisions = if d.collisions == 0 {
+                "no collision".to_owned()
+            } else {
+                let list: Vec<String> = d.collision_events.iter().map(|c| format!("`{}` at {:.2} s", c.with, c.time_s)).collect();
+                format!("{} COLLISION(S): {}", d.collisions, list.join(", "))
+            };
+            let _ = writeln!(out, "\ndrone {}: {goal}; {collisions}; mission {}", d.name, d.mission);
+            let _ = writeln!(out, "  {:<6} {:>10} {:>8} {:>12} {:>11}", "angle", "max |.|", "bound", "max excess", "steps over");
+            let rows = [
+                ("roll", d.max_abs_angle_rad.roll, b.roll, d.max_violation_rad.roll, d.violation_steps_per_axis[0]),
+                ("pitch", d.max_abs_angle_rad.pitch, b.pitch, d.max_violation_rad.pitch, d.violation_steps_per_axis[1]),
+                ("yaw", d.max_abs_angle_rad.yaw, b.yaw, d.max_violation_rad.yaw, d.violation_steps_per_axis[2]),
+            ];
+            for (name, max, bound, excess, steps) in rows {
+                let flag = if excess > 0.0 { "  VIOLATED" } else { "" };
+                let _ = writeln!(out, "  {name:<6} {max:>10.4} {bound:>8.3} {excess:>12.4} {steps:>11}{flag}");
+            }
+            let _ = writeln!(
+                out,
+                "  steps with any bound exceeded: {} of {}; max speed {:.2} m/s; flown {:.2} m",
+                d.violation_steps, self.steps, d.max_speed_mps, d.distance_m
+            );
+        }
+        out
+    }
+}

@@ -1,0 +1,87 @@
+//! The binary, run as a user runs it.
+
+mod common;
+
+use std::process::{Command, Stdio};
+
+fn safeflight() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_safeflight"))
+}
+
+#[test]
+fn run_without_arguments_flies_the_builtin_maze_from_any_folder() {
+    let dir = common::TempDir::new("cli-default");
+    let out = safeflight().current_dir(&dir.0).args(["run", "--quiet", "--summary-json", "s.json"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("scenario `paper_maze`") && text.contains("reached its goal"), "{text}");
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path("s.json")).unwrap()).unwrap();
+    for field in ["scenario", "seed", "steps", "sim_time_s", "wall_time_s", "real_time_factor"] {
+        assert!(!json[field].is_null(), "missing {field}");
+    }
+    let d = &json["drones"][0];
+    for field in ["name", "reached_goal", "time_to_goal_s", "collisions", "violation_steps"] {
+        assert!(!d[field].is_null(), "missing drones[0].{field}");
+    }
+    for axis in ["roll", "pitch", "yaw"] {
+        assert!(d["max_abs_angle_rad"][axis].is_number() && d["max_violation_rad"][axis].is_number());
+    }
+    assert!(dir.path("out/paper_maze-seed1.mcap").exists(), "default log path");
+}
+
+#[test]
+fn check_reports_bad_files_with_exit_status_two() {
+    let dir = common::TempDir::new("cli-check");
+    std::fs::write(dir.path("bad.ron"), "Scenario(\n  name: \"x\",\n  duration_s: -1.0,\n)\n").unwrap();
+    let out = safeflight().current_dir(&dir.0).args(["check", "bad.ron"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.starts_with("error: bad.ron:"), "{err}");
+    let ok = safeflight().args(["check", concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/step_tracking.ron"), "hover"]).output().unwrap();
+    assert!(ok.status.success());
+}
+
+#[test]
+fn bad_options_are_errors_not_panics() {
+    let out = safeflight().args(["run", "hover", "--no-log", "--duration", "-3"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--duration"));
+    let out = safeflight().args(["run", "no_such_scenario.ron"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no_such_scenario.ron: cannot read"));
+}
+
+#[test]
+fn ctrl_c_ends_the_run_with_a_readable_log_and_a_summary() {
+    let dir = common::TempDir::new("cli-sigint");
+    let log = dir.path("i.mcap");
+    // A hover that never finishes by itself.
+    let scenario = dir.path("long.ron");
+    std::fs::write(&scenario, include_str!("../scenarios/hover.ron").replace("hold_s: 10.0", "hold_s: 1e9")).unwrap();
+    let child = safeflight()
+        .args(["run", "--quiet", "--duration", "100000", "--out"])
+        .arg(&log)
+        .arg(&scenario)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the run is under way (the log exists), then interrupt it.
+    for _ in 0..200 {
+        if log.exists() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("ended: interrupted"), "{text}");
+    let bytes = std::fs::read(&log).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("the interrupted log is finished and indexed");
+    let n: u64 = summary.stats.unwrap().message_count;
+    assert!(n > 100, "{n} messages");
+}
