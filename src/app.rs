@@ -5,11 +5,13 @@ use bevy_app::App;
 use nalgebra::Vector3;
 use safeflight_control::{Lqr, LqrControlPlugin, LqrController};
 use safeflight_core::{
-    AppliedControl, Collisions, DesiredControl, Drone, InitialState, MeasuredState, MissionStatus, Obstacle, Reference,
-    Room, SimCorePlugin, Telemetry, Vehicle,
+    AppliedControl, Collisions, DesiredControl, Drone, InitialState, MeasuredState, MissionStatus, Obstacle,
+    Reference, Room, SimCorePlugin, Telemetry, Vehicle,
 };
 use safeflight_log::{LogSettings, McapLogPlugin, RunInfo};
-use safeflight_mission::{AngleBounds, CollisionPolicy, FlightStats, Goal, Mission, MissionPlugin, RouteFollower, Waypoint};
+use safeflight_mission::{
+    AngleBounds, CollisionPolicy, FlightStats, Goal, Mission, MissionPlugin, RouteFollower, Waypoint,
+};
 use safeflight_physics::{DisturbanceSettings, PhysicsPlugin, PlantSettings};
 use safeflight_vehicle::{QuadrotorModel, State};
 use std::path::PathBuf;
@@ -64,7 +66,11 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
     let mut app = App::empty();
     app.add_plugins(SimCorePlugin { dt_s: dt });
     app.insert_resource(Room { min: v3(&s.room.min), max: v3(&s.room.max) });
-    app.insert_resource(AngleBounds { roll_rad: s.angle_bounds_rad.roll, pitch_rad: s.angle_bounds_rad.pitch, yaw_rad: s.angle_bounds_rad.yaw });
+    app.insert_resource(AngleBounds {
+        roll_rad: s.angle_bounds_rad.roll,
+        pitch_rad: s.angle_bounds_rad.pitch,
+        yaw_rad: s.angle_bounds_rad.yaw,
+    });
     app.insert_resource(match s.on_collision {
         CollisionPolicySpec::Continue => CollisionPolicy::Continue,
         CollisionPolicySpec::StopDrone => CollisionPolicy::StopDrone,
@@ -97,13 +103,18 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
     }
 
     for o in &s.obstacles {
-        app.world_mut().spawn(Obstacle { name: o.name.clone(), center: v3(&o.center), half_extents: v3(&o.half_extents) });
+        app.world_mut().spawn(Obstacle {
+            name: o.name.clone(),
+            center: v3(&o.center),
+            half_extents: v3(&o.half_extents),
+        });
     }
     for (index, (d, params)) in s.drones.iter().zip(&loaded.vehicles).enumerate() {
         let mut params = params.clone();
         params.gravity_mps2 = gravity;
         let model = Arc::new(QuadrotorModel::new(params));
-        let lqr = Lqr::design(&model, &s.controller.lqr, dt).map_err(|source| SetupError::Lqr { drone: d.name.clone(), source })?;
+        let lqr = Lqr::design(&model, &s.controller.lqr, dt)
+            .map_err(|source| SetupError::Lqr { drone: d.name.clone(), source })?;
         let start = v3(&d.start);
         let mut x0 = State::zeros();
         x0.fixed_rows_mut::<3>(0).copy_from(&start);
@@ -117,7 +128,15 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
                     .collect();
                 let last = waypoints.last().expect("validated: at least one waypoint").clone();
                 let goal = Goal { center: last.position, radius_m: w.goal_radius_m, hold_s: 0.0 };
-                (Mission::Waypoints(RouteFollower::new(start, d.start_yaw_rad, waypoints, w.max_speed_mps)), goal)
+                (
+                    Mission::Waypoints(RouteFollower::new(
+                        start,
+                        d.start_yaw_rad,
+                        waypoints,
+                        w.max_speed_mps,
+                    )),
+                    goal,
+                )
             }
         };
         let hover = model.hover_input();

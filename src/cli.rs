@@ -40,6 +40,15 @@ pub enum Command {
     },
     /// List the built-in scenarios.
     Scenarios,
+    /// Measure step times on this machine (build with --release).
+    Bench {
+        /// Repetitions of each measurement (the median is over all of them).
+        #[arg(long, default_value_t = 5)]
+        repetitions: usize,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// Arguments of `run`.
@@ -72,9 +81,19 @@ pub fn main_with(cli: Cli) -> ExitCode {
     match cli.command.unwrap_or(Command::Run(RunArgs::default())) {
         Command::Run(args) => run(args),
         Command::Check { files } => check(&files),
+        Command::Bench { repetitions, json } => {
+            let report = crate::bench::run_suite(repetitions.max(1));
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report).expect("serialises"));
+            } else {
+                print!("{}", crate::bench::to_text(&report));
+            }
+            ExitCode::SUCCESS
+        }
         Command::Scenarios => {
             for (name, text) in BUILTIN_SCENARIOS {
-                let first = text.lines().find(|l| l.starts_with("//")).unwrap_or("").trim_start_matches("//").trim();
+                let first =
+                    text.lines().find(|l| l.starts_with("//")).unwrap_or("").trim_start_matches("//").trim();
                 println!("{name:<16} {first}");
             }
             ExitCode::SUCCESS
@@ -86,7 +105,12 @@ fn check(files: &[String]) -> ExitCode {
     let mut ok = true;
     for f in files {
         match LoadedScenario::from_arg(f) {
-            Ok(l) => println!("{}: ok ({} drone(s), {} obstacle(s))", l.origin, l.scenario.drones.len(), l.scenario.obstacles.len()),
+            Ok(l) => println!(
+                "{}: ok ({} drone(s), {} obstacle(s))",
+                l.origin,
+                l.scenario.drones.len(),
+                l.scenario.obstacles.len()
+            ),
             Err(e) => {
                 eprintln!("error: {e}");
                 ok = false;
@@ -108,13 +132,17 @@ fn run(args: RunArgs) -> ExitCode {
     let log_path = if args.no_log || !loaded.scenario.log.enabled {
         None
     } else {
-        Some(args.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/{}-seed{seed}.mcap", loaded.scenario.name))))
+        Some(
+            args.out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(format!("out/{}-seed{seed}.mcap", loaded.scenario.name))),
+        )
     };
-    if let Some(dir) = log_path.as_ref().and_then(|p| p.parent()).filter(|d| !d.as_os_str().is_empty()) {
-        if let Err(e) = std::fs::create_dir_all(dir) {
-            eprintln!("error: cannot create the log's folder {}: {e}", dir.display());
-            return ExitCode::from(EXIT_BAD_INPUT);
-        }
+    if let Some(dir) = log_path.as_ref().and_then(|p| p.parent()).filter(|d| !d.as_os_str().is_empty())
+        && let Err(e) = std::fs::create_dir_all(dir)
+    {
+        eprintln!("error: cannot create the log's folder {}: {e}", dir.display());
+        return ExitCode::from(EXIT_BAD_INPUT);
     }
     let options = RunOptions { seed: args.seed, duration_s: args.duration, log_path };
     let mut sim = match Simulation::new(loaded, &options) {
@@ -143,11 +171,11 @@ fn run(args: RunArgs) -> ExitCode {
         eprintln!();
     }
     print!("{}", summary.to_text());
-    if let Some(path) = &args.summary_json {
-        if let Err(e) = std::fs::write(path, summary.to_json()) {
-            eprintln!("error: cannot write the summary to {}: {e}", path.display());
-            return ExitCode::from(EXIT_FAILURE);
-        }
+    if let Some(path) = &args.summary_json
+        && let Err(e) = std::fs::write(path, summary.to_json())
+    {
+        eprintln!("error: cannot write the summary to {}: {e}", path.display());
+        return ExitCode::from(EXIT_FAILURE);
     }
     if summary.log_error.is_some() {
         return ExitCode::from(EXIT_FAILURE);
@@ -165,9 +193,22 @@ fn print_progress(p: &Progress, tty: bool) {
     if tty {
         let width = 30;
         let filled = ((frac * width as f64).round() as usize).min(width);
-        let _ = write!(err, "\r[{}{}] {:6.2} s simulated, {:6.0}x real time ", "#".repeat(filled), ".".repeat(width - filled), p.sim_time_s, rtf);
+        let _ = write!(
+            err,
+            "\r[{}{}] {:6.2} s simulated, {:6.0}x real time ",
+            "#".repeat(filled),
+            ".".repeat(width - filled),
+            p.sim_time_s,
+            rtf
+        );
     } else {
-        let _ = writeln!(err, "progress: {:5.1} % ({:.2} s simulated, {:.0}x real time)", frac * 100.0, p.sim_time_s, rtf);
+        let _ = writeln!(
+            err,
+            "progress: {:5.1} % ({:.2} s simulated, {:.0}x real time)",
+            frac * 100.0,
+            p.sim_time_s,
+            rtf
+        );
     }
     let _ = err.flush();
 }

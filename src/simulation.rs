@@ -60,10 +60,14 @@ pub struct Simulation {
 impl Simulation {
     /// Builds the run.
     pub fn new(loaded: LoadedScenario, options: &RunOptions) -> Result<Self, SetupError> {
-        if let Some(d) = options.duration_s {
-            if !(d.is_finite() && d > 0.0) {
-                return Err(SetupError::Option { option: "duration", value: d.to_string(), allowed: "must be a finite number > 0" });
-            }
+        if let Some(d) = options.duration_s
+            && !(d.is_finite() && d > 0.0)
+        {
+            return Err(SetupError::Option {
+                option: "duration",
+                value: d.to_string(),
+                allowed: "must be a finite number > 0",
+            });
         }
         let app = build_app(&loaded, options)?;
         let s = &loaded.scenario;
@@ -95,7 +99,12 @@ impl Simulation {
     /// Runs to the end: the duration, a stop request, an interruption or a failure. Calls
     /// `progress` at most every `progress_every` of wall time. Finishes the log whatever
     /// happens, and returns the summary.
-    pub fn run(&mut self, interrupt: &AtomicBool, progress_every: Duration, progress: &mut dyn FnMut(Progress)) -> Summary {
+    pub fn run(
+        &mut self,
+        interrupt: &AtomicBool,
+        progress_every: Duration,
+        progress: &mut dyn FnMut(Progress),
+    ) -> Summary {
         let start = Instant::now();
         let mut last_report = start;
         let mut end = RunEnd::DurationElapsed;
@@ -141,7 +150,12 @@ impl Simulation {
 
     fn progress(&self, start: Instant) -> Progress {
         let clock = self.app.world().resource::<SimClock>();
-        Progress { step: clock.step, total_steps: self.total_steps, sim_time_s: clock.time_s(), wall_time_s: start.elapsed().as_secs_f64() }
+        Progress {
+            step: clock.step,
+            total_steps: self.total_steps,
+            sim_time_s: clock.time_s(),
+            wall_time_s: start.elapsed().as_secs_f64(),
+        }
     }
 }
 

@@ -124,7 +124,11 @@ impl Summary {
                         MissionPhase::Stopped(reason) => format!("stopped: {reason}"),
                     },
                     collisions: collisions.0.len(),
-                    collision_events: collisions.0.iter().map(|c| CollisionSummary { time_s: c.time_s, with: c.with.clone() }).collect(),
+                    collision_events: collisions
+                        .0
+                        .iter()
+                        .map(|c| CollisionSummary { time_s: c.time_s, with: c.with.clone() })
+                        .collect(),
                     max_abs_angle_rad: Angles::from(&stats.max_abs_angle_rad),
                     max_violation_rad: Angles::from(&stats.max_violation_rad),
                     violation_steps: stats.violation_steps,
@@ -166,7 +170,11 @@ impl Summary {
     pub fn to_text(&self) -> String {
         let mut out = String::new();
         let b = &self.angle_bounds_rad;
-        let _ = writeln!(out, "safeflight {}: scenario `{}` ({}), seed {}", self.version, self.scenario, self.scenario_file, self.seed);
+        let _ = writeln!(
+            out,
+            "safeflight {}: scenario `{}` ({}), seed {}",
+            self.version, self.scenario, self.scenario_file, self.seed
+        );
         let _ = writeln!(
             out,
             "  {} steps, {:.2} s simulated in {:.3} s wall ({:.0}x real time); ended: {}",
@@ -177,7 +185,11 @@ impl Summary {
                 let _ = writeln!(out, "  log: {}", p.display());
             }
             (p, Some(e)) => {
-                let _ = writeln!(out, "  log: {} -- ERROR: {e}", p.as_ref().map_or("-".into(), |p| p.display().to_string()));
+                let _ = writeln!(
+                    out,
+                    "  log: {} -- ERROR: {e}",
+                    p.as_ref().map_or("-".into(), |p| p.display().to_string())
+                );
             }
             (None, None) => {
                 let _ = writeln!(out, "  log: none");
@@ -191,19 +203,43 @@ impl Summary {
             let collisions = if d.collisions == 0 {
                 "no collision".to_owned()
             } else {
-                let list: Vec<String> = d.collision_events.iter().map(|c| format!("`{}` at {:.2} s", c.with, c.time_s)).collect();
+                let list: Vec<String> =
+                    d.collision_events.iter().map(|c| format!("`{}` at {:.2} s", c.with, c.time_s)).collect();
                 format!("{} COLLISION(S): {}", d.collisions, list.join(", "))
             };
             let _ = writeln!(out, "\ndrone {}: {goal}; {collisions}; mission {}", d.name, d.mission);
-            let _ = writeln!(out, "  {:<6} {:>10} {:>8} {:>12} {:>11}", "angle", "max |.|", "bound", "max excess", "steps over");
+            let _ = writeln!(
+                out,
+                "  {:<6} {:>10} {:>8} {:>12} {:>11}",
+                "angle", "max |.|", "bound", "max excess", "steps over"
+            );
             let rows = [
-                ("roll", d.max_abs_angle_rad.roll, b.roll, d.max_violation_rad.roll, d.violation_steps_per_axis[0]),
-                ("pitch", d.max_abs_angle_rad.pitch, b.pitch, d.max_violation_rad.pitch, d.violation_steps_per_axis[1]),
-                ("yaw", d.max_abs_angle_rad.yaw, b.yaw, d.max_violation_rad.yaw, d.violation_steps_per_axis[2]),
+                (
+                    "roll",
+                    d.max_abs_angle_rad.roll,
+                    b.roll,
+                    d.max_violation_rad.roll,
+                    d.violation_steps_per_axis[0],
+                ),
+                (
+                    "pitch",
+                    d.max_abs_angle_rad.pitch,
+                    b.pitch,
+                    d.max_violation_rad.pitch,
+                    d.violation_steps_per_axis[1],
+                ),
+                (
+                    "yaw",
+                    d.max_abs_angle_rad.yaw,
+                    b.yaw,
+                    d.max_violation_rad.yaw,
+                    d.violation_steps_per_axis[2],
+                ),
             ];
             for (name, max, bound, excess, steps) in rows {
                 let flag = if excess > 0.0 { "  VIOLATED" } else { "" };
-                let _ = writeln!(out, "  {name:<6} {max:>10.4} {bound:>8.3} {excess:>12.4} {steps:>11}{flag}");
+                let _ =
+                    writeln!(out, "  {name:<6} {max:>10.4} {bound:>8.3} {excess:>12.4} {steps:>11}{flag}");
             }
             let _ = writeln!(
                 out,

@@ -73,7 +73,8 @@ pub enum ScenarioError {
 impl LoadedScenario {
     /// Loads a scenario file from disk. Vehicle paths are relative to the file's folder.
     pub fn from_path(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io { path: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ScenarioError::Io { path: path.display().to_string(), source })?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Self::from_text(&text, &path.display().to_string(), Some(&base))
     }
@@ -87,10 +88,10 @@ impl LoadedScenario {
     /// Loads a file, or a built-in scenario when `arg` names one and no such file exists.
     pub fn from_arg(arg: &str) -> Result<Self, ScenarioError> {
         let path = Path::new(arg);
-        if !path.exists() {
-            if let Some(loaded) = Self::builtin(arg) {
-                return loaded;
-            }
+        if !path.exists()
+            && let Some(loaded) = Self::builtin(arg)
+        {
+            return loaded;
         }
         Self::from_path(path)
     }
@@ -108,12 +109,21 @@ impl LoadedScenario {
         for (i, drone) in scenario.drones.iter().enumerate() {
             vehicles.push(resolve_vehicle(&drone.vehicle, base, origin, i)?);
         }
-        validate(&scenario, &vehicles).map_err(|(field, message)| ScenarioError::Invalid { file: origin.to_owned(), field, message })?;
+        validate(&scenario, &vehicles).map_err(|(field, message)| ScenarioError::Invalid {
+            file: origin.to_owned(),
+            field,
+            message,
+        })?;
         Ok(Self { scenario, origin: origin.to_owned(), text: text.to_owned(), vehicles })
     }
 }
 
-fn resolve_vehicle(name: &str, base: Option<&Path>, origin: &str, index: usize) -> Result<VehicleParams, ScenarioError> {
+fn resolve_vehicle(
+    name: &str,
+    base: Option<&Path>,
+    origin: &str,
+    index: usize,
+) -> Result<VehicleParams, ScenarioError> {
     let field = format!("drones[{index}].vehicle");
     let (text, file) = if let Some((_, text)) = BUILTIN_VEHICLES.iter().find(|(n, _)| *n == name) {
         ((*text).to_owned(), format!("builtin vehicle `{name}`"))
@@ -141,6 +151,10 @@ fn resolve_vehicle(name: &str, base: Option<&Path>, origin: &str, index: usize) 
         col: e.span.start.col,
         message: e.code.to_string(),
     })?;
-    params.validate().map_err(|e| ScenarioError::Invalid { file, field: e.field.to_owned(), message: format!("= {}: {}", e.value, e.allowed) })?;
+    params.validate().map_err(|e| ScenarioError::Invalid {
+        file,
+        field: e.field.to_owned(),
+        message: format!("= {}: {}", e.value, e.allowed),
+    })?;
     Ok(params)
 }

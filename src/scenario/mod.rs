@@ -7,5 +7,5 @@ mod load;
 mod types;
 mod validate;
 
-pub use load::{LoadedScenario, ScenarioError, BUILTIN_SCENARIOS, DEFAULT_SCENARIO};
+pub use load::{BUILTIN_SCENARIOS, DEFAULT_SCENARIO, LoadedScenario, ScenarioError};
 pub use types::*;

@@ -102,7 +102,10 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
     for (k, (d, v)) in s.drones.iter().zip(vehicles).enumerate() {
         let f = format!("drones[{k}]");
         if d.name.trim().is_empty() || d.name.contains(['/', ' ']) {
-            return Err((format!("{f}.name"), format!("= \"{}\": must be non-empty, without spaces or '/'", d.name)));
+            return Err((
+                format!("{f}.name"),
+                format!("= \"{}\": must be non-empty, without spaces or '/'", d.name),
+            ));
         }
         if s.drones[..k].iter().any(|p| p.name == d.name) {
             return Err((format!("{f}.name"), format!("= \"{}\": drone names must be unique", d.name)));

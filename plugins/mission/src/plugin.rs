@@ -5,8 +5,8 @@ use bevy_app::{App, Plugin};
 use bevy_ecs::prelude::*;
 use nalgebra::Vector3;
 use safeflight_core::{
-    Collisions, Drone, Journal, MeasuredState, MissionPhase, MissionStatus, Reference, RunState, Severity, SimClock,
-    SimStep, SimSystems,
+    Collisions, Drone, Journal, MeasuredState, MissionPhase, MissionStatus, Reference, RunState, Severity,
+    SimClock, SimStep, SimSystems,
 };
 
 /// A drone's mission.
@@ -65,7 +65,15 @@ pub fn monitor_flights(
     policy: Res<CollisionPolicy>,
     mut run: ResMut<RunState>,
     mut journal: ResMut<Journal>,
-    mut drones: Query<(&Drone, &MeasuredState, &Goal, Option<&Mission>, &Collisions, &mut FlightStats, &mut MissionStatus)>,
+    mut drones: Query<(
+        &Drone,
+        &MeasuredState,
+        &Goal,
+        Option<&Mission>,
+        &Collisions,
+        &mut FlightStats,
+        &mut MissionStatus,
+    )>,
 ) {
     let t = clock.time_s();
     for (drone, x, goal, mission, collisions, mut stats, mut status) in &mut drones {
@@ -99,17 +107,26 @@ pub fn monitor_flights(
         let inside = (p - goal.center).norm() <= goal.radius_m;
         if inside && route_done && status.reached_goal_at_s.is_none() {
             status.reached_goal_at_s = Some(t);
-            journal.push(clock.step, t, Some(&drone.name), Severity::Info, format!("reached the goal at t = {t:.2} s"));
+            journal.push(
+                clock.step,
+                t,
+                Some(&drone.name),
+                Severity::Info,
+                format!("reached the goal at t = {t:.2} s"),
+            );
         }
         let route_complete = match mission {
             Some(Mission::Waypoints(route)) => route.is_complete(),
             _ => true,
         };
-        if let Some(t_goal) = status.reached_goal_at_s {
-            if inside && route_complete && t - t_goal >= goal.hold_s && status.phase == MissionPhase::Flying {
-                status.phase = MissionPhase::Finished;
-                journal.push(clock.step, t, Some(&drone.name), Severity::Info, "mission finished");
-            }
+        if let Some(t_goal) = status.reached_goal_at_s
+            && inside
+            && route_complete
+            && t - t_goal >= goal.hold_s
+            && status.phase == MissionPhase::Flying
+        {
+            status.phase = MissionPhase::Finished;
+            journal.push(clock.step, t, Some(&drone.name), Severity::Info, "mission finished");
         }
     }
 }

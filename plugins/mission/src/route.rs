@@ -33,8 +33,19 @@ pub struct RouteFollower {
 
 impl RouteFollower {
     /// A route from `start` (with yaw `start_yaw`) through `waypoints`.
-    pub fn new(start: Vector3<f64>, start_yaw: f64, waypoints: Vec<Waypoint>, max_speed_mps: Option<f64>) -> Self {
-        Self { waypoints, max_speed_mps, target: 0, held_s: 0.0, reference: Reference::hover(start, start_yaw) }
+    pub fn new(
+        start: Vector3<f64>,
+        start_yaw: f64,
+        waypoints: Vec<Waypoint>,
+        max_speed_mps: Option<f64>,
+    ) -> Self {
+        Self {
+            waypoints,
+            max_speed_mps,
+            target: 0,
+            held_s: 0.0,
+            reference: Reference::hover(start, start_yaw),
+        }
     }
 
     /// The current reference.
@@ -54,7 +65,9 @@ impl RouteFollower {
 
     /// Whether the reference sits at the last waypoint (holding or complete).
     pub fn at_last_waypoint(&self) -> bool {
-        self.is_complete() || (self.target + 1 == self.waypoints.len() && self.reference.position == self.waypoints[self.target].position)
+        self.is_complete()
+            || (self.target + 1 == self.waypoints.len()
+                && self.reference.position == self.waypoints[self.target].position)
     }
 
     /// Advances the reference by `dt` [s] and returns it.
@@ -114,7 +127,11 @@ mod test {
         let mut r = RouteFollower::new(
             Vector3::new(0.0, 0.0, 1.0),
             0.0,
-            vec![wp(0.0, 0.0, 1.0, 1.0), wp(1.0, 1.0, 1.0, 4.5), Waypoint { yaw: Some(0.4), ..wp(0.5, 0.5, 1.2, 10.0) }],
+            vec![
+                wp(0.0, 0.0, 1.0, 1.0),
+                wp(1.0, 1.0, 1.0, 4.5),
+                Waypoint { yaw: Some(0.4), ..wp(0.5, 0.5, 1.2, 10.0) },
+            ],
             None,
         );
         // Reference at time n * dt, i.e. after n advances.
@@ -136,7 +153,12 @@ mod test {
 
     #[test]
     fn speed_limited_route_moves_at_the_limit_and_completes() {
-        let mut r = RouteFollower::new(Vector3::zeros(), 0.0, vec![wp(1.0, 0.0, 0.0, 0.0), wp(1.0, 1.0, 0.0, 0.5)], Some(0.5));
+        let mut r = RouteFollower::new(
+            Vector3::zeros(),
+            0.0,
+            vec![wp(1.0, 0.0, 0.0, 0.0), wp(1.0, 1.0, 0.0, 0.5)],
+            Some(0.5),
+        );
         let mut t: f64 = 0.0;
         let mut last = r.reference().position;
         while !r.is_complete() {
