@@ -11,11 +11,16 @@ fn safeflight() -> Command {
 #[test]
 fn run_without_arguments_flies_the_builtin_maze_from_any_folder() {
     let dir = common::TempDir::new("cli-default");
-    let out = safeflight().current_dir(&dir.0).args(["run", "--quiet", "--summary-json", "s.json"]).output().unwrap();
+    let out = safeflight()
+        .current_dir(&dir.0)
+        .args(["run", "--quiet", "--summary-json", "s.json"])
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("scenario `paper_maze`") && text.contains("reached its goal"), "{text}");
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path("s.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path("s.json")).unwrap()).unwrap();
     for field in ["scenario", "seed", "steps", "sim_time_s", "wall_time_s", "real_time_factor"] {
         assert!(!json[field].is_null(), "missing {field}");
     }
@@ -37,7 +42,10 @@ fn check_reports_bad_files_with_exit_status_two() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8(out.stderr).unwrap();
     assert!(err.starts_with("error: bad.ron:"), "{err}");
-    let ok = safeflight().args(["check", concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/step_tracking.ron"), "hover"]).output().unwrap();
+    let ok = safeflight()
+        .args(["check", concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/step_tracking.ron"), "hover"])
+        .output()
+        .unwrap();
     assert!(ok.status.success());
 }
 
@@ -57,7 +65,8 @@ fn ctrl_c_ends_the_run_with_a_readable_log_and_a_summary() {
     let log = dir.path("i.mcap");
     // A hover that never finishes by itself.
     let scenario = dir.path("long.ron");
-    std::fs::write(&scenario, include_str!("../scenarios/hover.ron").replace("hold_s: 10.0", "hold_s: 1e9")).unwrap();
+    std::fs::write(&scenario, include_str!("../scenarios/hover.ron").replace("hold_s: 10.0", "hold_s: 1e9"))
+        .unwrap();
     let child = safeflight()
         .args(["run", "--quiet", "--duration", "100000", "--out"])
         .arg(&log)

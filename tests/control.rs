@@ -28,7 +28,12 @@ fn lqr_settles_a_one_metre_step_in_each_axis_within_five_seconds_with_under_ten_
         let worst = progress[250..].iter().map(|p| (p - 1.0).abs()).fold(0.0, f64::max);
         assert!(worst < 0.02, "axis {axis}: error {worst:.4} m after 5 s");
         // The other axes stay put.
-        let off_axis = states.iter().flat_map(|s| (0..3).filter(move |&i| i != axis).map(move |i| (s[0][i] - [0.0, 0.0, 1.0][i]).abs())).fold(0.0, f64::max);
+        let off_axis = states
+            .iter()
+            .flat_map(|s| {
+                (0..3).filter(move |&i| i != axis).map(move |i| (s[0][i] - [0.0, 0.0, 1.0][i]).abs())
+            })
+            .fold(0.0, f64::max);
         assert!(off_axis < 0.05, "axis {axis}: cross-coupling {off_axis:.4} m");
     }
 }
@@ -36,6 +41,9 @@ fn lqr_settles_a_one_metre_step_in_each_axis_within_five_seconds_with_under_ten_
 #[test]
 fn hover_scenario_holds_within_a_millimetre() {
     let states = common::trace(common::builtin("hover"), 500);
-    let worst = states.iter().map(|s| (s[0].fixed_rows::<3>(0) - nalgebra::Vector3::new(0.0, 0.0, 1.0)).norm()).fold(0.0, f64::max);
+    let worst = states
+        .iter()
+        .map(|s| (s[0].fixed_rows::<3>(0) - nalgebra::Vector3::new(0.0, 0.0, 1.0)).norm())
+        .fold(0.0, f64::max);
     assert!(worst < 1e-3, "drift {worst} m");
 }

@@ -32,7 +32,8 @@ fn the_fixture_itself_is_valid() {
 fn syntax_errors_name_file_line_and_column() {
     let e = error_of(&with("duration_s: 2.0", "duration_s: 2.0.0"));
     assert!(e.starts_with("bad.ron:3:"), "{e}");
-    let err = LoadedScenario::from_text(&with("duration_s: 2.0,", "duration_s: 2.0"), "bad.ron", None).unwrap_err();
+    let err =
+        LoadedScenario::from_text(&with("duration_s: 2.0,", "duration_s: 2.0"), "bad.ron", None).unwrap_err();
     match err {
         ScenarioError::Parse { line, col, .. } => assert!(line >= 3 && col > 0, "{line}:{col}"),
         other => panic!("expected a parse error, got {other}"),
@@ -49,18 +50,38 @@ fn unknown_fields_are_errors_with_their_position() {
 #[test]
 fn semantic_errors_name_the_field_and_the_allowed_range() {
     let cases = [
-        (with("start: (0.0, 0.0, 1.0)", "start: (0.5, 0.5, 0.5)"), "drones[0].start", "inside obstacle `box`"),
+        (
+            with("start: (0.0, 0.0, 1.0)", "start: (0.5, 0.5, 0.5)"),
+            "drones[0].start",
+            "inside obstacle `box`",
+        ),
         (with("start: (0.0, 0.0, 1.0)", "start: (3.0, 0.0, 1.0)"), "drones[0].start", "outside the room"),
-        (with("position: (-0.5, 0.0, 1.0)", "position: (0.5, 0.5, 0.2)"), "waypoints[0].position", "inside obstacle `box`"),
-        (with("position: (-0.5, 0.0, 1.0)", "position: (0.0, 0.0, 5.0)"), "waypoints[0].position", "outside the room"),
+        (
+            with("position: (-0.5, 0.0, 1.0)", "position: (0.5, 0.5, 0.2)"),
+            "waypoints[0].position",
+            "inside obstacle `box`",
+        ),
+        (
+            with("position: (-0.5, 0.0, 1.0)", "position: (0.0, 0.0, 5.0)"),
+            "waypoints[0].position",
+            "outside the room",
+        ),
         (with("duration_s: 2.0,", "duration_s: 2.0, control_rate_hz: 0.0,"), "control_rate_hz", "> 0"),
         (with("duration_s: 2.0,", "duration_s: 2.0, physics_substeps: 0,"), "physics_substeps", "1..=1000"),
         (with("duration_s: 2.0", "duration_s: NaN"), "duration_s", "finite"),
         (with("duration_s: 2.0", "duration_s: inf"), "duration_s", "finite"),
         (with("start: (0.0, 0.0, 1.0)", "start: (0.0, NaN, 1.0)"), "drones[0].start[1]", "finite"),
         (with("min: (-1.0, -1.0, -0.1)", "min: (-1.0, 1.0, -0.1)"), "room.min[1]", "must be < room.max[1]"),
-        (with("half_extents: (0.1, 0.1, 0.5)", "half_extents: (0.1, 0.0, 0.5)"), "obstacles[0].half_extents[1]", "> 0"),
-        (with("name: \"cf1\",", "name: \"cf1\", vehicle: \"nope.ron\","), "drones[0].vehicle", "unknown vehicle"),
+        (
+            with("half_extents: (0.1, 0.1, 0.5)", "half_extents: (0.1, 0.0, 0.5)"),
+            "obstacles[0].half_extents[1]",
+            "> 0",
+        ),
+        (
+            with("name: \"cf1\",", "name: \"cf1\", vehicle: \"nope.ron\","),
+            "drones[0].vehicle",
+            "unknown vehicle",
+        ),
     ];
     for (text, field, allowed) in cases {
         let e = error_of(&text);
@@ -77,10 +98,15 @@ fn bad_vehicle_files_name_their_field() {
     let good = include_str!("../assets/vehicles/crazyflie2.ron");
     for (from, to, field) in [
         ("mass_kg: 0.027", "mass_kg: -0.027", "mass_kg"),
-        ("inertia_kg_m2: (1.4e-5, 1.4e-5, 2.17e-5)", "inertia_kg_m2: (1.4e-5, 0.0, 2.17e-5)", "inertia_kg_m2[1]"),
+        (
+            "inertia_kg_m2: (1.4e-5, 1.4e-5, 2.17e-5)",
+            "inertia_kg_m2: (1.4e-5, 0.0, 2.17e-5)",
+            "inertia_kg_m2[1]",
+        ),
     ] {
         std::fs::write(dir.join("v.ron"), good.replace(from, to)).unwrap();
-        std::fs::write(dir.join("s.ron"), with("name: \"cf1\",", "name: \"cf1\", vehicle: \"v.ron\",")).unwrap();
+        std::fs::write(dir.join("s.ron"), with("name: \"cf1\",", "name: \"cf1\", vehicle: \"v.ron\","))
+            .unwrap();
         let e = LoadedScenario::from_path(&dir.join("s.ron")).unwrap_err().to_string();
         assert!(e.contains("v.ron") && e.contains(field) && e.contains("> 0"), "{e}");
     }

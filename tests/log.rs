@@ -13,7 +13,10 @@ fn read(path: &std::path::Path) -> Vec<u8> {
 fn paper_maze_log_has_the_channels_schemas_counts_and_time_stamps() {
     let dir = common::TempDir::new("log");
     let path = dir.path("run.mcap");
-    let s = common::run(common::builtin("paper_maze"), &RunOptions { log_path: Some(path.clone()), ..Default::default() });
+    let s = common::run(
+        common::builtin("paper_maze"),
+        &RunOptions { log_path: Some(path.clone()), ..Default::default() },
+    );
     assert_eq!(s.log_path.as_deref(), Some(path.as_path()));
     assert!(s.log_error.is_none());
     let bytes = read(&path);
@@ -83,9 +86,42 @@ fn paper_maze_log_has_the_channels_schemas_counts_and_time_stamps() {
 fn two_runs_with_one_seed_write_byte_identical_logs() {
     let dir = common::TempDir::new("det");
     let (a, b) = (dir.path("a.mcap"), dir.path("b.mcap"));
-    common::run(common::builtin("two_drones"), &RunOptions { log_path: Some(a.clone()), ..Default::default() });
-    common::run(common::builtin("two_drones"), &RunOptions { log_path: Some(b.clone()), ..Default::default() });
+    common::run(
+        common::builtin("two_drones"),
+        &RunOptions { log_path: Some(a.clone()), ..Default::default() },
+    );
+    common::run(
+        common::builtin("two_drones"),
+        &RunOptions { log_path: Some(b.clone()), ..Default::default() },
+    );
     let (a, b) = (read(&a), read(&b));
     assert!(a.len() > 10_000);
     assert!(a == b, "logs differ");
+}
+
+#[test]
+fn a_run_that_fails_part_way_still_leaves_a_readable_log() {
+    use bevy_ecs::prelude::*;
+    use safeflight_core::{SimClock, SimStep, SimSystems};
+    let dir = common::TempDir::new("fail");
+    let path = dir.path("fail.mcap");
+    let options = RunOptions { log_path: Some(path.clone()), ..Default::default() };
+    let mut sim = safeflight::Simulation::new(common::builtin("paper_maze"), &options).unwrap();
+    // A system that breaks at step 30, as a bug in a plugin would.
+    sim.app_mut().add_systems(
+        SimStep,
+        (|clock: Res<SimClock>| assert!(clock.step < 30, "injected failure")).in_set(SimSystems::Control),
+    );
+    let summary =
+        sim.run(&std::sync::atomic::AtomicBool::new(false), std::time::Duration::from_secs(60), &mut |_| {});
+    assert!(!summary.completed);
+    assert!(
+        summary.end.contains("internal error at step 30") && summary.end.contains("injected failure"),
+        "{}",
+        summary.end
+    );
+    let bytes = std::fs::read(&path).unwrap();
+    let s = mcap::Summary::read(&bytes).unwrap().expect("finished and indexed");
+    let state = s.channels.values().find(|c| c.topic == "/cf1/state").unwrap().id;
+    assert_eq!(s.stats.unwrap().channel_message_counts[&state], 30, "every completed step is in the log");
 }

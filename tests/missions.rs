@@ -72,13 +72,20 @@ fn the_same_seed_gives_the_same_summary_and_a_different_seed_a_different_one() {
     };
     let (a, b) = (strip(a), strip(b));
     assert_eq!(a.to_json(), b.to_json());
-    let c = strip(common::run(common::builtin("paper_maze"), &RunOptions { seed: Some(99), ..Default::default() }));
-    assert_ne!(a.drones[0].max_abs_angle_rad, c.drones[0].max_abs_angle_rad, "the disturbance depends on the seed");
+    let c = strip(common::run(
+        common::builtin("paper_maze"),
+        &RunOptions { seed: Some(99), ..Default::default() },
+    ));
+    assert_ne!(
+        a.drones[0].max_abs_angle_rad, c.drones[0].max_abs_angle_rad,
+        "the disturbance depends on the seed"
+    );
 }
 
 #[test]
 fn duration_override_caps_the_run() {
-    let s = common::run(common::builtin("hover"), &RunOptions { duration_s: Some(1.0), ..Default::default() });
+    let s =
+        common::run(common::builtin("hover"), &RunOptions { duration_s: Some(1.0), ..Default::default() });
     assert_eq!(s.steps, 50);
     assert!((s.sim_time_s - 1.0).abs() < 1e-12);
     assert_eq!(s.end, "duration elapsed");

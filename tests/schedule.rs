@@ -64,9 +64,18 @@ fn spawn_drone(world: &mut World, index: usize, start: Vector3<f64>, waypoints: 
     let hover = model.hover_input();
     world
         .spawn((
-            (Drone { name: format!("cf{index}"), index }, Vehicle(model), InitialState(x0), MeasuredState(x0)),
+            (
+                Drone { name: format!("cf{index}"), index },
+                Vehicle(model),
+                InitialState(x0),
+                MeasuredState(x0),
+            ),
             (Reference::hover(start, 0.0), DesiredControl(hover), AppliedControl(hover)),
-            (LqrController(Arc::new(lqr)), Mission::Waypoints(RouteFollower::new(start, 0.0, waypoints, Some(0.5))), goal),
+            (
+                LqrController(Arc::new(lqr)),
+                Mission::Waypoints(RouteFollower::new(start, 0.0, waypoints, Some(0.5))),
+                goal,
+            ),
             (MissionStatus::default(), Collisions::default(), FlightStats::default(), Telemetry::default()),
         ))
         .id()
@@ -76,7 +85,11 @@ fn sim_app() -> App {
     let mut app = App::empty();
     app.add_plugins(SimCorePlugin { dt_s: 0.02 })
         .insert_resource(Room { min: Vector3::new(-3.0, -3.0, -0.1), max: Vector3::new(3.0, 3.0, 3.0) })
-        .add_plugins(PhysicsPlugin { settings: PlantSettings::default(), disturbance: DisturbanceSettings::default(), seed: 0 })
+        .add_plugins(PhysicsPlugin {
+            settings: PlantSettings::default(),
+            disturbance: DisturbanceSettings::default(),
+            seed: 0,
+        })
         .add_plugins((LqrControlPlugin, MissionPlugin));
     app
 }
@@ -88,7 +101,9 @@ fn plant_systems_create_bodies_for_every_drone_and_sense_their_states() {
     let drones: Vec<Entity> = starts
         .iter()
         .enumerate()
-        .map(|(i, s)| spawn_drone(app.world_mut(), i, *s, vec![Waypoint { position: *s, yaw: None, hold_s: 100.0 }]))
+        .map(|(i, s)| {
+            spawn_drone(app.world_mut(), i, *s, vec![Waypoint { position: *s, yaw: None, hold_s: 100.0 }])
+        })
         .collect();
     app.finish();
     app.cleanup();
@@ -110,8 +125,18 @@ fn plant_systems_create_bodies_for_every_drone_and_sense_their_states() {
 #[test]
 fn mission_systems_follow_routes_detect_goals_and_end_the_run_when_all_are_done() {
     let mut app = sim_app();
-    let a = spawn_drone(app.world_mut(), 0, Vector3::new(0.0, 0.0, 1.0), vec![Waypoint { position: Vector3::new(0.5, 0.0, 1.0), yaw: None, hold_s: 0.5 }]);
-    let b = spawn_drone(app.world_mut(), 1, Vector3::new(0.0, 1.0, 1.0), vec![Waypoint { position: Vector3::new(0.0, 1.5, 1.5), yaw: None, hold_s: 0.5 }]);
+    let a = spawn_drone(
+        app.world_mut(),
+        0,
+        Vector3::new(0.0, 0.0, 1.0),
+        vec![Waypoint { position: Vector3::new(0.5, 0.0, 1.0), yaw: None, hold_s: 0.5 }],
+    );
+    let b = spawn_drone(
+        app.world_mut(),
+        1,
+        Vector3::new(0.0, 1.0, 1.0),
+        vec![Waypoint { position: Vector3::new(0.0, 1.5, 1.5), yaw: None, hold_s: 0.5 }],
+    );
     app.finish();
     app.cleanup();
     let mut steps = 0;
@@ -137,7 +162,12 @@ fn mission_systems_follow_routes_detect_goals_and_end_the_run_when_all_are_done(
 #[test]
 fn control_system_commands_hover_at_the_reference_and_reacts_to_an_error() {
     let mut world = World::new();
-    let e = spawn_drone(&mut world, 0, Vector3::new(0.0, 0.0, 1.0), vec![Waypoint { position: Vector3::new(0.0, 0.0, 1.0), yaw: None, hold_s: 1.0 }]);
+    let e = spawn_drone(
+        &mut world,
+        0,
+        Vector3::new(0.0, 0.0, 1.0),
+        vec![Waypoint { position: Vector3::new(0.0, 0.0, 1.0), yaw: None, hold_s: 1.0 }],
+    );
     use bevy_ecs::system::RunSystemOnce;
     world.run_system_once(safeflight_control::track_references).unwrap();
     let hover = world.get::<Vehicle>(e).unwrap().0.hover_input();
