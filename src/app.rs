@@ -3,6 +3,7 @@
 use crate::scenario::{CollisionPolicySpec, LoadedScenario, MissionSpec};
 use bevy_app::App;
 use nalgebra::Vector3;
+use rand::SeedableRng;
 use safeflight_control::{Lqr, LqrControlPlugin, LqrController};
 use safeflight_core::{
     AppliedControl, Collisions, DesiredControl, Drone, InitialState, MeasuredState, MissionStatus, Obstacle,
@@ -13,6 +14,8 @@ use safeflight_mission::{
     AngleBounds, CollisionPolicy, FlightStats, Goal, Mission, MissionPlugin, RouteFollower, Waypoint,
 };
 use safeflight_physics::{DisturbanceSettings, PhysicsPlugin, PlantSettings};
+use safeflight_planner::{Budget, PlannerSettings, PlanningWorld, TrajectorySettings};
+use safeflight_replan::{PlannedFlight, PlannerLog, ReplanPlugin, ReplanSettings};
 use safeflight_vehicle::{QuadrotorModel, State};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -38,6 +41,14 @@ pub enum SetupError {
         drone: String,
         /// The cause.
         source: safeflight_control::DareError,
+    },
+    /// The planner's world could not be built.
+    #[error("drone `{drone}`: {source}")]
+    World {
+        /// The drone.
+        drone: String,
+        /// The cause.
+        source: safeflight_planner::WorldError,
     },
     /// The log could not be created.
     #[error("cannot create the log: {0}")]
@@ -87,6 +98,10 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
         seed,
     });
     app.add_plugins((LqrControlPlugin, MissionPlugin));
+    let planned = s.drones.iter().any(|d| matches!(d.mission, MissionSpec::PlanTo(_)));
+    if planned {
+        app.add_plugins(ReplanPlugin { settings: replan_settings(s) });
+    }
     if let Some(path) = &options.log_path {
         let run = RunInfo {
             scenario_name: s.name.clone(),
@@ -138,18 +153,102 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
                     goal,
                 )
             }
+            MissionSpec::PlanTo(p) => {
+                (Mission::PlanTo, Goal { center: v3(&p.goal), radius_m: p.goal_radius_m, hold_s: p.hold_s })
+            }
+        };
+        let flight = match &d.mission {
+            MissionSpec::PlanTo(p) => Some(
+                planned_flight(s, p, &model, index, seed, gravity, d.start_yaw_rad)
+                    .map_err(|source| SetupError::World { drone: d.name.clone(), source })?,
+            ),
+            MissionSpec::Waypoints(_) => None,
         };
         let hover = model.hover_input();
-        app.world_mut().spawn((
+        let mut entity = app.world_mut().spawn((
             (Drone { name: d.name.clone(), index }, Vehicle(model), InitialState(x0), MeasuredState(x0)),
             (Reference::hover(start, d.start_yaw_rad), DesiredControl(hover), AppliedControl(hover)),
             (LqrController(Arc::new(lqr)), mission, goal),
             (MissionStatus::default(), Collisions::default(), FlightStats::default(), Telemetry::default()),
         ));
+        if let Some(flight) = flight {
+            entity.insert(flight);
+        }
     }
     app.finish();
     app.cleanup();
     Ok(app)
+}
+
+/// The configuration space of a sphere of `radius` [m] in a scenario's room, with the planner's
+/// safety margin.
+pub fn planning_world(
+    s: &crate::scenario::Scenario,
+    radius: f64,
+) -> Result<PlanningWorld, safeflight_planner::WorldError> {
+    PlanningWorld::new(
+        safeflight_planner::Room { min: s.room.min, max: s.room.max },
+        s.obstacles
+            .iter()
+            .map(|o| safeflight_planner::BoxObstacle::new(o.name.clone(), o.center, o.half_extents))
+            .collect(),
+        radius,
+        s.planner.safety_margin_m,
+    )
+}
+
+/// The planning state of a `PlanTo` drone: its configuration space, trajectory limits and
+/// random stream.
+fn planned_flight(
+    s: &crate::scenario::Scenario,
+    p: &crate::scenario::PlanToSpec,
+    model: &QuadrotorModel,
+    index: usize,
+    seed: u64,
+    gravity: f64,
+    yaw: f64,
+) -> Result<PlannedFlight, safeflight_planner::WorldError> {
+    let world = planning_world(s, model.params.collision_radius_m)?;
+    let tilt = s.angle_bounds_rad.roll.min(s.angle_bounds_rad.pitch);
+    let a_max = p.max_accel_mps2.unwrap_or(0.6 * gravity * tilt.tan());
+    let mut limits = TrajectorySettings::new(p.max_speed_mps, a_max);
+    limits.yaw = yaw;
+    let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(0x91a2_0000 + index as u64);
+    Ok(PlannedFlight {
+        goal: v3(&p.goal),
+        world: Arc::new(world),
+        limits,
+        trajectory: None,
+        path: Vec::new(),
+        rng,
+        log: PlannerLog::default(),
+    })
+}
+
+/// The replanning settings of a scenario.
+pub fn replan_settings(s: &crate::scenario::Scenario) -> ReplanSettings {
+    let p = &s.planner;
+    let goal_radius = s
+        .drones
+        .iter()
+        .find_map(|d| match &d.mission {
+            MissionSpec::PlanTo(p) => Some(p.goal_radius_m),
+            MissionSpec::Waypoints(_) => None,
+        })
+        .unwrap_or(0.05);
+    ReplanSettings {
+        replan_every_steps: p.replan_every_steps,
+        planner: PlannerSettings {
+            budget: Budget::Iterations(p.iterations),
+            goal_bias: p.goal_bias,
+            goal_radius,
+            range: p.range_m,
+            ..PlannerSettings::default()
+        },
+        max_tracking_error_m: p.max_tracking_error_m,
+        ..ReplanSettings::default()
+    }
 }
 
 /// Number of control steps of a run of `duration_s` at `rate_hz`.

@@ -61,7 +61,12 @@ pub fn time_steps(loaded: &LoadedScenario, repetitions: usize, steps: u64, log: 
             let _ = std::fs::remove_file(p);
         }
     }
-    let name = format!("{} step ({}, {})", loaded.scenario.name, if log { "with log" } else { "no log" }, "plant+LQR");
+    let name = format!(
+        "{} step ({}, {})",
+        loaded.scenario.name,
+        if log { "with log" } else { "no log" },
+        "plant+LQR"
+    );
     Timing::from_samples(&name, samples)
 }
 
@@ -81,21 +86,35 @@ pub fn run_suite(repetitions: usize) -> BenchReport {
     let maze = LoadedScenario::builtin("paper_maze").expect("built in").expect("valid");
     let hover = LoadedScenario::builtin("hover").expect("built in").expect("valid");
     let with_log = time_steps(&maze, repetitions, u64::MAX, true);
-    let timings = vec![with_log.clone(), time_steps(&maze, repetitions, u64::MAX, false), time_steps(&hover, repetitions, 500, true)];
+    let timings = vec![
+        with_log.clone(),
+        time_steps(&maze, repetitions, u64::MAX, false),
+        time_steps(&hover, repetitions, 500, true),
+    ];
     let dt_us = 1e6 / maze.scenario.control_rate_hz;
-    BenchReport { version: env!("CARGO_PKG_VERSION").into(), real_time_factor_with_log: dt_us / with_log.median_us, timings }
+    BenchReport {
+        version: env!("CARGO_PKG_VERSION").into(),
+        real_time_factor_with_log: dt_us / with_log.median_us,
+        timings,
+    }
 }
 
 /// The report as text.
 pub fn to_text(r: &BenchReport) -> String {
     let mut out = format!("safeflight {} bench (release build: {})\n", r.version, !cfg!(debug_assertions));
-    out += &format!("  {:<44} {:>8} {:>10} {:>10} {:>10} {:>10}\n", "timing", "samples", "median us", "p90 us", "p99 us", "max us");
+    out += &format!(
+        "  {:<44} {:>8} {:>10} {:>10} {:>10} {:>10}\n",
+        "timing", "samples", "median us", "p90 us", "p99 us", "max us"
+    );
     for t in &r.timings {
         out += &format!(
             "  {:<44} {:>8} {:>10.1} {:>10.1} {:>10.1} {:>10.1}\n",
             t.name, t.samples, t.median_us, t.p90_us, t.p99_us, t.max_us
         );
     }
-    out += &format!("  real-time factor of one drone with log (from the median step): {:.0}x\n", r.real_time_factor_with_log);
+    out += &format!(
+        "  real-time factor of one drone with log (from the median step): {:.0}x\n",
+        r.real_time_factor_with_log
+    );
     out
 }

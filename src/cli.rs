@@ -38,6 +38,23 @@ pub enum Command {
         #[arg(required = true)]
         files: Vec<String>,
     },
+    /// Run only the planner, from each drone's start to its goal, and print the paths.
+    Plan {
+        /// Scenario file or built-in name.
+        scenario: String,
+        /// RRT* iterations (deterministic; default: the scenario's budget).
+        #[arg(long, conflicts_with = "time_ms")]
+        iterations: Option<u64>,
+        /// Wall-clock budget [ms] instead of iterations (results depend on the machine).
+        #[arg(long)]
+        time_ms: Option<f64>,
+        /// Seed instead of the scenario's.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// List the built-in scenarios.
     Scenarios,
     /// Measure step times on this machine (build with --release).
@@ -84,33 +101,72 @@ pub fn main_with(cli: Cli) -> ExitCode {
         Command::Bench { repetitions, json } => {
             let report = crate::bench::run_suite(repetitions.max(1));
             if json {
-                println!("{}", serde_json::to_string_pretty(&report).expect("serialises"));
+                emit(&(serde_json::to_string_pretty(&report).expect("serialises") + "\n"));
             } else {
-                print!("{}", crate::bench::to_text(&report));
+                emit(&crate::bench::to_text(&report));
             }
             ExitCode::SUCCESS
+        }
+        Command::Plan { scenario, iterations, time_ms, seed, json } => {
+            plan(&scenario, iterations, time_ms, seed, json)
         }
         Command::Scenarios => {
             for (name, text) in BUILTIN_SCENARIOS {
                 let first =
                     text.lines().find(|l| l.starts_with("//")).unwrap_or("").trim_start_matches("//").trim();
-                println!("{name:<16} {first}");
+                emit(&format!("{name:<24} {first}\n"));
             }
             ExitCode::SUCCESS
         }
     }
 }
 
+fn plan(
+    scenario: &str,
+    iterations: Option<u64>,
+    time_ms: Option<f64>,
+    seed: Option<u64>,
+    json: bool,
+) -> ExitCode {
+    let loaded = match LoadedScenario::from_arg(scenario) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let budget = match (iterations, time_ms) {
+        (Some(0), _) => {
+            eprintln!("error: --iterations = 0: must be >= 1");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+        (Some(n), _) => Some(safeflight_planner::Budget::Iterations(n)),
+        (None, Some(ms)) if !(ms.is_finite() && ms > 0.0) => {
+            eprintln!("error: --time-ms = {ms}: must be a finite number > 0");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+        (None, Some(ms)) => Some(crate::plan_cmd::time_budget(ms)),
+        (None, None) => None,
+    };
+    let reports = crate::plan_cmd::plan_scenario(&loaded, budget, seed);
+    if json {
+        emit(&(serde_json::to_string_pretty(&reports).expect("serialises") + "\n"));
+    } else {
+        emit(&crate::plan_cmd::to_text(&reports));
+    }
+    ExitCode::SUCCESS
+}
+
 fn check(files: &[String]) -> ExitCode {
     let mut ok = true;
     for f in files {
         match LoadedScenario::from_arg(f) {
-            Ok(l) => println!(
-                "{}: ok ({} drone(s), {} obstacle(s))",
+            Ok(l) => emit(&format!(
+                "{}: ok ({} drone(s), {} obstacle(s))\n",
                 l.origin,
                 l.scenario.drones.len(),
                 l.scenario.obstacles.len()
-            ),
+            )),
             Err(e) => {
                 eprintln!("error: {e}");
                 ok = false;
@@ -170,7 +226,7 @@ fn run(args: RunArgs) -> ExitCode {
     if show_progress && tty {
         eprintln!();
     }
-    print!("{}", summary.to_text());
+    emit(&summary.to_text());
     if let Some(path) = &args.summary_json
         && let Err(e) = std::fs::write(path, summary.to_json())
     {
@@ -184,6 +240,12 @@ fn run(args: RunArgs) -> ExitCode {
         return ExitCode::from(EXIT_INTERRUPTED);
     }
     if summary.completed { ExitCode::SUCCESS } else { ExitCode::from(EXIT_FAILURE) }
+}
+
+/// Writes to stdout; a closed pipe (`safeflight plan .. | head`) is not an error.
+fn emit(text: &str) {
+    let mut out = std::io::stdout().lock();
+    let _ = out.write_all(text.as_bytes()).and_then(|()| out.flush());
 }
 
 fn print_progress(p: &Progress, tty: bool) {

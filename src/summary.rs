@@ -35,6 +35,45 @@ pub struct CollisionSummary {
     pub with: String,
 }
 
+/// Distribution of planning times [ms].
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct PlanTimes {
+    /// Median [ms].
+    pub median: f64,
+    /// Largest [ms].
+    pub max: f64,
+}
+
+/// What the planner did for one drone.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct PlannerSummary {
+    /// Successful plans.
+    pub replans: u64,
+    /// Successful plans that replaced the trajectory being flown.
+    pub adopted: u64,
+    /// Failed plans (the previous trajectory was kept).
+    pub failures: u64,
+    /// Wall time per plan (RRT* + trajectory) [ms].
+    pub plan_ms: PlanTimes,
+    /// Cost of the latest path [m].
+    pub last_cost_m: f64,
+}
+
+impl PlannerSummary {
+    fn from(log: &safeflight_replan::PlannerLog) -> Self {
+        let mut ms = log.plan_ms.clone();
+        ms.sort_by(f64::total_cmp);
+        let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
+        Self {
+            replans: log.replans,
+            adopted: log.adopted,
+            failures: log.failures,
+            plan_ms: PlanTimes { median, max: ms.last().copied().unwrap_or(0.0) },
+            last_cost_m: log.last_cost_m,
+        }
+    }
+}
+
 /// What happened to one drone.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct DroneSummary {
@@ -62,6 +101,8 @@ pub struct DroneSummary {
     pub max_speed_mps: f64,
     /// Path length [m].
     pub distance_m: f64,
+    /// The planner's statistics (drones with a `PlanTo` mission).
+    pub planner: Option<PlannerSummary>,
 }
 
 /// The summary of a run.
@@ -110,10 +151,16 @@ impl Summary {
     ) -> Self {
         let clock = world.resource::<SimClock>().clone();
         let bounds = world.resource::<AngleBounds>().clone();
-        let mut query = world.query::<(&Drone, &MissionStatus, &Collisions, &FlightStats)>();
+        let mut query = world.query::<(
+            &Drone,
+            &MissionStatus,
+            &Collisions,
+            &FlightStats,
+            Option<&safeflight_replan::PlannedFlight>,
+        )>();
         let mut drones: Vec<(usize, DroneSummary)> = query
             .iter(world)
-            .map(|(d, status, collisions, stats)| {
+            .map(|(d, status, collisions, stats, flight)| {
                 let summary = DroneSummary {
                     name: d.name.clone(),
                     reached_goal: status.reached_goal_at_s.is_some(),
@@ -135,6 +182,7 @@ impl Summary {
                     violation_steps_per_axis: stats.violation_steps_per_axis,
                     max_speed_mps: stats.max_speed_mps,
                     distance_m: stats.distance_m,
+                    planner: flight.map(|f| PlannerSummary::from(&f.log)),
                 };
                 (d.index, summary)
             })
@@ -246,6 +294,13 @@ impl Summary {
                 "  steps with any bound exceeded: {} of {}; max speed {:.2} m/s; flown {:.2} m",
                 d.violation_steps, self.steps, d.max_speed_mps, d.distance_m
             );
+            if let Some(p) = &d.planner {
+                let _ = writeln!(
+                    out,
+                    "  planner: {} plans ({} adopted, {} failed), {:.1} ms median, {:.1} ms max; path {:.3} m",
+                    p.replans, p.adopted, p.failures, p.plan_ms.median, p.plan_ms.max, p.last_cost_m
+                );
+            }
         }
         out
     }

@@ -6,7 +6,7 @@ use safeflight::RunOptions;
 
 #[test]
 fn paper_maze_waypoint_mission_reaches_the_goal_without_collision() {
-    let s = common::run(common::builtin("paper_maze"), &RunOptions::default());
+    let s = common::run(common::builtin("paper_maze_waypoints"), &RunOptions::default());
     let d = &s.drones[0];
     assert!(d.reached_goal, "{}", s.to_text());
     assert_eq!(d.collisions, 0, "{}", s.to_text());
@@ -63,8 +63,8 @@ fn a_collision_is_recorded_with_the_obstacle_name_and_stops_the_run() {
 #[test]
 fn the_same_seed_gives_the_same_summary_and_a_different_seed_a_different_one() {
     let opts = RunOptions::default();
-    let a = common::run(common::builtin("paper_maze"), &opts);
-    let b = common::run(common::builtin("paper_maze"), &opts);
+    let a = common::run(common::builtin("paper_maze_waypoints"), &opts);
+    let b = common::run(common::builtin("paper_maze_waypoints"), &opts);
     let strip = |mut s: safeflight::Summary| {
         s.wall_time_s = 0.0;
         s.real_time_factor = 0.0;

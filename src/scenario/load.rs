@@ -11,6 +11,7 @@ pub const DEFAULT_SCENARIO: &str = "paper_maze";
 /// Scenarios built into the binary, by name: `(name, file text)`.
 pub const BUILTIN_SCENARIOS: &[(&str, &str)] = &[
     ("paper_maze", include_str!("../../scenarios/paper_maze.ron")),
+    ("paper_maze_waypoints", include_str!("../../scenarios/paper_maze_waypoints.ron")),
     ("hover", include_str!("../../scenarios/hover.ron")),
     ("step_tracking", include_str!("../../scenarios/step_tracking.ron")),
     ("two_drones", include_str!("../../scenarios/two_drones.ron")),

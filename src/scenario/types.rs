@@ -45,6 +45,9 @@ pub struct Scenario {
     /// What a collision does.
     #[serde(default)]
     pub on_collision: CollisionPolicySpec,
+    /// Planner settings (for drones whose mission is `PlanTo`).
+    #[serde(default)]
+    pub planner: PlannerSpec,
     /// Log settings.
     #[serde(default)]
     pub log: LogSpec,
@@ -108,6 +111,67 @@ fn default_vehicle() -> String {
 pub enum MissionSpec {
     /// Fly through waypoints in order; the last one is the goal.
     Waypoints(WaypointsSpec),
+    /// Find the way to a goal: RRT* replanned every `planner.replan_every_steps` steps.
+    PlanTo(PlanToSpec),
+}
+
+/// A planned flight to a goal.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanToSpec {
+    /// Goal position [m].
+    pub goal: Vec3,
+    /// Radius of the goal region [m] (also the planner's goal ball).
+    #[serde(default = "default_plan_goal_radius")]
+    pub goal_radius_m: f64,
+    /// Time the drone must stay in the goal region before its mission is finished [s].
+    #[serde(default = "one_second")]
+    pub hold_s: f64,
+    /// Speed limit of the trajectory [m/s].
+    #[serde(default = "default_plan_speed")]
+    pub max_speed_mps: f64,
+    /// Per-axis acceleration limit of the trajectory [m/s^2]; default: 60 % of the physical
+    /// limit `g tan(bound)` of the tighter of the roll and pitch bounds.
+    #[serde(default)]
+    pub max_accel_mps2: Option<f64>,
+}
+
+fn default_plan_goal_radius() -> f64 {
+    0.05
+}
+fn default_plan_speed() -> f64 {
+    0.5
+}
+
+/// RRT* and replanning settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerSpec {
+    /// Replan every this many control steps (the paper's T).
+    pub replan_every_steps: u64,
+    /// RRT* iterations per plan (deterministic budget).
+    pub iterations: u64,
+    /// Clearance kept from every surface on top of the vehicle's radius [m].
+    pub safety_margin_m: f64,
+    /// Probability of sampling the goal.
+    pub goal_bias: f64,
+    /// Steering range [m]; `None`: 0.2 x the room's diagonal (as OMPL).
+    pub range_m: Option<f64>,
+    /// Distance from the reference beyond which the drone has left its plan [m].
+    pub max_tracking_error_m: f64,
+}
+
+impl Default for PlannerSpec {
+    fn default() -> Self {
+        Self {
+            replan_every_steps: 20,
+            iterations: 1500,
+            safety_margin_m: 0.02,
+            goal_bias: 0.05,
+            range_m: None,
+            max_tracking_error_m: 0.25,
+        }
+    }
 }
 
 /// A waypoint route.

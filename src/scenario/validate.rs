@@ -138,6 +138,22 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
                     }
                 }
             }
+            MissionSpec::PlanTo(p) => {
+                let f = format!("{f}.mission.PlanTo");
+                finite3(&format!("{f}.goal"), &p.goal)?;
+                if let Some(problem) = placement_problem(s, &p.goal, r + s.planner.safety_margin_m) {
+                    return Err((
+                        format!("{f}.goal"),
+                        format!("{problem} (with the planner's safety margin)"),
+                    ));
+                }
+                positive(&format!("{f}.goal_radius_m"), p.goal_radius_m)?;
+                non_negative(&format!("{f}.hold_s"), p.hold_s)?;
+                positive(&format!("{f}.max_speed_mps"), p.max_speed_mps)?;
+                if let Some(a) = p.max_accel_mps2 {
+                    positive(&format!("{f}.max_accel_mps2"), a)?;
+                }
+            }
         }
     }
     s.controller.lqr.validate().map_err(|block| {
@@ -152,5 +168,21 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
     positive("angle_bounds_rad.pitch", s.angle_bounds_rad.pitch)?;
     positive("angle_bounds_rad.yaw", s.angle_bounds_rad.yaw)?;
     positive("log.scene_period_s", s.log.scene_period_s)?;
+    let p = &s.planner;
+    if p.replan_every_steps == 0 {
+        return Err(("planner.replan_every_steps".into(), "= 0: must be >= 1".into()));
+    }
+    if p.iterations == 0 || p.iterations > 10_000_000 {
+        return Err(("planner.iterations".into(), format!("= {}: must be in 1..=10000000", p.iterations)));
+    }
+    non_negative("planner.safety_margin_m", p.safety_margin_m)?;
+    finite("planner.goal_bias", p.goal_bias)?;
+    if !(0.0..=1.0).contains(&p.goal_bias) {
+        return Err(("planner.goal_bias".into(), format!("= {}: must be in [0, 1]", p.goal_bias)));
+    }
+    if let Some(r) = p.range_m {
+        positive("planner.range_m", r)?;
+    }
+    positive("planner.max_tracking_error_m", p.max_tracking_error_m)?;
     Ok(())
 }

@@ -1,0 +1,98 @@
+//! Planner benchmark on the paper maze (plain `std::time`, medians of several runs).
+//!
+//! `cargo bench -p safeflight_planner --bench rrt`
+
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector3;
+use rand::rngs::ChaCha8Rng;
+use rand::{RngExt, SeedableRng};
+use safeflight_planner::{BoxObstacle, Budget, PlannerSettings, PlanningWorld, Room, plan};
+
+fn paper_maze() -> PlanningWorld {
+    PlanningWorld::new(
+        Room { min: [-0.3, -0.3, -0.1], max: [1.3, 1.5, 1.0] },
+        vec![
+            BoxObstacle::new("wall_a", [0.25, 0.40, 0.45], [0.55, 0.025, 0.55]),
+            BoxObstacle::new("wall_b", [0.75, 0.85, 0.45], [0.55, 0.025, 0.55]),
+        ],
+        0.07,
+        0.0,
+    )
+    .expect("world")
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let world = paper_maze();
+    let (start, goal) = (Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 1.2, 0.5));
+
+    // Time to first solution: stop right after it (iteration budget large enough).
+    let mut first = Vec::new();
+    let mut first_iters = Vec::new();
+    for seed in 0..31 {
+        let s = PlannerSettings {
+            shorten: false,
+            ..PlannerSettings::default().with_budget(Budget::Iterations(20_000))
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let p = plan(&world, start, goal, &s, &mut rng).expect("path");
+        first.push(p.stats.time_to_first_solution.expect("first").as_secs_f64() * 1e3);
+        first_iters.push(p.stats.first_solution_iteration.expect("first") as f64);
+    }
+    println!(
+        "first solution: median {:.3} ms, median iteration {} (31 seeds)",
+        median(first),
+        median(first_iters)
+    );
+
+    for budget_ms in [50u64, 200, 1000] {
+        let mut costs = Vec::new();
+        let mut tree_costs = Vec::new();
+        let mut iters = Vec::new();
+        for seed in 0..9 {
+            let s = PlannerSettings::default().with_budget(Budget::Time(Duration::from_millis(budget_ms)));
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let p = plan(&world, start, goal, &s, &mut rng).expect("path");
+            costs.push(p.cost);
+            tree_costs.push(p.stats.tree_cost);
+            iters.push(p.stats.iterations as f64);
+        }
+        let worst = costs.iter().copied().fold(0.0, f64::max);
+        println!(
+            "after {budget_ms} ms: cost median {:.4} m (worst {:.4}; shortest 2.930), \
+             tree cost median {:.4}, {} iterations (9 seeds)",
+            median(costs),
+            worst,
+            median(tree_costs),
+            median(iters)
+        );
+    }
+
+    // Capsule edge check: random 0.5 m segments in the free box.
+    let (lo, hi) = world.free_box();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let segs: Vec<_> = (0..10_000)
+        .map(|_| {
+            let a = lo + (hi - lo).component_mul(&Vector3::new(rng.random(), rng.random(), rng.random()));
+            let d =
+                Vector3::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5);
+            (a, a + d)
+        })
+        .collect();
+    let mut per = Vec::new();
+    for _ in 0..7 {
+        let t = Instant::now();
+        let mut free = 0usize;
+        for (a, b) in &segs {
+            free += usize::from(world.is_segment_valid(*a, *b));
+        }
+        per.push(t.elapsed().as_secs_f64() * 1e9 / segs.len() as f64);
+        std::hint::black_box(free);
+    }
+    println!("capsule edge check: median {:.0} ns per segment (10 000 segments, 7 runs)", median(per));
+}

@@ -1,0 +1,62 @@
+//! Safe geometric planning for a sphere robot (a Crazyflie 2.0 is a 0.07 m sphere here).
+//!
+//! Pure Rust, no ECS:
+//!
+//! - [`PlanningWorld`]: room bounds, named axis-aligned box obstacles, robot radius and safety
+//!   margin; exact point and swept-sphere (capsule) checks against a parry BVH.
+//! - [`plan`]: RRT* with k-nearest rewiring, goal bias, informed sampling and deterministic
+//!   path shortening, driven by a borrowed, caller-seeded RNG.
+//! - [`Trajectory`]: a smooth timed reference (minimum-jerk polynomials) through the path,
+//!   within speed and acceleration limits, swept collision-free.
+//!
+//! Units: metres, seconds, radians; world frame, z up.
+//!
+//! ```
+//! use nalgebra::Vector3;
+//! use rand::SeedableRng;
+//! use safeflight_planner::{BoxObstacle, PlannerSettings, PlanningWorld, Room, plan};
+//!
+//! let world = PlanningWorld::new(
+//!     Room { min: [0.0, 0.0, 0.0], max: [2.0, 2.0, 1.0] },
+//!     vec![BoxObstacle::new("pillar", [1.0, 1.0, 0.5], [0.2, 0.2, 0.5])],
+//!     0.07,
+//!     0.02,
+//! )?;
+//! let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(7);
+//! let found = plan(
+//!     &world,
+//!     Vector3::new(0.3, 0.3, 0.5),
+//!     Vector3::new(1.7, 1.7, 0.5),
+//!     &PlannerSettings::default(),
+//!     &mut rng,
+//! )?;
+//! assert!(found.cost < 2.2);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![warn(missing_docs)]
+
+mod error;
+mod kdtree;
+mod rrt_star;
+mod sampling;
+mod shortcut;
+mod stats;
+mod trajectory;
+mod world;
+
+#[cfg(test)]
+mod test;
+
+pub use error::{InvalidReason, PlanError, TrajectoryError, WorldError};
+pub use rrt_star::{Budget, Plan, PlanOutcome, PlannerSettings, plan};
+pub use stats::PlannerStats;
+pub use trajectory::{RefSample, StartState, Trajectory, TrajectorySettings};
+pub use world::{BoxObstacle, PlanningWorld, Room};
+
+/// Shortens a collision-free polyline in `world` (greedy vertex reduction, then elastic
+/// relaxation; deterministic). The result has the same end points and is never longer.
+/// Every edge of the input must pass [`PlanningWorld::is_segment_valid`].
+pub fn shorten_path(world: &PlanningWorld, path: &[nalgebra::Vector3<f64>]) -> Vec<nalgebra::Vector3<f64>> {
+    let p: Vec<_> = path.iter().map(world::to_glam).collect();
+    shortcut::shorten(world, &p, 8).into_iter().map(world::to_na).collect()
+}

@@ -1,0 +1,329 @@
+//! RRT* (Karaman & Frazzoli 2011) with k-nearest rewiring, informed sampling and shortening.
+//!
+//! Each iteration samples a state `x` (the goal with probability `goal_bias`; else uniform in
+//! the free box, or in the informed set once a solution exists), steers from its nearest node
+//! by at most `range`, and, if the new state is admissible:
+//!
+//! - *choose parent*: among the `k = ceil(k_rrt ln n)` nearest nodes,
+//!   `k_rrt = e (1 + 1/d)`, `d = 3`, the one minimising `cost(q) + |q - x_new|` whose edge is
+//!   collision-free (candidates checked in that order, lazily);
+//! - *rewire*: every neighbour `q` with `cost(x_new) + |x_new - q| < cost(q)` and a free edge
+//!   gets `x_new` as parent; the cost change is propagated to all its descendants.
+//!
+//! The goal is a ball of radius `goal_radius`; a node inside it whose segment to the exact goal
+//! is free is a solution, of cost `cost(q) + |q - goal|`, and the returned path ends at the
+//! exact goal. Anytime behaviour: whenever the tree's best cost improves by more than
+//! `reshorten_gain` (relative) since the last shortening, the tree path is shortened
+//! ([`crate::shortcut`] docs) and kept if shorter than the best so far; its cost bounds the
+//! informed set. The shortening depends only on the iteration history, so with an iteration
+//! budget the returned cost never increases with the number of iterations (same seed).
+
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector3;
+use parry3d_f64::math::Vector;
+use rand::{Rng, RngExt};
+
+use crate::error::PlanError;
+use crate::kdtree::NodeIndex;
+use crate::sampling::{InformedSet, uniform_in_box};
+use crate::shortcut::{path_length, shorten};
+use crate::stats::PlannerStats;
+use crate::world::{PlanningWorld, to_glam, to_na};
+
+/// When planning stops.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Budget {
+    /// A fixed number of sampling iterations: deterministic (same seed, same result).
+    Iterations(u64),
+    /// A wall-clock budget: for interactive use only, results depend on machine load.
+    Time(Duration),
+}
+
+/// RRT* settings. Start from [`PlannerSettings::default`] and override fields.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannerSettings {
+    /// When to stop (default 3000 iterations).
+    pub budget: Budget,
+    /// Probability of sampling the goal, in [0, 1] (default 0.05).
+    pub goal_bias: f64,
+    /// Radius of the goal ball [m], > 0 (default 0.05).
+    pub goal_radius: f64,
+    /// Maximum edge length when steering [m]; `None` = 0.2 x room diagonal (as OMPL).
+    pub range: Option<f64>,
+    /// Sample the informed set once a solution exists (default true).
+    pub informed: bool,
+    /// Shorten tree paths (vertex reduction + relaxation, default true). Without it the
+    /// returned path is the tree path.
+    pub shorten: bool,
+    /// Relative tree-cost improvement that triggers a new shortening (default 0.005).
+    pub reshorten_gain: f64,
+}
+
+impl Default for PlannerSettings {
+    fn default() -> Self {
+        Self {
+            budget: Budget::Iterations(3000),
+            goal_bias: 0.05,
+            goal_radius: 0.05,
+            range: None,
+            informed: true,
+            shorten: true,
+            reshorten_gain: 0.005,
+        }
+    }
+}
+
+impl PlannerSettings {
+    /// These settings with another budget.
+    pub fn with_budget(mut self, budget: Budget) -> Self {
+        self.budget = budget;
+        self
+    }
+
+    fn validate(&self) -> Result<(), PlanError> {
+        if !(0.0..=1.0).contains(&self.goal_bias) {
+            return Err(PlanError::InvalidSettings("goal_bias must be in [0, 1]"));
+        }
+        if !(self.goal_radius.is_finite() && self.goal_radius > 0.0) {
+            return Err(PlanError::InvalidSettings("goal_radius must be > 0"));
+        }
+        if let Some(r) = self.range
+            && !(r.is_finite() && r > 0.0)
+        {
+            return Err(PlanError::InvalidSettings("range must be > 0"));
+        }
+        if !(self.reshorten_gain.is_finite() && self.reshorten_gain >= 0.0) {
+            return Err(PlanError::InvalidSettings("reshorten_gain must be >= 0"));
+        }
+        Ok(())
+    }
+}
+
+/// A found path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Waypoints [m], world frame, from the start to the exact goal; every edge is free.
+    pub path: Vec<Vector3<f64>>,
+    /// Path length [m].
+    pub cost: f64,
+    /// What the run did.
+    pub stats: PlannerStats,
+}
+
+/// The result of [`plan`].
+pub type PlanOutcome = Result<Plan, PlanError>;
+
+struct Node {
+    pos: Vector,
+    parent: u32,
+    cost: f64,
+    children: Vec<u32>,
+}
+
+const NO_PARENT: u32 = u32::MAX;
+/// `e (1 + 1/d)` for d = 3 (OMPL's k-nearest RRT* constant).
+const K_RRT: f64 = std::f64::consts::E * (1.0 + 1.0 / 3.0);
+
+struct Tree {
+    nodes: Vec<Node>,
+    index: NodeIndex,
+}
+
+impl Tree {
+    fn add(&mut self, pos: Vector, parent: u32, cost: f64) -> u32 {
+        let id = self.nodes.len() as u32;
+        self.nodes.push(Node { pos, parent, cost, children: Vec::new() });
+        if parent != NO_PARENT {
+            self.nodes[parent as usize].children.push(id);
+        }
+        self.index.add(pos, id);
+        id
+    }
+
+    fn reparent(&mut self, id: u32, new_parent: u32, new_cost: f64, stack: &mut Vec<u32>) {
+        let old = self.nodes[id as usize].parent;
+        let kids = &mut self.nodes[old as usize].children;
+        if let Some(k) = kids.iter().position(|&c| c == id) {
+            kids.swap_remove(k);
+        }
+        self.nodes[new_parent as usize].children.push(id);
+        let delta = new_cost - self.nodes[id as usize].cost;
+        self.nodes[id as usize].parent = new_parent;
+        self.nodes[id as usize].cost = new_cost;
+        stack.clear();
+        stack.extend_from_slice(&self.nodes[id as usize].children);
+        while let Some(c) = stack.pop() {
+            let n = &mut self.nodes[c as usize];
+            n.cost += delta;
+            stack.extend_from_slice(&n.children);
+        }
+    }
+
+    fn path_to(&self, mut id: u32, goal: Vector) -> Vec<Vector> {
+        let mut path = Vec::new();
+        if self.nodes[id as usize].pos != goal {
+            path.push(goal);
+        }
+        while id != NO_PARENT {
+            path.push(self.nodes[id as usize].pos);
+            id = self.nodes[id as usize].parent;
+        }
+        path.reverse();
+        path
+    }
+}
+
+/// Plans a collision-free path for the robot sphere of `world` from `start` to `goal` [m].
+///
+/// The RNG is borrowed: seed it (`ChaCha8Rng`) for reproducible results. With
+/// [`Budget::Iterations`] the same seed and inputs give a bit-identical path.
+///
+/// Errors: [`PlanError::InvalidStart`] / [`PlanError::InvalidGoal`] with the reason,
+/// [`PlanError::NoPathWithinBudget`], [`PlanError::InvalidSettings`].
+pub fn plan<R: Rng + ?Sized>(
+    world: &PlanningWorld,
+    start: Vector3<f64>,
+    goal: Vector3<f64>,
+    settings: &PlannerSettings,
+    rng: &mut R,
+) -> PlanOutcome {
+    let t0 = Instant::now();
+    let checks0 = world.collision_checks();
+    settings.validate()?;
+    let (start, goal) = (to_glam(&start), to_glam(&goal));
+    world.point_valid(start).map_err(PlanError::InvalidStart)?;
+    world.point_valid(goal).map_err(PlanError::InvalidGoal)?;
+
+    let (lo, hi) = world.free_box();
+    let (lo, hi) = (to_glam(&lo), to_glam(&hi));
+    let range = settings.range.unwrap_or(0.2 * world.room_diagonal());
+    let informed = InformedSet::new(start, goal);
+    let mut tree = Tree { nodes: Vec::new(), index: NodeIndex::new() };
+    tree.add(start, NO_PARENT, 0.0);
+
+    let mut stats = PlannerStats::default();
+    let mut goal_nodes: Vec<u32> = Vec::new();
+    let mut best_tree: Option<(u32, f64)> = None;
+    let mut last_shortened_cost = f64::INFINITY;
+    let mut best_path: Option<(Vec<Vector>, f64)> = None;
+    let mut candidates: Vec<(f64, u32)> = Vec::new();
+    let mut stack: Vec<u32> = Vec::new();
+    let mut iterations: u64 = 0;
+
+    let try_goal = |tree: &Tree, id: u32, goal_nodes: &mut Vec<u32>| {
+        let p = tree.nodes[id as usize].pos;
+        if (p - goal).length() <= settings.goal_radius && world.segment_valid(p, goal) {
+            goal_nodes.push(id);
+        }
+    };
+    // A start inside the goal ball is a solution already.
+    try_goal(&tree, 0, &mut goal_nodes);
+
+    loop {
+        let done = match settings.budget {
+            Budget::Iterations(n) => iterations >= n,
+            Budget::Time(d) => t0.elapsed() >= d,
+        };
+        if done {
+            break;
+        }
+        iterations += 1;
+        'sample: {
+            // Sample.
+            let c_best = best_path.as_ref().map(|(_, l)| *l);
+            let x = if rng.random::<f64>() < settings.goal_bias {
+                goal
+            } else {
+                match c_best {
+                    Some(c) if settings.informed => {
+                        informed.sample(rng, c, lo, hi, 64).unwrap_or_else(|| uniform_in_box(rng, lo, hi))
+                    }
+                    _ => uniform_in_box(rng, lo, hi),
+                }
+            };
+
+            // Steer.
+            let near = tree.index.nearest(x);
+            let near_pos = tree.nodes[near as usize].pos;
+            let d = (x - near_pos).length();
+            if d < 1e-9 {
+                break 'sample;
+            }
+            let new = if d > range { near_pos + (x - near_pos) * (range / d) } else { x };
+            if world.point_valid(new).is_err() {
+                break 'sample;
+            }
+
+            // Choose parent among the k nearest.
+            let n = tree.nodes.len();
+            let k = ((K_RRT * ((n + 1) as f64).ln()).ceil() as usize).clamp(1, n);
+            candidates.clear();
+            let mut has_near = false;
+            for &q in tree.index.k_nearest(new, k) {
+                has_near |= q == near;
+                let node = &tree.nodes[q as usize];
+                candidates.push((node.cost + (node.pos - new).length(), q));
+            }
+            if !has_near {
+                candidates.push((tree.nodes[near as usize].cost + (near_pos - new).length(), near));
+            }
+            candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let Some(chosen) =
+                candidates.iter().position(|&(_, q)| world.segment_valid(tree.nodes[q as usize].pos, new))
+            else {
+                break 'sample;
+            };
+            let (new_cost, parent) = candidates[chosen];
+            let id = tree.add(new, parent, new_cost);
+
+            // Rewire the other neighbours through the new node.
+            for &(_, q) in candidates.iter().skip(chosen + 1).chain(&candidates[..chosen]) {
+                let qpos = tree.nodes[q as usize].pos;
+                let via = new_cost + (qpos - new).length();
+                if via < tree.nodes[q as usize].cost && world.segment_valid(new, qpos) {
+                    tree.reparent(q, id, via, &mut stack);
+                }
+            }
+            try_goal(&tree, id, &mut goal_nodes);
+        }
+        // Best solution in the tree (costs move when rewiring) and anytime shortening.
+        best_tree = goal_nodes
+            .iter()
+            .map(|&g| (g, tree.nodes[g as usize].cost + (tree.nodes[g as usize].pos - goal).length()))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        if let Some((g, c)) = best_tree {
+            if stats.first_solution_iteration.is_none() {
+                stats.first_solution_iteration = Some(iterations);
+                stats.time_to_first_solution = Some(t0.elapsed());
+            }
+            if c < last_shortened_cost * (1.0 - settings.reshorten_gain) {
+                last_shortened_cost = c;
+                let raw = tree.path_to(g, goal);
+                let p = if settings.shorten {
+                    stats.shortenings += 1;
+                    shorten(world, &raw, 8)
+                } else {
+                    raw
+                };
+                let len = path_length(&p);
+                if best_path.as_ref().is_none_or(|(_, l)| len < *l) {
+                    best_path = Some((p, len));
+                }
+            }
+        }
+    }
+
+    stats.iterations = iterations;
+    stats.tree_size = tree.nodes.len();
+    stats.tree_cost = best_tree.map_or(f64::INFINITY, |(_, c)| c);
+    stats.collision_checks = world.collision_checks() - checks0;
+    stats.planning_time = t0.elapsed();
+    match best_path {
+        Some((p, len)) => {
+            stats.final_cost = len;
+            Ok(Plan { path: p.into_iter().map(to_na).collect(), cost: len, stats })
+        }
+        None => Err(PlanError::NoPathWithinBudget { iterations, tree_size: tree.nodes.len() }),
+    }
+}

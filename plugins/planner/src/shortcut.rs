@@ -1,0 +1,111 @@
+//! Deterministic path shortening: greedy vertex reduction plus elastic relaxation.
+//!
+//! Input: a collision-free polyline (every edge passes [`PlanningWorld::is_segment_valid`]).
+//! Output: a collision-free polyline with the same end points that is never longer.
+//!
+//! 1. *Vertex reduction*: from vertex `i`, jump to the farthest `j > i` whose straight segment
+//!    is valid (scanning `j` down from the end); this removes every vertex that can be removed
+//!    greedily.
+//! 2. *Subdivision + relaxation*: each edge gets its midpoint, then every interior vertex `v`
+//!    between `a` and `b` moves towards its projection `m` on the chord `ab`:
+//!    `v' = v + t (m - v)` for the largest `t` in {1, 1/2, 1/4, 1/8} with both new edges valid.
+//!    `|a - v| + |v - b|` is convex in `v` and minimal on `ab`, so every accepted move shortens
+//!    the path. Moves and shortcuts keep 1 mm of extra clearance. Repeated, this pulls the polyline taut around obstacle corners (the
+//!    locally shortest path in its homotopy class), adding vertices only where the path bends.
+//!
+//! No randomness: the same input gives the same output, bit for bit.
+
+use parry3d_f64::math::Vector;
+
+use crate::world::PlanningWorld;
+
+/// Extra clearance [m] kept by moves of the shortener beyond radius + margin, so that the
+/// smoothed trajectory's conservative sweep (which pads the radius by the chord sagitta) is not
+/// blocked by waypoints that touch an obstacle exactly.
+pub(crate) const SHORTEN_CLEARANCE: f64 = 1e-3;
+
+fn free(world: &PlanningWorld, a: Vector, b: Vector) -> bool {
+    world.segment_valid_radius(a, b, world.inflation() + SHORTEN_CLEARANCE)
+}
+
+/// Length of a polyline [m].
+pub(crate) fn path_length(path: &[Vector]) -> f64 {
+    path.windows(2).map(|w| (w[1] - w[0]).length()).sum()
+}
+
+/// Greedy vertex reduction (step 1 of the module docs).
+pub(crate) fn reduce_vertices(world: &PlanningWorld, path: &[Vector]) -> Vec<Vector> {
+    let n = path.len();
+    if n <= 2 {
+        return path.to_vec();
+    }
+    let mut out = Vec::with_capacity(n);
+    out.push(path[0]);
+    let mut i = 0;
+    while i < n - 1 {
+        let mut j = n - 1;
+        while j > i + 1 && !free(world, path[i], path[j]) {
+            j -= 1;
+        }
+        out.push(path[j]);
+        i = j;
+    }
+    out
+}
+
+fn relax_sweep(world: &PlanningWorld, path: &mut [Vector]) {
+    for i in 1..path.len().saturating_sub(1) {
+        let (a, v, b) = (path[i - 1], path[i], path[i + 1]);
+        let ab = b - a;
+        let len2 = ab.length_squared();
+        let m = if len2 > 0.0 { a + ab * ((v - a).dot(ab) / len2).clamp(0.0, 1.0) } else { a };
+        let mut t = 1.0;
+        for _ in 0..4 {
+            let cand = v + (m - v) * t;
+            if free(world, a, cand) && free(world, cand, b) {
+                path[i] = cand;
+                break;
+            }
+            t *= 0.5;
+        }
+    }
+}
+
+fn subdivide(path: &[Vector], min_edge: f64) -> Vec<Vector> {
+    let mut out = Vec::with_capacity(path.len() * 2);
+    for w in path.windows(2) {
+        out.push(w[0]);
+        if (w[1] - w[0]).length() > min_edge {
+            out.push((w[0] + w[1]) * 0.5);
+        }
+    }
+    if let Some(&last) = path.last() {
+        out.push(last);
+    }
+    out
+}
+
+/// Shortens a valid polyline (see the module docs). `rounds` subdivision/relaxation rounds.
+pub(crate) fn shorten(world: &PlanningWorld, path: &[Vector], rounds: usize) -> Vec<Vector> {
+    let mut best = reduce_vertices(world, path);
+    let mut best_len = path_length(&best);
+    for _ in 0..rounds {
+        let mut p = subdivide(&best, 0.01);
+        for _ in 0..3 {
+            relax_sweep(world, &mut p);
+        }
+        let p = reduce_vertices(world, &p);
+        let len = path_length(&p);
+        if len < best_len {
+            let gain = best_len - len;
+            best = p;
+            best_len = len;
+            if gain < 1e-5 {
+                break;
+            }
+        } else {
+            break;
+        }
+    }
+    best
+}
