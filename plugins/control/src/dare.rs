@@ -94,7 +94,8 @@ mod test {
     fn scalar_dare_matches_closed_form() {
         // p = a^2 p - a^2 b^2 p^2 / (r + b^2 p) + q with a = 1.2, b = 1, q = 1, r = 1.
         let (a, b, q, r) = (1.2, 1.0, 1.0, 1.0);
-        let sol = solve_dare(&Matrix1::new(a), &Matrix1::new(b), &Matrix1::new(q), &Matrix1::new(r), 1e-12).unwrap();
+        let sol = solve_dare(&Matrix1::new(a), &Matrix1::new(b), &Matrix1::new(q), &Matrix1::new(r), 1e-12)
+            .unwrap();
         // Closed form of b^2 p^2 + (r (1 - a^2) - q b^2) p - q r = 0.
         let (c1, c0) = (r * (1.0 - a * a) - q * b * b, -q * r);
         let p = (-c1 + (c1 * c1 - 4.0 * b * b * c0).sqrt()) / (2.0 * b * b);

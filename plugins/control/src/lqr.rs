@@ -40,7 +40,12 @@ impl LqrWeights {
     /// Checks that every weight is finite, state weights >= 0 and the input weight > 0.
     /// Returns the offending field's name.
     pub fn validate(&self) -> Result<(), &'static str> {
-        let blocks = [("position", self.position), ("velocity", self.velocity), ("angles", self.angles), ("rates", self.rates)];
+        let blocks = [
+            ("position", self.position),
+            ("velocity", self.velocity),
+            ("angles", self.angles),
+            ("rates", self.rates),
+        ];
         for (name, block) in blocks {
             if block.iter().any(|w| !(w.is_finite() && *w >= 0.0)) {
                 return Err(name);

@@ -48,7 +48,14 @@ pub struct Journal {
 
 impl Journal {
     /// Appends an event.
-    pub fn push(&mut self, step: u64, time_s: f64, drone: Option<&str>, severity: Severity, message: impl Into<String>) {
+    pub fn push(
+        &mut self,
+        step: u64,
+        time_s: f64,
+        drone: Option<&str>,
+        severity: Severity,
+        message: impl Into<String>,
+    ) {
         self.entries.push(JournalEntry {
             step,
             time_s,

@@ -19,10 +19,7 @@ pub struct Time {
 impl Time {
     /// Splits nanoseconds into `{sec, nsec}`.
     pub fn from_ns(ns: u64) -> Self {
-        Self {
-            sec: (ns / 1_000_000_000) as u32,
-            nsec: (ns % 1_000_000_000) as u32,
-        }
+        Self { sec: (ns / 1_000_000_000) as u32, nsec: (ns % 1_000_000_000) as u32 }
     }
 }
 
@@ -48,11 +45,7 @@ pub struct Vector3 {
 
 impl From<&NaVector3<f64>> for Vector3 {
     fn from(v: &NaVector3<f64>) -> Self {
-        Self {
-            x: v.x,
-            y: v.y,
-            z: v.z,
-        }
+        Self { x: v.x, y: v.y, z: v.z }
     }
 }
 
@@ -71,22 +64,12 @@ pub struct Quaternion {
 
 impl Quaternion {
     /// The identity rotation.
-    pub const IDENTITY: Self = Self {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-        w: 1.0,
-    };
+    pub const IDENTITY: Self = Self { x: 0.0, y: 0.0, z: 0.0, w: 1.0 };
 
     /// The rotation `R = Rz(yaw) Ry(pitch) Rx(roll)` (ZYX Euler angles [rad], body to world).
     pub fn from_euler_zyx(roll: f64, pitch: f64, yaw: f64) -> Self {
         let q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
-        Self {
-            x: q.i,
-            y: q.j,
-            z: q.k,
-            w: q.w,
-        }
+        Self { x: q.i, y: q.j, z: q.k, w: q.w }
     }
 }
 
@@ -101,14 +84,8 @@ pub struct Pose {
 
 impl Pose {
     /// The identity pose.
-    pub const IDENTITY: Self = Self {
-        position: Vector3 {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-        },
-        orientation: Quaternion::IDENTITY,
-    };
+    pub const IDENTITY: Self =
+        Self { position: Vector3 { x: 0.0, y: 0.0, z: 0.0 }, orientation: Quaternion::IDENTITY };
 }
 
 /// `foxglove.Color`, components in 0..1.
@@ -127,12 +104,7 @@ pub struct Color {
 impl Color {
     /// From `[r, g, b, a]`.
     pub fn from_rgba(c: [f64; 4]) -> Self {
-        Self {
-            r: c[0],
-            g: c[1],
-            b: c[2],
-            a: c[3],
-        }
+        Self { r: c[0], g: c[1], b: c[2], a: c[3] }
     }
 }
 
@@ -283,12 +255,6 @@ mod test {
 
     #[test]
     fn time_splits_nanoseconds() {
-        assert_eq!(
-            Time::from_ns(2_020_000_000),
-            Time {
-                sec: 2,
-                nsec: 20_000_000
-            }
-        );
+        assert_eq!(Time::from_ns(2_020_000_000), Time { sec: 2, nsec: 20_000_000 });
     }
 }

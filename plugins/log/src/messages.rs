@@ -27,12 +27,7 @@ pub struct StateMsg {
 impl StateMsg {
     /// From the 12-state `[p, v, roll, pitch, yaw, p, q, r]`.
     pub fn new(timestamp: Time, s: &State) -> Self {
-        let (p, v, a, w) = (
-            StateIndex::POS,
-            StateIndex::VEL,
-            StateIndex::ROLL,
-            StateIndex::RATES,
-        );
+        let (p, v, a, w) = (StateIndex::POS, StateIndex::VEL, StateIndex::ROLL, StateIndex::RATES);
         Self {
             timestamp,
             x: s[p],
@@ -68,16 +63,7 @@ impl ReferenceMsg {
     /// From the reference's position, velocity and yaw.
     pub fn new(timestamp: Time, r: &Reference) -> Self {
         let (p, v) = (&r.position, &r.velocity);
-        Self {
-            timestamp,
-            x: p.x,
-            y: p.y,
-            z: p.z,
-            vx: v.x,
-            vy: v.y,
-            vz: v.z,
-            yaw: r.yaw,
-        }
+        Self { timestamp, x: p.x, y: p.y, z: p.z, vx: v.x, vy: v.y, vz: v.z, yaw: r.yaw }
     }
 }
 
@@ -95,14 +81,7 @@ pub struct ThrustMsg {
 impl ThrustMsg {
     /// From the four motor thrusts [N].
     pub fn new(timestamp: Time, u: &Input) -> Self {
-        Self {
-            timestamp,
-            f1: u[0],
-            f2: u[1],
-            f3: u[2],
-            f4: u[3],
-            total: u.sum(),
-        }
+        Self { timestamp, f1: u[0], f2: u[1], f3: u[2], f4: u[3], total: u.sum() }
     }
 }
 
@@ -119,13 +98,7 @@ pub struct EventMsg<'a> {
 impl<'a> EventMsg<'a> {
     /// From a journal entry, logged at `timestamp`.
     pub fn new(timestamp: Time, e: &'a JournalEntry) -> Self {
-        Self {
-            timestamp,
-            step: e.step,
-            time_s: e.time_s,
-            severity: e.severity.as_str(),
-            message: &e.message,
-        }
+        Self { timestamp, step: e.step, time_s: e.time_s, severity: e.severity.as_str(), message: &e.message }
     }
 }
 

@@ -21,44 +21,25 @@ pub struct McapLogPlugin {
 
 impl McapLogPlugin {
     /// Validates `settings` and creates the log file at `path` with the run's metadata.
-    pub fn create(
-        path: impl AsRef<Path>,
-        run: &RunInfo,
-        settings: LogSettings,
-    ) -> Result<Self, LogError> {
+    pub fn create(path: impl AsRef<Path>, run: &RunInfo, settings: LogSettings) -> Result<Self, LogError> {
         let recorder = McapRecorder::create(path, run, &settings)?;
-        Ok(Self {
-            recorder: Mutex::new(Some(recorder)),
-            settings,
-        })
+        Ok(Self { recorder: Mutex::new(Some(recorder)), settings })
     }
 
     /// Uses an existing recorder (its chunk size was fixed at creation).
     pub fn from_recorder(recorder: McapRecorder, settings: LogSettings) -> Result<Self, LogError> {
         settings.validate()?;
-        Ok(Self {
-            recorder: Mutex::new(Some(recorder)),
-            settings,
-        })
+        Ok(Self { recorder: Mutex::new(Some(recorder)), settings })
     }
 }
 
 impl Plugin for McapLogPlugin {
     fn build(&self, app: &mut App) {
-        let recorder = self
-            .recorder
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .take();
+        let recorder = self.recorder.lock().unwrap_or_else(PoisonError::into_inner).take();
         if let Some(recorder) = recorder {
             app.insert_resource(McapLog::new(recorder, self.settings.clone()));
         }
-        app.add_systems(
-            SimStep,
-            (log_scene, log_drones, log_events)
-                .chain()
-                .in_set(SimSystems::Log),
-        );
+        app.add_systems(SimStep, (log_scene, log_drones, log_events).chain().in_set(SimSystems::Log));
     }
 }
 
@@ -74,11 +55,7 @@ pub struct McapLog {
 impl McapLog {
     /// Wraps a recorder.
     pub fn new(recorder: McapRecorder, settings: LogSettings) -> Self {
-        Self {
-            recorder,
-            settings,
-            journal_cursor: 0,
-        }
+        Self { recorder, settings, journal_cursor: 0 }
     }
 
     /// The recorder.
@@ -109,9 +86,7 @@ impl McapLog {
 /// finished, so it is safe to call on every exit path, twice included. A write error of the run
 /// is returned here (the file is still finished as far as possible).
 pub fn finish_log(world: &mut World) -> Result<Option<PathBuf>, LogError> {
-    let time_ns = world
-        .get_resource::<SimClock>()
-        .map_or(0, SimClock::time_ns);
+    let time_ns = world.get_resource::<SimClock>().map_or(0, SimClock::time_ns);
     let Some(mut log) = world.remove_resource::<McapLog>() else {
         return Ok(None);
     };

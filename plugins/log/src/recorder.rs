@@ -136,17 +136,10 @@ impl McapRecorder {
     /// Creates (truncates) the file at `path` and writes the run's metadata record
     /// ([`METADATA_NAME`]: scenario, seed, version, scenario_file), the scenario text as an
     /// attachment and the global channels `/tf`, `/scene`, `/events`.
-    pub fn create(
-        path: impl AsRef<Path>,
-        run: &RunInfo,
-        settings: &LogSettings,
-    ) -> Result<Self, LogError> {
+    pub fn create(path: impl AsRef<Path>, run: &RunInfo, settings: &LogSettings) -> Result<Self, LogError> {
         settings.validate()?;
         let path = path.as_ref().to_path_buf();
-        let file = File::create(&path).map_err(|source| LogError::Create {
-            path: path.clone(),
-            source,
-        })?;
+        let file = File::create(&path).map_err(|source| LogError::Create { path: path.clone(), source })?;
         Self::with_writer(BufWriter::new(file), path, run, settings)
     }
 
@@ -169,10 +162,7 @@ impl McapRecorder {
             .chunk_size(Some(settings.chunk_size_bytes))
             .compression_threads(0)
             .create(sink)
-            .map_err(|source| LogError::Write {
-                path: path.clone(),
-                source,
-            })?;
+            .map_err(|source| LogError::Write { path: path.clone(), source })?;
         let mut rec = Self {
             path,
             writer: Some(writer),
@@ -253,33 +243,17 @@ impl McapRecorder {
             timestamp: Time::from_ns(time_ns),
             parent_frame_id: WORLD_FRAME,
             child_frame_id: &self.drones[drone.0].name,
-            translation: Vector3 {
-                x: state[p],
-                y: state[p + 1],
-                z: state[p + 2],
-            },
+            translation: Vector3 { x: state[p], y: state[p + 1], z: state[p + 2] },
             rotation: Quaternion::from_euler_zyx(state[a], state[a + 1], state[a + 2]),
         };
         let channel = &mut self.channels[self.tf];
-        write_message(
-            &mut self.writer,
-            &mut self.error,
-            &mut self.buf,
-            channel,
-            &self.path,
-            time_ns,
-            &msg,
-        );
+        write_message(&mut self.writer, &mut self.error, &mut self.buf, channel, &self.path, time_ns, &msg);
     }
 
     /// Writes `/<drone>/reference`.
     pub fn write_reference(&mut self, drone: DroneId, time_ns: u64, reference: &Reference) {
         let slot = self.drones[drone.0].reference;
-        self.write(
-            slot,
-            time_ns,
-            &ReferenceMsg::new(Time::from_ns(time_ns), reference),
-        );
+        self.write(slot, time_ns, &ReferenceMsg::new(Time::from_ns(time_ns), reference));
     }
 
     /// Writes `/<drone>/u_des`: the controller's motor thrusts [N].
@@ -317,17 +291,10 @@ impl McapRecorder {
             Some(i) if same_fields(&d.records[i]) => d.records[i].channel,
             found => {
                 let names: Vec<&'static str> = fields.iter().map(|(n, _)| *n).collect();
-                let schema = self.add_schema(
-                    &format!("safeflight.telemetry.{topic}"),
-                    &schemas::telemetry(topic, &names),
-                );
-                let channel =
-                    self.add_channel(schema, format!("/{}/{topic}", self.drones[drone.0].name));
-                let record = RecordChannel {
-                    topic,
-                    fields: names,
-                    channel,
-                };
+                let schema = self
+                    .add_schema(&format!("safeflight.telemetry.{topic}"), &schemas::telemetry(topic, &names));
+                let channel = self.add_channel(schema, format!("/{}/{topic}", self.drones[drone.0].name));
+                let record = RecordChannel { topic, fields: names, channel };
                 let records = &mut self.drones[drone.0].records;
                 match found {
                     Some(i) => records[i] = record,
@@ -336,14 +303,7 @@ impl McapRecorder {
                 channel
             }
         };
-        self.write(
-            slot,
-            time_ns,
-            &RecordMsg {
-                timestamp: Time::from_ns(time_ns),
-                fields,
-            },
-        );
+        self.write(slot, time_ns, &RecordMsg { timestamp: Time::from_ns(time_ns), fields });
     }
 
     /// Writes one `/scene` update: the room's 12 edges (entity `room`), each obstacle as a cube
@@ -367,10 +327,7 @@ impl McapRecorder {
             .iter()
             .map(|p| {
                 let ids = &self.drones[p.drone.0].path_ids;
-                let id = ids
-                    .iter()
-                    .find(|(n, _)| *n == p.name)
-                    .map_or("", |(_, id)| id);
+                let id = ids.iter().find(|(n, _)| *n == p.name).map_or("", |(_, id)| id);
                 PathLine { id, path: p.path }
             })
             .collect();
@@ -392,23 +349,15 @@ impl McapRecorder {
     /// first write error of the run, if any. Later calls return [`LogError::AlreadyFinished`].
     pub fn finish(&mut self) -> Result<PathBuf, LogError> {
         let Some(mut writer) = self.writer.take() else {
-            return Err(LogError::AlreadyFinished {
-                path: self.path.clone(),
-            });
+            return Err(LogError::AlreadyFinished { path: self.path.clone() });
         };
         let finished = writer.finish();
         let flushed = writer.into_inner().flush();
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        finished.map_err(|source| LogError::Write {
-            path: self.path.clone(),
-            source,
-        })?;
-        flushed.map_err(|source| LogError::Flush {
-            path: self.path.clone(),
-            source,
-        })?;
+        finished.map_err(|source| LogError::Write { path: self.path.clone(), source })?;
+        flushed.map_err(|source| LogError::Flush { path: self.path.clone(), source })?;
         Ok(self.path.clone())
     }
 
@@ -434,17 +383,10 @@ impl McapRecorder {
             ("version".to_owned(), run.program_version.clone()),
             ("scenario_file".to_owned(), run.scenario_file_name.clone()),
         ]);
-        let name = if run.scenario_file_name.is_empty() {
-            "scenario"
-        } else {
-            run.scenario_file_name.as_str()
-        };
-        let result = writer
-            .write_metadata(&Metadata {
-                name: METADATA_NAME.into(),
-                metadata,
-            })
-            .and_then(|()| {
+        let name =
+            if run.scenario_file_name.is_empty() { "scenario" } else { run.scenario_file_name.as_str() };
+        let result =
+            writer.write_metadata(&Metadata { name: METADATA_NAME.into(), metadata }).and_then(|()| {
                 writer.attach(&mcap::Attachment {
                     log_time: 0,
                     create_time: 0,
@@ -467,17 +409,12 @@ impl McapRecorder {
     fn add_channel(&mut self, schema_id: u16, topic: String) -> usize {
         let id = match self.writer.as_mut() {
             Some(writer) => {
-                let result =
-                    writer.add_channel(schema_id, &topic, MESSAGE_ENCODING, &BTreeMap::new());
+                let result = writer.add_channel(schema_id, &topic, MESSAGE_ENCODING, &BTreeMap::new());
                 self.keep_error(result).unwrap_or(0)
             }
             None => 0,
         };
-        self.channels.push(Channel {
-            id,
-            sequence: 0,
-            topic,
-        });
+        self.channels.push(Channel { id, sequence: 0, topic });
         self.channels.len() - 1
     }
 
@@ -486,10 +423,7 @@ impl McapRecorder {
             Ok(v) => Some(v),
             Err(source) => {
                 if self.error.is_none() {
-                    self.error = Some(LogError::Write {
-                        path: self.path.clone(),
-                        source,
-                    });
+                    self.error = Some(LogError::Write { path: self.path.clone(), source });
                 }
                 None
             }
@@ -516,10 +450,7 @@ fn write_message<T: Serialize>(
     }
     buf.clear();
     if let Err(source) = serde_json::to_writer(&mut *buf, msg) {
-        *error = Some(LogError::Encode {
-            topic: channel.topic.clone(),
-            source,
-        });
+        *error = Some(LogError::Encode { topic: channel.topic.clone(), source });
         return;
     }
     let header = MessageHeader {
@@ -530,10 +461,7 @@ fn write_message<T: Serialize>(
     };
     channel.sequence = channel.sequence.wrapping_add(1);
     if let Err(source) = writer.write_to_known_channel(&header, buf) {
-        *error = Some(LogError::Write {
-            path: path.to_path_buf(),
-            source,
-        });
+        *error = Some(LogError::Write { path: path.to_path_buf(), source });
     }
 }
 

@@ -3,8 +3,8 @@
 
 use crate::WORLD_FRAME;
 use crate::foxglove::{
-    Color, CubePrimitive, Duration, EmptyArray, KeyValuePair, LinePrimitive, LineType, Pose,
-    Quaternion, SceneEntity, SceneUpdate, Time, Vector3,
+    Color, CubePrimitive, Duration, EmptyArray, KeyValuePair, LinePrimitive, LineType, Pose, Quaternion,
+    SceneEntity, SceneUpdate, Time, Vector3,
 };
 use nalgebra::Vector3 as NaVector3;
 use safeflight_core::{Obstacle, Room, TelemetryPath};
@@ -25,28 +25,14 @@ pub(crate) fn with_scene_update<R>(
     f: impl FnOnce(&SceneUpdate<'_>) -> R,
 ) -> R {
     let timestamp = Time::from_ns(time_ns);
-    let room_points = room
-        .filter(|r| room_is_drawable(r))
-        .map(|r| box_edges(&r.min, &r.max));
+    let room_points = room.filter(|r| room_is_drawable(r)).map(|r| box_edges(&r.min, &r.max));
     let room_line = room_points.as_deref().map(room_lines);
     let cubes: Vec<CubePrimitive> = obstacles.iter().map(|o| obstacle_cube(o)).collect();
-    let obstacle_ids: Vec<String> = obstacles
-        .iter()
-        .map(|o| format!("obstacle/{}", o.name))
-        .collect();
-    let obstacle_meta: Vec<[KeyValuePair; 1]> = obstacles
-        .iter()
-        .map(|o| {
-            [KeyValuePair {
-                key: "name",
-                value: &o.name,
-            }]
-        })
-        .collect();
-    let path_points: Vec<Vec<Vector3>> = paths
-        .iter()
-        .map(|p| p.path.points.iter().map(Vector3::from).collect())
-        .collect();
+    let obstacle_ids: Vec<String> = obstacles.iter().map(|o| format!("obstacle/{}", o.name)).collect();
+    let obstacle_meta: Vec<[KeyValuePair; 1]> =
+        obstacles.iter().map(|o| [KeyValuePair { key: "name", value: &o.name }]).collect();
+    let path_points: Vec<Vec<Vector3>> =
+        paths.iter().map(|p| p.path.points.iter().map(Vector3::from).collect()).collect();
     let path_lines: Vec<LinePrimitive> = paths
         .iter()
         .zip(&path_points)
@@ -87,10 +73,7 @@ pub(crate) fn with_scene_update<R>(
     for (p, line) in paths.iter().zip(&path_lines) {
         entities.push(entity(p.id, &[], &[], std::slice::from_ref(line)));
     }
-    f(&SceneUpdate {
-        deletions: EmptyArray,
-        entities: &entities,
-    })
+    f(&SceneUpdate { deletions: EmptyArray, entities: &entities })
 }
 
 /// The 12 edges of an axis-aligned box as a `LINE_LIST` (24 points).
@@ -120,12 +103,7 @@ fn room_lines(points: &[Vector3]) -> LinePrimitive<'_> {
         thickness: 0.02,
         scale_invariant: false,
         points,
-        color: Color {
-            r: 0.8,
-            g: 0.8,
-            b: 0.8,
-            a: 1.0,
-        },
+        color: Color { r: 0.8, g: 0.8, b: 0.8, a: 1.0 },
         colors: EmptyArray,
         indices: EmptyArray,
     }
@@ -134,17 +112,9 @@ fn room_lines(points: &[Vector3]) -> LinePrimitive<'_> {
 /// An obstacle as a semi-transparent cube of full size `2 * half_extents`.
 fn obstacle_cube(o: &Obstacle) -> CubePrimitive {
     CubePrimitive {
-        pose: Pose {
-            position: (&o.center).into(),
-            orientation: Quaternion::IDENTITY,
-        },
+        pose: Pose { position: (&o.center).into(), orientation: Quaternion::IDENTITY },
         size: (&(2.0 * o.half_extents)).into(),
-        color: Color {
-            r: 0.85,
-            g: 0.35,
-            b: 0.2,
-            a: 0.5,
-        },
+        color: Color { r: 0.85, g: 0.35, b: 0.2, a: 0.5 },
     }
 }
 
@@ -164,14 +134,10 @@ mod test {
         let mut lengths: Vec<f64> = pts
             .chunks(2)
             .map(|s| {
-                ((s[0].x - s[1].x).powi(2) + (s[0].y - s[1].y).powi(2) + (s[0].z - s[1].z).powi(2))
-                    .sqrt()
+                ((s[0].x - s[1].x).powi(2) + (s[0].y - s[1].y).powi(2) + (s[0].z - s[1].z).powi(2)).sqrt()
             })
             .collect();
         lengths.sort_by(f64::total_cmp);
-        assert_eq!(
-            lengths,
-            [1.0, 1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 2.0, 3.0, 3.0, 3.0, 3.0]
-        );
+        assert_eq!(lengths, [1.0, 1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 2.0, 3.0, 3.0, 3.0, 3.0]);
     }
 }

@@ -132,13 +132,7 @@ fn indices(description: &str) -> Value {
     array(json!({ "type": "integer", "minimum": 0 }), description)
 }
 
-fn sized_primitive(
-    title: &str,
-    description: &str,
-    pose_doc: &str,
-    size_doc: &str,
-    color_doc: &str,
-) -> Value {
+fn sized_primitive(title: &str, description: &str, pose_doc: &str, size_doc: &str, color_doc: &str) -> Value {
     object(
         title,
         description,
@@ -401,11 +395,8 @@ pub fn event() -> Value {
 /// `/<drone>/<topic>` of a telemetry record: its field names, all numbers.
 pub fn telemetry(topic: &str, fields: &[&str]) -> Value {
     let docs: Vec<(&str, &str)> = fields.iter().map(|f| (*f, "")).collect();
-    let mut schema = numeric(
-        &format!("safeflight.telemetry.{topic}"),
-        "Telemetry record published by a plugin",
-        &docs,
-    );
+    let mut schema =
+        numeric(&format!("safeflight.telemetry.{topic}"), "Telemetry record published by a plugin", &docs);
     // The telemetry fields carry no description: drop the empty strings.
     if let Some(props) = schema.get_mut("properties").and_then(Value::as_object_mut) {
         for (name, prop) in props.iter_mut() {
@@ -435,12 +426,7 @@ mod test {
     }
 
     fn keys(v: &Value) -> Vec<&str> {
-        let mut k: Vec<&str> = v["properties"]
-            .as_object()
-            .unwrap()
-            .keys()
-            .map(String::as_str)
-            .collect();
+        let mut k: Vec<&str> = v["properties"].as_object().unwrap().keys().map(String::as_str).collect();
         k.sort();
         k
     }
@@ -485,28 +471,13 @@ mod test {
         let line = &entity["properties"]["lines"]["items"];
         assert_eq!(
             keys(line),
-            [
-                "color",
-                "colors",
-                "indices",
-                "points",
-                "pose",
-                "scale_invariant",
-                "thickness",
-                "type"
-            ]
+            ["color", "colors", "indices", "points", "pose", "scale_invariant", "thickness", "type"]
         );
         let cube = &entity["properties"]["cubes"]["items"];
         assert_eq!(keys(cube), ["color", "pose", "size"]);
         assert_eq!(
             keys(&frame_transform()),
-            [
-                "child_frame_id",
-                "parent_frame_id",
-                "rotation",
-                "timestamp",
-                "translation"
-            ]
+            ["child_frame_id", "parent_frame_id", "rotation", "timestamp", "translation"]
         );
     }
 

@@ -27,11 +27,7 @@ pub struct LogSettings {
 
 impl Default for LogSettings {
     fn default() -> Self {
-        Self {
-            scene_period_s: 1.0,
-            every_n_steps: 1,
-            chunk_size_bytes: 1024 * 1024,
-        }
+        Self { scene_period_s: 1.0, every_n_steps: 1, chunk_size_bytes: 1024 * 1024 }
     }
 }
 
@@ -53,10 +49,6 @@ impl LogSettings {
     /// The scene period in whole steps of `dt_s` [s] (at least 1).
     pub fn scene_period_steps(&self, dt_s: f64) -> u64 {
         let steps = (self.scene_period_s / dt_s).round();
-        if steps.is_finite() && steps >= 1.0 {
-            steps as u64
-        } else {
-            1
-        }
+        if steps.is_finite() && steps >= 1.0 { steps as u64 } else { 1 }
     }
 }

@@ -5,15 +5,12 @@ use crate::McapLog;
 use crate::recorder::ScenePath;
 use bevy_ecs::prelude::*;
 use safeflight_core::{
-    AppliedControl, DesiredControl, Drone, Journal, MeasuredState, Obstacle, Reference, Room,
-    SimClock, Telemetry,
+    AppliedControl, DesiredControl, Drone, Journal, MeasuredState, Obstacle, Reference, Room, SimClock,
+    Telemetry,
 };
 
 /// Fills `order` with the drones' entities sorted by [`Drone::index`].
-fn sort_drones<'a>(
-    order: &mut Vec<(usize, Entity)>,
-    drones: impl Iterator<Item = (Entity, &'a Drone)>,
-) {
+fn sort_drones<'a>(order: &mut Vec<(usize, Entity)>, drones: impl Iterator<Item = (Entity, &'a Drone)>) {
     order.clear();
     order.extend(drones.map(|(e, d)| (d.index, e)));
     order.sort_by_key(|&(index, _)| index);
@@ -93,11 +90,7 @@ pub fn log_scene(
         };
         for (name, path) in &telemetry.paths {
             if periodic || path.step == step {
-                paths.push(ScenePath {
-                    drone: rec.drone(&drone.name),
-                    name,
-                    path,
-                });
+                paths.push(ScenePath { drone: rec.drone(&drone.name), name, path });
             }
         }
     }
@@ -111,11 +104,7 @@ pub fn log_scene(
 }
 
 /// Writes the journal entries added this step: on `/<drone>/status`, or `/events`.
-pub fn log_events(
-    clock: Res<SimClock>,
-    log: Option<ResMut<McapLog>>,
-    journal: Option<Res<Journal>>,
-) {
+pub fn log_events(clock: Res<SimClock>, log: Option<ResMut<McapLog>>, journal: Option<Res<Journal>>) {
     if let (Some(mut log), Some(journal)) = (log, journal) {
         log.write_new_events(&journal, clock.time_ns());
     }

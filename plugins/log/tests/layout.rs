@@ -4,12 +4,8 @@ use safeflight_log::schemas;
 use serde_json::Value;
 
 fn layout() -> Value {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../assets/foxglove/safeflight_layout.json"
-    );
-    serde_json::from_str(&std::fs::read_to_string(path).expect("layout file"))
-        .expect("layout is JSON")
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/foxglove/safeflight_layout.json");
+    serde_json::from_str(&std::fs::read_to_string(path).expect("layout file")).expect("layout is JSON")
 }
 
 fn panels(node: &Value, out: &mut Vec<String>) {
@@ -26,13 +22,7 @@ fn panels(node: &Value, out: &mut Vec<String>) {
 #[test]
 fn layout_has_the_expected_panels_and_valid_paths() {
     let l = layout();
-    for key in [
-        "configById",
-        "layout",
-        "globalVariables",
-        "userNodes",
-        "playbackConfig",
-    ] {
+    for key in ["configById", "layout", "globalVariables", "userNodes", "playbackConfig"] {
         assert!(l.get(key).is_some(), "{key}");
     }
     let config = l["configById"].as_object().unwrap();
@@ -59,20 +49,11 @@ fn layout_has_the_expected_panels_and_valid_paths() {
         for p in panel["paths"].as_array().unwrap() {
             let value = p["value"].as_str().unwrap();
             let (topic, field) = value.split_once('.').unwrap();
-            assert!(
-                schema_of(topic)["properties"].get(field).is_some(),
-                "{id}: {value}"
-            );
+            assert!(schema_of(topic)["properties"].get(field).is_some(), "{id}: {value}");
             plotted.push(value.to_owned());
         }
     }
-    for want in [
-        "/cf1/state.roll",
-        "/cf1/state.pitch",
-        "/cf1/state.yaw",
-        "/cf1/u_safe.f4",
-        "/cf1/u_des.f1",
-    ] {
+    for want in ["/cf1/state.roll", "/cf1/state.pitch", "/cf1/state.yaw", "/cf1/u_safe.f4", "/cf1/u_des.f1"] {
         assert!(plotted.iter().any(|p| p == want), "{want}");
     }
 }

@@ -7,9 +7,7 @@ use safeflight_log::{LogError, LogSettings, McapRecorder, finish_log};
 use safeflight_vehicle::State;
 
 fn assert_indexed(bytes: &[u8], states: usize) {
-    let summary = mcap::Summary::read(bytes)
-        .unwrap()
-        .expect("summary present");
+    let summary = mcap::Summary::read(bytes).unwrap().expect("summary present");
     assert!(!summary.chunk_indexes.is_empty());
     assert_eq!(counts(&read_messages(bytes))["/cf1/state"], states);
 }
@@ -32,25 +30,14 @@ fn dropping_the_recorder_without_finish_leaves_an_indexed_file() {
     for k in 0..10 {
         rec.write_state(cf1, step_ns(k), &State::zeros());
         // A record whose fields change gets a second channel on the same topic.
-        let fields: &[(&'static str, f64)] = if k < 5 {
-            &[("a", 1.0)]
-        } else {
-            &[("a", 1.0), ("b", 2.0)]
-        };
+        let fields: &[(&'static str, f64)] = if k < 5 { &[("a", 1.0)] } else { &[("a", 1.0), ("b", 2.0)] };
         rec.write_record(cf1, step_ns(k), "extra", fields);
     }
     drop(rec);
     let bytes = std::fs::read(&path).unwrap();
     assert_indexed(&bytes, 10);
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    assert_eq!(
-        summary
-            .channels
-            .values()
-            .filter(|c| c.topic == "/cf1/extra")
-            .count(),
-        2
-    );
+    assert_eq!(summary.channels.values().filter(|c| c.topic == "/cf1/extra").count(), 2);
     std::fs::remove_file(path).unwrap();
 }
 
@@ -79,9 +66,7 @@ fn an_unwritable_file_is_an_error_at_creation() {
         .expect("disk full");
     assert!(matches!(err, LogError::Write { .. }), "{err}");
     let missing = std::path::Path::new("/nonexistent-dir/run.mcap");
-    let err = McapRecorder::create(missing, &run_info(), &LogSettings::default())
-        .err()
-        .expect("no dir");
+    let err = McapRecorder::create(missing, &run_info(), &LogSettings::default()).err().expect("no dir");
     assert!(matches!(err, LogError::Create { .. }), "{err}");
 }
 
@@ -113,14 +98,8 @@ impl std::io::Seek for FailingAfter {
 fn a_write_error_during_the_run_is_reported_by_finish_not_a_panic() {
     use bevy_app::App;
     use safeflight_log::McapLogPlugin;
-    let settings = LogSettings {
-        chunk_size_bytes: 4096,
-        ..Default::default()
-    };
-    let sink = FailingAfter {
-        inner: std::io::Cursor::new(Vec::new()),
-        budget: 20_000,
-    };
+    let settings = LogSettings { chunk_size_bytes: 4096, ..Default::default() };
+    let sink = FailingAfter { inner: std::io::Cursor::new(Vec::new()), budget: 20_000 };
     let rec = McapRecorder::with_writer(sink, "memory.mcap".into(), &run_info(), &settings)
         .expect("fits the budget");
     let mut app = App::new();
@@ -128,10 +107,7 @@ fn a_write_error_during_the_run_is_reported_by_finish_not_a_panic() {
     app.add_plugins(McapLogPlugin::from_recorder(rec, settings).unwrap());
     let world = app.world_mut();
     world.spawn((
-        safeflight_core::Drone {
-            name: "cf1".into(),
-            index: 0,
-        },
+        safeflight_core::Drone { name: "cf1".into(), index: 0 },
         safeflight_core::MeasuredState::default(),
     ));
     app.finish();

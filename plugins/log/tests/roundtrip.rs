@@ -17,11 +17,7 @@ fn logged_run(name: &str, settings: LogSettings) -> (std::path::PathBuf, Vec<u8>
     let bytes = std::fs::read(&path).expect("read back");
     // Manual checks with other readers: `SAFEFLIGHT_LOG_COPY_DIR=/tmp cargo test ...`.
     if let Some(dir) = std::env::var_os("SAFEFLIGHT_LOG_COPY_DIR") {
-        std::fs::copy(
-            &path,
-            std::path::Path::new(&dir).join(format!("{name}.mcap")),
-        )
-        .expect("copy");
+        std::fs::copy(&path, std::path::Path::new(&dir).join(format!("{name}.mcap"))).expect("copy");
     }
     (path, bytes)
 }
@@ -36,20 +32,12 @@ fn channels_schemas_counts_timestamps_and_metadata() {
         .values()
         .map(|c| {
             let s = c.schema.as_ref().expect("every channel has a schema");
-            (
-                c.topic.clone(),
-                c.message_encoding.clone(),
-                s.name.clone(),
-                s.encoding.clone(),
-            )
+            (c.topic.clone(), c.message_encoding.clone(), s.name.clone(), s.encoding.clone())
         })
         .collect();
     topics.sort();
     let expect = |topic: &str, schema: &str| {
-        let found = topics
-            .iter()
-            .find(|t| t.0 == topic)
-            .unwrap_or_else(|| panic!("no channel {topic}"));
+        let found = topics.iter().find(|t| t.0 == topic).unwrap_or_else(|| panic!("no channel {topic}"));
         assert_eq!(
             (found.1.as_str(), found.2.as_str(), found.3.as_str()),
             ("json", schema, "jsonschema"),
@@ -90,10 +78,7 @@ fn channels_schemas_counts_timestamps_and_metadata() {
     assert_eq!(c["/events"], 1);
     let stats = summary.stats.as_ref().unwrap();
     assert_eq!(stats.message_count as usize, msgs.len());
-    assert_eq!(
-        (stats.message_start_time, stats.message_end_time),
-        (0, step_ns(STEPS - 1))
-    );
+    assert_eq!((stats.message_start_time, stats.message_end_time), (0, step_ns(STEPS - 1)));
 
     // Time stamps: monotone over the file, log = publish, per-step channels at step * dt.
     assert!(msgs.windows(2).all(|w| w[0].log_time <= w[1].log_time));
@@ -101,22 +86,14 @@ fn channels_schemas_counts_timestamps_and_metadata() {
     for (k, m) in on(&msgs, "/cf2/state").iter().enumerate() {
         assert_eq!(m.log_time, step_ns(k as u64));
         let ts = &m.json["timestamp"];
-        assert_eq!(
-            ts["sec"].as_u64().unwrap() * 1_000_000_000 + ts["nsec"].as_u64().unwrap(),
-            m.log_time
-        );
+        assert_eq!(ts["sec"].as_u64().unwrap() * 1_000_000_000 + ts["nsec"].as_u64().unwrap(), m.log_time);
     }
     let scene_times: Vec<u64> = on(&msgs, "/scene").iter().map(|m| m.log_time).collect();
-    assert_eq!(
-        scene_times,
-        [0, step_ns(PATH_STEP), step_ns(50), step_ns(100)]
-    );
+    assert_eq!(scene_times, [0, step_ns(PATH_STEP), step_ns(50), step_ns(100)]);
 
     // Numeric messages hold the documented fields.
     let state = &on(&msgs, "/cf1/state")[10].json;
-    for f in [
-        "x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r",
-    ] {
+    for f in ["x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r"] {
         assert!(state[f].is_f64(), "state.{f}");
     }
     assert!((state["x"].as_f64().unwrap() - 0.5 * 0.2).abs() < 1e-12);
@@ -125,19 +102,10 @@ fn channels_schemas_counts_timestamps_and_metadata() {
     let reference = &on(&msgs, "/cf2/reference")[0].json;
     assert_eq!(reference["x"], 4.0);
     let filter = &on(&msgs, "/cf1/filter")[3].json;
-    assert_eq!(
-        (filter["active"].as_f64(), filter["slack"].as_f64()),
-        (Some(1.0), Some(0.003))
-    );
+    assert_eq!((filter["active"].as_f64(), filter["slack"].as_f64()), (Some(1.0), Some(0.003)));
     let status = &on(&msgs, "/cf1/status")[0];
     assert_eq!(status.log_time, step_ns(5));
-    assert_eq!(
-        (
-            status.json["step"].as_u64(),
-            status.json["severity"].as_str()
-        ),
-        (Some(5), Some("warning"))
-    );
+    assert_eq!((status.json["step"].as_u64(), status.json["severity"].as_str()), (Some(5), Some("warning")));
     assert_eq!(status.json["message"], "collision with pillar_a");
     assert_eq!(on(&msgs, "/events")[0].json["message"], "replanned");
 
@@ -163,10 +131,7 @@ fn tf_and_scene_messages_have_the_foxglove_fields() {
     let tf = on(&msgs, "/tf");
     // Drones are written in `Drone::index` order although cf2 was spawned first.
     assert_eq!(
-        (
-            tf[0].json["child_frame_id"].as_str(),
-            tf[1].json["child_frame_id"].as_str()
-        ),
+        (tf[0].json["child_frame_id"].as_str(), tf[1].json["child_frame_id"].as_str()),
         (Some("cf1"), Some("cf2"))
     );
     for m in &tf {
@@ -178,10 +143,7 @@ fn tf_and_scene_messages_have_the_foxglove_fields() {
         for k in ["x", "y", "z"] {
             assert!(j["translation"][k].is_f64());
         }
-        let q: Vec<f64> = ["x", "y", "z", "w"]
-            .iter()
-            .map(|k| j["rotation"][k].as_f64().unwrap())
-            .collect();
+        let q: Vec<f64> = ["x", "y", "z", "w"].iter().map(|k| j["rotation"][k].as_f64().unwrap()).collect();
         assert!((q.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() < 1e-12);
     }
     // A known attitude of cf1 against the ZYX (Rz Ry Rx) half-angle formula.
@@ -204,10 +166,7 @@ fn tf_and_scene_messages_have_the_foxglove_fields() {
         cr * cp * cy + sr * sp * sy,
     ];
     for (key, e) in ["x", "y", "z", "w"].iter().zip(expected) {
-        assert!(
-            (j["rotation"][key].as_f64().unwrap() - e).abs() < 1e-12,
-            "{key}"
-        );
+        assert!((j["rotation"][key].as_f64().unwrap() - e).abs() < 1e-12, "{key}");
     }
 
     let scenes = on(&msgs, "/scene");
@@ -218,55 +177,27 @@ fn tf_and_scene_messages_have_the_foxglove_fields() {
     assert_eq!(ids, ["room", "obstacle/pillar_a", "obstacle/pillar_b"]);
     for e in entities {
         assert_eq!(e["frame_id"], "world");
-        assert_eq!(
-            (
-                e["lifetime"]["sec"].as_i64(),
-                e["lifetime"]["nsec"].as_u64()
-            ),
-            (Some(0), Some(0))
-        );
+        assert_eq!((e["lifetime"]["sec"].as_i64(), e["lifetime"]["nsec"].as_u64()), (Some(0), Some(0)));
         assert_eq!(e["frame_locked"], false);
-        for a in [
-            "metadata",
-            "arrows",
-            "cubes",
-            "spheres",
-            "cylinders",
-            "lines",
-            "triangles",
-            "texts",
-            "models",
-        ] {
+        for a in
+            ["metadata", "arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models"]
+        {
             assert!(e[a].is_array(), "{a}");
         }
     }
     let room_line = &entities[0]["lines"][0];
     assert_eq!(room_line["type"], 2);
     assert_eq!(room_line["points"].as_array().unwrap().len(), 24);
-    for f in [
-        "pose",
-        "thickness",
-        "scale_invariant",
-        "color",
-        "colors",
-        "indices",
-    ] {
+    for f in ["pose", "thickness", "scale_invariant", "color", "colors", "indices"] {
         assert!(!room_line[f].is_null(), "line.{f}");
     }
     let cube = &entities[1]["cubes"][0];
     assert_eq!(
-        (
-            cube["size"]["x"].as_f64(),
-            cube["size"]["y"].as_f64(),
-            cube["size"]["z"].as_f64()
-        ),
+        (cube["size"]["x"].as_f64(), cube["size"]["y"].as_f64(), cube["size"]["z"].as_f64()),
         (Some(0.5), Some(0.2), Some(3.0))
     );
     assert_eq!(
-        (
-            cube["pose"]["position"]["x"].as_f64(),
-            cube["pose"]["orientation"]["w"].as_f64()
-        ),
+        (cube["pose"]["position"]["x"].as_f64(), cube["pose"]["orientation"]["w"].as_f64()),
         (Some(1.5), Some(1.0))
     );
     assert!(cube["color"]["a"].as_f64().unwrap() < 1.0);
@@ -277,29 +208,11 @@ fn tf_and_scene_messages_have_the_foxglove_fields() {
     assert_eq!(path_update.len(), 1);
     assert_eq!(path_update[0]["id"], "cf1/planned_path");
     let line = &path_update[0]["lines"][0];
-    assert_eq!(
-        (
-            line["type"].as_u64(),
-            line["points"].as_array().unwrap().len()
-        ),
-        (Some(0), 3)
-    );
+    assert_eq!((line["type"].as_u64(), line["points"].as_array().unwrap().len()), (Some(0), 3));
     assert_eq!(line["color"]["g"], 0.9);
-    let later: Vec<&str> = scenes[2].json["entities"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|e| e["id"].as_str().unwrap())
-        .collect();
-    assert_eq!(
-        later,
-        [
-            "room",
-            "obstacle/pillar_a",
-            "obstacle/pillar_b",
-            "cf1/planned_path"
-        ]
-    );
+    let later: Vec<&str> =
+        scenes[2].json["entities"].as_array().unwrap().iter().map(|e| e["id"].as_str().unwrap()).collect();
+    assert_eq!(later, ["room", "obstacle/pillar_a", "obstacle/pillar_b", "cf1/planned_path"]);
     std::fs::remove_file(path).unwrap();
 }
 
@@ -314,10 +227,7 @@ fn two_identical_runs_give_identical_bytes() {
 
 #[test]
 fn decimation_thins_the_per_step_channels_only() {
-    let settings = LogSettings {
-        every_n_steps: 4,
-        ..Default::default()
-    };
+    let settings = LogSettings { every_n_steps: 4, ..Default::default() };
     let (path, bytes) = logged_run("decimated", settings);
     let msgs = read_messages(&bytes);
     let c = counts(&msgs);
@@ -355,42 +265,29 @@ fn journal_entries_after_the_last_step_are_flushed_by_finish() {
     let path = temp_path("late_event");
     let mut app = build_app(Some((&path, LogSettings::default())));
     run_steps(&mut app, 4);
-    app.world_mut()
-        .resource_mut::<safeflight_core::Journal>()
-        .push(
-            4,
-            0.08,
-            Some("cf2"),
-            safeflight_core::Severity::Error,
-            "run aborted",
-        );
+    app.world_mut().resource_mut::<safeflight_core::Journal>().push(
+        4,
+        0.08,
+        Some("cf2"),
+        safeflight_core::Severity::Error,
+        "run aborted",
+    );
     finish_log(app.world_mut()).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     let msgs = read_messages(&bytes);
     let late = on(&msgs, "/cf2/status");
     assert_eq!(late.len(), 1);
-    assert_eq!(
-        (late[0].log_time, late[0].json["severity"].as_str()),
-        (step_ns(4), Some("error"))
-    );
+    assert_eq!((late[0].log_time, late[0].json["severity"].as_str()), (step_ns(4), Some("error")));
     std::fs::remove_file(path).unwrap();
 }
 
 #[test]
 fn invalid_settings_are_rejected_before_the_file_exists() {
     let path = temp_path("invalid");
-    let bad = LogSettings {
-        every_n_steps: 0,
-        ..Default::default()
-    };
-    let err = safeflight_log::McapLogPlugin::create(&path, &run_info(), bad)
-        .err()
-        .expect("rejected");
+    let bad = LogSettings { every_n_steps: 0, ..Default::default() };
+    let err = safeflight_log::McapLogPlugin::create(&path, &run_info(), bad).err().expect("rejected");
     assert!(
-        matches!(
-            err,
-            safeflight_log::LogError::Settings(safeflight_log::SettingsError::EveryNSteps(0))
-        ),
+        matches!(err, safeflight_log::LogError::Settings(safeflight_log::SettingsError::EveryNSteps(0))),
         "{err}"
     );
     assert!(!path.exists());

@@ -40,7 +40,9 @@ impl DisturbanceStream {
     /// Next sample: `(force [N] world frame, torque [N m] body frame)`, wind included.
     pub fn sample(&mut self) -> (Vector3<f64>, Vector3<f64>) {
         let mut draw = |half: &Vector3<f64>| {
-            Vector3::from_fn(|i, _| if half[i] > 0.0 { self.rng.random_range(-half[i]..=half[i]) } else { 0.0 })
+            Vector3::from_fn(
+                |i, _| if half[i] > 0.0 { self.rng.random_range(-half[i]..=half[i]) } else { 0.0 },
+            )
         };
         let force = draw(&self.settings.force_box_n) + self.settings.wind_force_n;
         let torque = draw(&self.settings.torque_box_nm);

@@ -101,7 +101,14 @@ impl Plant {
         let t = self.settings.wall_thickness_m;
         let c = (min + max) / 2.0;
         let h = (max - min) / 2.0 + Vector3::repeat(t);
-        let sides = [("wall_x_min", 0, -1.0), ("wall_x_max", 0, 1.0), ("wall_y_min", 1, -1.0), ("wall_y_max", 1, 1.0), ("floor", 2, -1.0), ("ceiling", 2, 1.0)];
+        let sides = [
+            ("wall_x_min", 0, -1.0),
+            ("wall_x_max", 0, 1.0),
+            ("wall_y_min", 1, -1.0),
+            ("wall_y_max", 1, 1.0),
+            ("floor", 2, -1.0),
+            ("ceiling", 2, 1.0),
+        ];
         for (name, axis, sign) in sides {
             let mut center = c;
             center[axis] = if sign < 0.0 { min[axis] - t / 2.0 } else { max[axis] + t / 2.0 };
@@ -113,7 +120,13 @@ impl Plant {
 
     /// Adds a drone at state `x0` (position, velocity, ZYX angles, body rates). Its collider is
     /// a sphere of the vehicle's collision radius; mass and inertia come from the vehicle.
-    pub fn add_drone(&mut self, name: &str, model: Arc<QuadrotorModel>, x0: &State, disturbance: Option<DisturbanceStream>) -> DroneId {
+    pub fn add_drone(
+        &mut self,
+        name: &str,
+        model: Arc<QuadrotorModel>,
+        x0: &State,
+        disturbance: Option<DisturbanceStream>,
+    ) -> DroneId {
         let p = &model.params;
         let rotation = UnitQuaternion::from_euler_angles(x0[6], x0[7], x0[8]);
         let omega_world = rotation * Vector3::new(x0[9], x0[10], x0[11]);
@@ -132,7 +145,15 @@ impl Plant {
         let collider = ColliderBuilder::ball(p.collision_radius_m).density(0.0).user_data(id).build();
         let collider = self.world.colliders.insert_with_parent(collider, body, &mut self.world.bodies);
         let command = model.hover_input();
-        self.drones.push(DroneBody { body, collider, model, command, disturbance, touching: Vec::new(), frozen: false });
+        self.drones.push(DroneBody {
+            body,
+            collider,
+            model,
+            command,
+            disturbance,
+            touching: Vec::new(),
+            frozen: false,
+        });
         DroneId(self.drones.len() - 1)
     }
 
@@ -163,7 +184,20 @@ impl Plant {
         let omega_body = q.inverse() * from_glam(b.angvel());
         let p = from_glam(b.translation());
         let v = from_glam(b.linvel());
-        State::from_column_slice(&[p.x, p.y, p.z, v.x, v.y, v.z, roll, pitch, yaw, omega_body.x, omega_body.y, omega_body.z])
+        State::from_column_slice(&[
+            p.x,
+            p.y,
+            p.z,
+            v.x,
+            v.y,
+            v.z,
+            roll,
+            pitch,
+            yaw,
+            omega_body.x,
+            omega_body.y,
+            omega_body.z,
+        ])
     }
 
     /// Advances the world by one control step of `dt` [s]: `substeps` physics steps holding each
@@ -206,7 +240,9 @@ impl Plant {
                 let other = if pair.collider1 == d.collider { pair.collider2 } else { pair.collider1 };
                 let Some(c) = self.world.colliders.get(other) else { continue };
                 // Exact test: the narrow phase only says the shapes are close.
-                let gap = rapier3d_f64::parry::query::distance(me.position(), me.shape(), c.position(), c.shape()).map_or(f64::INFINITY, |d| d.distance);
+                let gap =
+                    rapier3d_f64::parry::query::distance(me.position(), me.shape(), c.position(), c.shape())
+                        .map_or(f64::INFINITY, |d| d.distance);
                 if gap <= CONTACT_TOLERANCE_M {
                     self.touching_now.push(c.user_data as u32);
                 }
@@ -215,7 +251,11 @@ impl Plant {
             self.touching_now.dedup();
             for &other in &self.touching_now {
                 if d.touching.binary_search(&other).is_err() {
-                    started.push(ContactStart { drone: DroneId(i), with: self.names[other as usize].clone(), substep });
+                    started.push(ContactStart {
+                        drone: DroneId(i),
+                        with: self.names[other as usize].clone(),
+                        substep,
+                    });
                 }
             }
             std::mem::swap(&mut d.touching, &mut self.touching_now);

@@ -51,7 +51,12 @@ pub fn sense_states(
         if x.iter().all(|v| v.is_finite()) {
             measured.0 = x;
         } else {
-            let msg = format!("non-finite state of drone `{}` at step {}: {:?}", drone.name, clock.step, x.as_slice());
+            let msg = format!(
+                "non-finite state of drone `{}` at step {}: {:?}",
+                drone.name,
+                clock.step,
+                x.as_slice()
+            );
             journal.push(clock.step, clock.time_s(), Some(&drone.name), Severity::Error, msg.clone());
             run.fail(msg);
         }
@@ -81,8 +86,15 @@ pub fn actuate_plant(
     }
     for (drone, body, _, mut collisions, _) in &mut drones {
         for c in contacts.iter().filter(|c| c.drone == body.id) {
-            let time_s = clock.time_s() + clock.dt_s * (c.substep + 1) as f64 / plant.plant.settings().substeps as f64;
-            journal.push(clock.step, time_s, Some(&drone.name), Severity::Warning, format!("collision with `{}`", c.with));
+            let time_s =
+                clock.time_s() + clock.dt_s * (c.substep + 1) as f64 / plant.plant.settings().substeps as f64;
+            journal.push(
+                clock.step,
+                time_s,
+                Some(&drone.name),
+                Severity::Warning,
+                format!("collision with `{}`", c.with),
+            );
             collisions.0.push(CollisionRecord { time_s, with: c.with.clone() });
         }
     }

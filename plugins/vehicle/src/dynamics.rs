@@ -69,7 +69,8 @@ impl QuadrotorModel {
         let (st, ct) = theta.sin_cos();
         let tt = st / ct;
         let (p, q, r) = (omega.x, omega.y, omega.z);
-        let euler_rates = Vector3::new(p + sf * tt * q + cf * tt * r, cf * q - sf * r, (sf * q + cf * r) / ct);
+        let euler_rates =
+            Vector3::new(p + sf * tt * q + cf * tt * r, cf * q - sf * r, (sf * q + cf * r) / ct);
         let j_omega = self.inertia.component_mul(&omega);
         let omega_dot = (tau - omega.cross(&j_omega)).component_div(&self.inertia);
         let mut dx = State::zeros();
@@ -137,7 +138,12 @@ impl QuadrotorModel {
     /// One RK4 step and its exact Jacobians `(x+, dx+/dx, dx+/du)`, by propagating the
     /// sensitivities through the four stages. This is the discrete model a linear time-varying
     /// predictor needs.
-    pub fn rk4_step_with_jacobians(&self, x: &State, u: &Input, dt: f64) -> (State, StateMatrix, InputMatrix) {
+    pub fn rk4_step_with_jacobians(
+        &self,
+        x: &State,
+        u: &Input,
+        dt: f64,
+    ) -> (State, StateMatrix, InputMatrix) {
         let eye = StateMatrix::identity();
         let (a1, b1) = self.jacobians(x, u);
         let k1 = self.derivative(x, u);

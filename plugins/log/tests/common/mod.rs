@@ -59,28 +59,14 @@ fn fake_flight(
         *r = Reference::hover(Vector3::new(2.0 * s, 0.0, 1.0), 0.0);
         u_des.0 = Vector4::new(0.07, 0.071, 0.072, 0.073) * s;
         u_safe.0 = u_des.0 * 0.99;
-        tel.set_record(
-            "filter",
-            k,
-            &[("slack", 0.001 * k as f64), ("active", (k % 2) as f64)],
-        );
+        tel.set_record("filter", k, &[("slack", 0.001 * k as f64), ("active", (k % 2) as f64)]);
         if k == PATH_STEP && drone.name == "cf1" {
-            let pts = [
-                Vector3::new(0.0, 0.0, 1.0),
-                Vector3::new(1.0, 0.5, 1.2),
-                Vector3::new(2.0, 0.0, 1.0),
-            ];
+            let pts = [Vector3::new(0.0, 0.0, 1.0), Vector3::new(1.0, 0.5, 1.2), Vector3::new(2.0, 0.0, 1.0)];
             tel.set_path("planned_path", k, &pts, [0.1, 0.9, 0.2, 1.0]);
         }
     }
     if k == 5 {
-        journal.push(
-            k,
-            t,
-            Some("cf1"),
-            Severity::Warning,
-            "collision with pillar_a",
-        );
+        journal.push(k, t, Some("cf1"), Severity::Warning, "collision with pillar_a");
     }
     if k == 7 {
         journal.push(k, t, None, Severity::Info, "replanned");
@@ -89,10 +75,7 @@ fn fake_flight(
 
 fn spawn_drone(world: &mut World, name: &str, index: usize) {
     world.spawn((
-        Drone {
-            name: name.into(),
-            index,
-        },
+        Drone { name: name.into(), index },
         MeasuredState::default(),
         Reference::default(),
         DesiredControl::default(),
@@ -112,10 +95,7 @@ pub fn build_app(log: Option<(&Path, LogSettings)>) -> App {
         app.add_plugins(McapLogPlugin::create(path, &run_info(), settings).expect("log file"));
     }
     app.add_systems(SimStep, fake_flight.in_set(SimSystems::Control));
-    app.insert_resource(Room {
-        min: Vector3::new(-1.0, -2.0, 0.0),
-        max: Vector3::new(5.0, 2.0, 3.0),
-    });
+    app.insert_resource(Room { min: Vector3::new(-1.0, -2.0, 0.0), max: Vector3::new(5.0, 2.0, 3.0) });
     let world = app.world_mut();
     spawn_drone(world, "cf2", 1);
     spawn_drone(world, "cf1", 0);
@@ -156,12 +136,7 @@ pub fn read_messages(bytes: &[u8]) -> Vec<Msg> {
             let m = m.expect("message");
             Msg {
                 topic: m.channel.topic.clone(),
-                schema: m
-                    .channel
-                    .schema
-                    .as_ref()
-                    .map(|s| s.name.clone())
-                    .unwrap_or_default(),
+                schema: m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
                 log_time: m.log_time,
                 publish_time: m.publish_time,
                 json: serde_json::from_slice(&m.data).expect("json message"),

@@ -73,7 +73,15 @@ fn commands_are_clamped_to_the_motor_bounds() {
     let mut plant = Plant::new(PlantSettings::default());
     let id = plant.add_drone("cf1", m.clone(), &hover_state(1.0), None);
     let u = plant.set_command(id, &Input::new(-1.0, 0.0, 0.1, 5.0));
-    assert_eq!(u, Input::new(m.params.motor_thrust_min_n, m.params.motor_thrust_min_n, 0.1, m.params.motor_thrust_max_n));
+    assert_eq!(
+        u,
+        Input::new(
+            m.params.motor_thrust_min_n,
+            m.params.motor_thrust_min_n,
+            0.1,
+            m.params.motor_thrust_max_n
+        )
+    );
 }
 
 #[test]
