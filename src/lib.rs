@@ -9,6 +9,7 @@ pub mod app;
 pub mod bench;
 pub mod cli;
 pub mod plan_cmd;
+pub mod plot;
 pub mod scenario;
 pub mod simulation;
 pub mod summary;

@@ -29,9 +29,10 @@ pub fn replan_paths(
         let lost = flight.trajectory.is_none()
             || (here - reference.position).norm() > settings.max_tracking_error_m
             || !flight.world.is_segment_valid(here, reference.position);
-        let due = clock.step % settings.replan_every_steps.max(1) == 0;
+        let due = clock.step.is_multiple_of(settings.replan_every_steps.max(1));
         let arrived = (reference.position - flight.goal).norm() < 1e-9 && reference.velocity.norm() < 1e-9;
-        if !(lost || due) || (arrived && !lost) {
+        // A drone that left its plan replans at once; otherwise every T steps, until it arrives.
+        if !lost && (!due || arrived) {
             continue;
         }
         let start = if lost && flight.trajectory.is_some() {

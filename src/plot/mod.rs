@@ -1,0 +1,1 @@
+//! Figures from a run log (work in progress).
