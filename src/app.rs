@@ -113,7 +113,11 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
             },
             scenario_text: loaded.text.clone(),
         };
-        let settings = LogSettings { scene_period_s: s.log.scene_period_s, ..Default::default() };
+        let settings = LogSettings {
+            scene_period_s: s.log.scene_period_s,
+            wall_clock_fields: s.log.wall_clock_fields,
+            ..Default::default()
+        };
         app.add_plugins(McapLogPlugin::create(path, &run, settings)?);
     }
 

@@ -14,7 +14,7 @@ fn paper_maze_log_has_the_channels_schemas_counts_and_time_stamps() {
     let dir = common::TempDir::new("log");
     let path = dir.path("run.mcap");
     let s = common::run(
-        common::builtin("paper_maze"),
+        common::builtin("paper_maze_waypoints"),
         &RunOptions { log_path: Some(path.clone()), ..Default::default() },
     );
     assert_eq!(s.log_path.as_deref(), Some(path.as_path()));
@@ -47,7 +47,7 @@ fn paper_maze_log_has_the_channels_schemas_counts_and_time_stamps() {
     let (scene_schema, _, scenes) = &by_topic["/scene"];
     assert_eq!(scene_schema, "foxglove.SceneUpdate");
     // Re-published every second of simulated time.
-    assert_eq!(*scenes, steps.div_ceil(50));
+    assert_eq!(*scenes, steps.div_ceil(50), "{steps} steps: {by_topic:?}");
     // Goal reached + mission finished.
     assert!(by_topic["/cf1/status"].2 >= 2);
 
@@ -73,13 +73,13 @@ fn paper_maze_log_has_the_channels_schemas_counts_and_time_stamps() {
     // Metadata and the scenario file as an attachment.
     let meta = summary.metadata_indexes.iter().find(|m| m.name == "safeflight").expect("metadata record");
     let meta = mcap::read::metadata(&bytes, meta).unwrap();
-    assert_eq!(meta.metadata["scenario"], "paper_maze");
+    assert_eq!(meta.metadata["scenario"], "paper_maze_waypoints");
     assert_eq!(meta.metadata["seed"], "1");
     assert!(meta.metadata["version"].contains(env!("CARGO_PKG_VERSION")));
     let att = summary.attachment_indexes.first().expect("attachment");
     let att = mcap::read::attachment(&bytes, att).unwrap();
-    assert_eq!(att.name, "paper_maze.ron");
-    assert_eq!(att.data.as_ref(), include_bytes!("../scenarios/paper_maze.ron"));
+    assert_eq!(att.name, "paper_maze_waypoints.ron");
+    assert_eq!(att.data.as_ref(), include_bytes!("../scenarios/paper_maze_waypoints.ron"));
 }
 
 #[test]
@@ -97,6 +97,23 @@ fn two_runs_with_one_seed_write_byte_identical_logs() {
     let (a, b) = (read(&a), read(&b));
     assert!(a.len() > 10_000);
     assert!(a == b, "logs differ");
+}
+
+#[test]
+fn runs_with_the_planner_in_the_loop_also_write_byte_identical_logs() {
+    let dir = common::TempDir::new("det-plan");
+    let (a, b) = (dir.path("a.mcap"), dir.path("b.mcap"));
+    for p in [&a, &b] {
+        let options = RunOptions { log_path: Some(p.clone()), duration_s: Some(4.0), ..Default::default() };
+        common::run(common::builtin("paper_maze"), &options);
+    }
+    let (a, b) = (read(&a), read(&b));
+    assert!(a == b, "logs differ");
+    // The planner's record is there, without its wall-clock field.
+    let summary = mcap::Summary::read(&a).unwrap().unwrap();
+    let ch = summary.channels.values().find(|c| c.topic == "/cf1/planner").expect("planner channel");
+    let schema = String::from_utf8_lossy(&ch.schema.as_ref().unwrap().data).into_owned();
+    assert!(schema.contains("cost_m") && !schema.contains("wall_plan_ms"), "{schema}");
 }
 
 #[test]

@@ -271,6 +271,10 @@ pub struct LogSpec {
     /// How often the static scene is re-published [s of simulated time].
     #[serde(default = "one_second")]
     pub scene_period_s: f64,
+    /// Also log wall-clock timings (planning and solve times); two runs of one seed then no
+    /// longer give byte-identical logs.
+    #[serde(default)]
+    pub wall_clock_fields: bool,
 }
 
 fn yes() -> bool {
@@ -282,6 +286,6 @@ fn one_second() -> f64 {
 
 impl Default for LogSpec {
     fn default() -> Self {
-        Self { enabled: true, scene_period_s: 1.0 }
+        Self { enabled: true, scene_period_s: 1.0, wall_clock_fields: false }
     }
 }

@@ -41,7 +41,7 @@ pub use recorder::{
     WORLD_FRAME,
 };
 pub use settings::LogSettings;
-pub use systems::{log_drones, log_events, log_scene};
+pub use systems::{WALL_CLOCK_PREFIX, log_drones, log_events, log_scene};
 
 /// Everything a runner usually needs.
 pub mod prelude {

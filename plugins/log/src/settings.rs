@@ -23,11 +23,20 @@ pub struct LogSettings {
     /// Target uncompressed size of an MCAP chunk [bytes]. Smaller chunks seek finer, larger
     /// chunks compress better.
     pub chunk_size_bytes: u64,
+    /// Also log telemetry fields that are wall-clock measurements (named `wall_*`, e.g. the
+    /// filter's solve time). Off by default: with them two runs of one seed are no longer
+    /// byte-identical. The summary reports the timings either way.
+    pub wall_clock_fields: bool,
 }
 
 impl Default for LogSettings {
     fn default() -> Self {
-        Self { scene_period_s: 1.0, every_n_steps: 1, chunk_size_bytes: 1024 * 1024 }
+        Self {
+            scene_period_s: 1.0,
+            every_n_steps: 1,
+            chunk_size_bytes: 1024 * 1024,
+            wall_clock_fields: false,
+        }
     }
 }
 

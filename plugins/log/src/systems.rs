@@ -9,6 +9,10 @@ use safeflight_core::{
     Telemetry,
 };
 
+/// Telemetry fields whose name starts with this prefix are wall-clock measurements (solve and
+/// planning times); they are logged only with [`crate::LogSettings::wall_clock_fields`].
+pub const WALL_CLOCK_PREFIX: &str = "wall_";
+
 /// Fills `order` with the drones' entities sorted by [`Drone::index`].
 fn sort_drones<'a>(order: &mut Vec<(usize, Entity)>, drones: impl Iterator<Item = (Entity, &'a Drone)>) {
     order.clear();
@@ -35,8 +39,10 @@ pub fn log_drones(
     log: Option<ResMut<McapLog>>,
     drones: Query<DroneData>,
     mut order: Local<Vec<(usize, Entity)>>,
+    mut fields: Local<Vec<(&'static str, f64)>>,
 ) {
     let Some(mut log) = log else { return };
+    let keep_wall_clock = log.settings.wall_clock_fields;
     let step = clock.step;
     if !step.is_multiple_of(u64::from(log.settings.every_n_steps)) {
         return;
@@ -62,7 +68,15 @@ pub fn log_drones(
         }
         for (topic, record) in telemetry.iter().flat_map(|t| &t.records) {
             if record.step == step {
-                rec.write_record(id, t, topic, &record.fields);
+                // Wall-clock measurements would make two runs of one seed differ.
+                fields.clear();
+                fields.extend(
+                    record
+                        .fields
+                        .iter()
+                        .filter(|(name, _)| keep_wall_clock || !name.starts_with(WALL_CLOCK_PREFIX)),
+                );
+                rec.write_record(id, t, topic, &fields);
             }
         }
     }

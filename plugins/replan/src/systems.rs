@@ -70,7 +70,7 @@ pub fn replan_paths(
                         ("iterations", found.stats.iterations as f64),
                         ("tree_size", found.stats.tree_size as f64),
                         ("collision_checks", found.stats.collision_checks as f64),
-                        ("plan_ms", ms),
+                        ("wall_plan_ms", ms),
                         ("trajectory_s", trajectory.duration()),
                         ("adopted", f64::from(u8::from(better))),
                     ],
@@ -84,7 +84,7 @@ pub fn replan_paths(
             }
             Err(reason) => {
                 flight.log.failures += 1;
-                telemetry.set_record("planner", clock.step, &[("found", 0.0), ("plan_ms", ms)]);
+                telemetry.set_record("planner", clock.step, &[("found", 0.0), ("wall_plan_ms", ms)]);
                 let kept = if flight.trajectory.is_some() {
                     "keeping the previous trajectory"
                 } else {
