@@ -1,6 +1,7 @@
 //! Assembly of the simulation `App` from a scenario: resources, entities and plugins.
 
 use crate::scenario::{CollisionPolicySpec, LoadedScenario, MissionSpec};
+use crate::scenario::{FilterCostSpec, LinearisationSpec};
 use bevy_app::App;
 use nalgebra::Vector3;
 use rand::SeedableRng;
@@ -8,6 +9,10 @@ use safeflight_control::{Lqr, LqrControlPlugin, LqrController};
 use safeflight_core::{
     AppliedControl, Collisions, DesiredControl, Drone, InitialState, MeasuredState, MissionStatus, Obstacle,
     Reference, Room, SimCorePlugin, Telemetry, Vehicle,
+};
+use safeflight_filter::{
+    CostKind, DisturbanceBounds, FilterSettings, FilterStats, Linearisation, PredictiveFilter, SafetyFilter,
+    SafetyFilterPlugin, StateBounds,
 };
 use safeflight_log::{LogSettings, McapLogPlugin, RunInfo};
 use safeflight_mission::{
@@ -29,6 +34,8 @@ pub struct RunOptions {
     pub duration_s: Option<f64>,
     /// Where to write the MCAP log; `None` writes no log.
     pub log_path: Option<PathBuf>,
+    /// Run without the safety filter even if the scenario enables it (the bare-LQR run).
+    pub no_filter: bool,
 }
 
 /// Why the app could not be built.
@@ -49,6 +56,14 @@ pub enum SetupError {
         drone: String,
         /// The cause.
         source: safeflight_planner::WorldError,
+    },
+    /// The safety filter could not be set up (settings out of range, inadmissible terminal set).
+    #[error("drone `{drone}`: safety filter: {source}")]
+    Filter {
+        /// The drone.
+        drone: String,
+        /// The cause.
+        source: safeflight_filter::FilterError,
     },
     /// The log could not be created.
     #[error("cannot create the log: {0}")]
@@ -98,6 +113,10 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
         seed,
     });
     app.add_plugins((LqrControlPlugin, MissionPlugin));
+    let filtered = s.filter.enabled && !options.no_filter;
+    if filtered {
+        app.add_plugins(SafetyFilterPlugin);
+    }
     let planned = s.drones.iter().any(|d| matches!(d.mission, MissionSpec::PlanTo(_)));
     if planned {
         app.add_plugins(ReplanPlugin { settings: replan_settings(s) });
@@ -169,6 +188,7 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
             MissionSpec::Waypoints(_) => None,
         };
         let hover = model.hover_input();
+        let vehicle_model = model.clone();
         let mut entity = app.world_mut().spawn((
             (Drone { name: d.name.clone(), index }, Vehicle(model), InitialState(x0), MeasuredState(x0)),
             (Reference::hover(start, d.start_yaw_rad), DesiredControl(hover), AppliedControl(hover)),
@@ -177,6 +197,12 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
         ));
         if let Some(flight) = flight {
             entity.insert(flight);
+        }
+        if filtered {
+            let settings = filter_settings(s, dt);
+            let filter = PredictiveFilter::new(vehicle_model.clone(), settings)
+                .map_err(|source| SetupError::Filter { drone: d.name.clone(), source })?;
+            entity.insert((SafetyFilter::new(filter), FilterStats::new(s.control_rate_hz)));
         }
     }
     app.finish();
@@ -228,6 +254,37 @@ fn planned_flight(
         rng,
         log: PlannerLog::default(),
     })
+}
+
+/// The safety filter's settings of a scenario.
+pub fn filter_settings(s: &crate::scenario::Scenario, dt_s: f64) -> FilterSettings {
+    let f = &s.filter;
+    FilterSettings {
+        horizon: f.horizon_steps,
+        dt_s,
+        bounds: StateBounds {
+            roll_rad: s.angle_bounds_rad.roll,
+            pitch_rad: s.angle_bounds_rad.pitch,
+            yaw_rad: s.angle_bounds_rad.yaw,
+            body_rate_radps: f.body_rate_bound_radps,
+            velocity_mps: f.velocity_bound_mps,
+        },
+        disturbance: DisturbanceBounds {
+            force_n: [0, 1, 2].map(|i| s.disturbance.force_box_n[i] + s.disturbance.wind_force_n[i].abs()),
+            torque_nm: s.disturbance.torque_box_nm,
+        },
+        cost: match f.cost {
+            FilterCostSpec::FirstInput => CostKind::FirstInput,
+            FilterCostSpec::MultiStep { steps, decay } => CostKind::MultiStep { steps, decay },
+        },
+        linearisation: match f.linearisation {
+            LinearisationSpec::Trajectory => Linearisation::Trajectory,
+            LinearisationSpec::Hover => Linearisation::Hover,
+        },
+        clearance_m: f.clearance_m,
+        angle_margin_rad: f.angle_margin_rad,
+        ..FilterSettings::default()
+    }
 }
 
 /// The replanning settings of a scenario.

@@ -49,7 +49,7 @@ pub fn time_steps(loaded: &LoadedScenario, repetitions: usize, steps: u64, log: 
     let dir = std::env::temp_dir();
     for rep in 0..repetitions {
         let log_path = log.then(|| dir.join(format!("safeflight-bench-{}-{rep}.mcap", std::process::id())));
-        let options = RunOptions { duration_s: None, seed: None, log_path: log_path.clone() };
+        let options = RunOptions { log_path: log_path.clone(), ..Default::default() };
         let mut sim = Simulation::new(loaded.clone(), &options).expect("bench scenario builds");
         for _ in 0..steps.min(sim.total_steps()) {
             let t = Instant::now();

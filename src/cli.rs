@@ -82,6 +82,9 @@ pub struct RunArgs {
     /// Seed instead of the scenario's.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Run without the safety filter even if the scenario enables it (the bare LQR).
+    #[arg(long)]
+    pub no_filter: bool,
     /// Duration [s] instead of the scenario's.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub duration: Option<f64>,
@@ -200,7 +203,8 @@ fn run(args: RunArgs) -> ExitCode {
         eprintln!("error: cannot create the log's folder {}: {e}", dir.display());
         return ExitCode::from(EXIT_BAD_INPUT);
     }
-    let options = RunOptions { seed: args.seed, duration_s: args.duration, log_path };
+    let options =
+        RunOptions { seed: args.seed, duration_s: args.duration, log_path, no_filter: args.no_filter };
     let mut sim = match Simulation::new(loaded, &options) {
         Ok(s) => s,
         Err(e) => {

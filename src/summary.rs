@@ -74,6 +74,59 @@ impl PlannerSummary {
     }
 }
 
+/// Distribution of the filter's step times [us] (wall clock).
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct SolveTimes {
+    /// Median [us].
+    pub median: f64,
+    /// 90th percentile [us].
+    pub p90: f64,
+    /// 99th percentile [us].
+    pub p99: f64,
+    /// Largest [us].
+    pub max: f64,
+}
+
+/// What the safety filter did for one drone.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct FilterSummary {
+    /// Steps filtered.
+    pub steps: u64,
+    /// Steps where u_safe differed from u_des (beyond 1e-6 N).
+    pub interventions: u64,
+    /// Steps that applied a backup input (the last certified plan, or a hover hold).
+    pub fallbacks: u64,
+    /// Steps whose QP was infeasible.
+    pub infeasible: u64,
+    /// Steps whose solver failed or whose solution was rejected by the filter's own checks.
+    pub solver_failures: u64,
+    /// Fallback steps before any plan was certified (nothing guaranteed those inputs).
+    pub uncertified_steps: u64,
+    /// Steps that solved a QP.
+    pub qp_steps: u64,
+    /// Step times [us].
+    pub solve_us: SolveTimes,
+    /// Frobenius norm of the applied input's rate of change, `sqrt(sum ||du f_ctrl||^2)` [N/s].
+    pub chattering: f64,
+}
+
+impl FilterSummary {
+    fn from(stats: &safeflight_filter::FilterStats) -> Self {
+        let q = |p: f64| stats.solve_time_quantile_us(p).unwrap_or(0.0);
+        Self {
+            steps: stats.steps,
+            interventions: stats.interventions,
+            fallbacks: stats.fallbacks,
+            infeasible: stats.infeasible,
+            solver_failures: stats.solver_failures,
+            uncertified_steps: stats.uncertified_steps,
+            qp_steps: stats.qp_solves,
+            solve_us: SolveTimes { median: q(0.5), p90: q(0.9), p99: q(0.99), max: q(1.0) },
+            chattering: stats.chattering(),
+        }
+    }
+}
+
 /// What happened to one drone.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct DroneSummary {
@@ -103,6 +156,8 @@ pub struct DroneSummary {
     pub distance_m: f64,
     /// The planner's statistics (drones with a `PlanTo` mission).
     pub planner: Option<PlannerSummary>,
+    /// The safety filter's statistics (when the filter ran).
+    pub filter: Option<FilterSummary>,
 }
 
 /// The summary of a run.
@@ -157,10 +212,11 @@ impl Summary {
             &Collisions,
             &FlightStats,
             Option<&safeflight_replan::PlannedFlight>,
+            Option<&safeflight_filter::FilterStats>,
         )>();
         let mut drones: Vec<(usize, DroneSummary)> = query
             .iter(world)
-            .map(|(d, status, collisions, stats, flight)| {
+            .map(|(d, status, collisions, stats, flight, filter)| {
                 let summary = DroneSummary {
                     name: d.name.clone(),
                     reached_goal: status.reached_goal_at_s.is_some(),
@@ -183,6 +239,7 @@ impl Summary {
                     max_speed_mps: stats.max_speed_mps,
                     distance_m: stats.distance_m,
                     planner: flight.map(|f| PlannerSummary::from(&f.log)),
+                    filter: filter.map(FilterSummary::from),
                 };
                 (d.index, summary)
             })
@@ -294,6 +351,25 @@ impl Summary {
                 "  steps with any bound exceeded: {} of {}; max speed {:.2} m/s; flown {:.2} m",
                 d.violation_steps, self.steps, d.max_speed_mps, d.distance_m
             );
+            if let Some(f) = &d.filter {
+                let _ = writeln!(
+                    out,
+                    "  filter: {} interventions in {} steps; {} fallbacks ({} infeasible, {} solver failures, {} uncertified); step {:.0} us median, {:.0} us p90, {:.0} us p99, {:.0} us max; chattering {:.2} N/s",
+                    f.interventions,
+                    f.steps,
+                    f.fallbacks,
+                    f.infeasible,
+                    f.solver_failures,
+                    f.uncertified_steps,
+                    f.solve_us.median,
+                    f.solve_us.p90,
+                    f.solve_us.p99,
+                    f.solve_us.max,
+                    f.chattering
+                );
+            } else {
+                let _ = writeln!(out, "  filter: off (bare LQR)");
+            }
             if let Some(p) = &d.planner {
                 let _ = writeln!(
                     out,

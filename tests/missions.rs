@@ -31,7 +31,8 @@ fn two_drone_scenario_flies_both_drones_to_their_goals() {
 #[test]
 fn bare_lqr_on_step_tracking_exceeds_the_paper_bounds() {
     // The filter's test bench: without a filter the steps drive the LQR past the bounds.
-    let s = common::run(common::builtin("step_tracking"), &RunOptions::default());
+    let s =
+        common::run(common::builtin("step_tracking"), &RunOptions { no_filter: true, ..Default::default() });
     let d = &s.drones[0];
     assert_eq!(s.steps, 500);
     assert!(d.max_violation_rad.pitch > 0.0 && d.max_violation_rad.roll > 0.0, "{}", s.to_text());

@@ -1,1 +1,108 @@
-//! Figures from a run log (work in progress).
+//! Figures of a run from its MCAP log, after Tavoulareas & Cescon (Figs. 4-6).
+//!
+//! [`read_run`] decodes any safeflight log into per-drone time series ([`RunData`]);
+//! [`plot_run`] draws, for every drone, PNG and SVG files:
+//!
+//! | file | content | paper |
+//! |---|---|---|
+//! | `<drone>_angles` | roll, pitch, yaw against time; safe set shaded green, violations red, bounds as red lines, filter interventions along the time axis | Fig. 4 |
+//! | `<drone>_velocity_xy`, `<drone>_velocity_xz` | vx against vy and vz, with the reference velocity | Fig. 5a,b |
+//! | `<drone>_position_3d` | 3D trajectory, walls as boxes, RRT* paths dashed black | Fig. 5c |
+//! | `<drone>_top_view` | x-y view with the walls filled, the room, paths and trajectories | Fig. 6 |
+//! | `<drone>_inputs` | u_des and u_safe per motor against time | |
+//! | `<drone>_solve_times` | the filter's solve time per step and its median (only with a filter channel) | |
+//!
+//! With an overlay (the bare-LQR run of a comparison), the overlay's drone of the same name is
+//! drawn dashed red and the legends read "bare LQR" against "filtered".
+//!
+//! ```no_run
+//! # use safeflight::plot::{read_run, plot_run, PlotOptions};
+//! # use std::path::Path;
+//! let filtered = read_run(Path::new("out/filtered.mcap"))?;
+//! let bare = read_run(Path::new("out/bare.mcap"))?;
+//! let files = plot_run(&filtered, Some(&bare), Path::new("out/figures"), &PlotOptions::default())?;
+//! # Ok::<(), safeflight::plot::PlotError>(())
+//! ```
+
+mod data;
+mod error;
+mod figures;
+mod layout;
+mod read;
+mod style;
+
+pub use data::{DroneData, RunData, Scene, SceneBox, Series, TimedPath};
+pub use error::PlotError;
+pub use read::read_run;
+
+use figures::{Angles, Inputs, Plane, Position3d, SolveTimes, TopView, Velocity};
+use layout::{Input, write_figure};
+use std::path::{Path, PathBuf};
+
+/// What the figures show beyond the log.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlotOptions {
+    /// Bounds of |roll|, |pitch|, |yaw| [rad] (the safe set; not in the log yet). Default the
+    /// paper's `[0.2, 0.05, 0.2]`.
+    pub bounds_rad: [f64; 3],
+    /// Intervention norm above which a step counts as a filter intervention [N]. Default 1e-6.
+    pub intervention_threshold_n: f64,
+    /// Legend label of the run next to an overlay. Default "filtered".
+    pub run_label: String,
+    /// Legend label of the overlay. Default "bare LQR".
+    pub overlay_label: String,
+}
+
+impl Default for PlotOptions {
+    fn default() -> Self {
+        Self {
+            bounds_rad: [0.2, 0.05, 0.2],
+            intervention_threshold_n: 1e-6,
+            run_label: "filtered".into(),
+            overlay_label: "bare LQR".into(),
+        }
+    }
+}
+
+/// Draws every figure of every drone of `run` into `out_dir` (created if missing), as PNG and
+/// SVG, and returns the files written (PNG then SVG of each figure, drone by drone).
+///
+/// - `overlay`: a second run (the bare LQR of a comparison) drawn dashed over the first; its
+///   drones are matched by name, drones it lacks are drawn alone.
+/// - `opts`: angle bounds, intervention threshold, legend labels.
+///
+/// The solve-time figure is drawn only for drones with a filter channel carrying a solve time.
+///
+/// # Errors
+/// [`PlotError::CreateDir`] if `out_dir` cannot be created, [`PlotError::Draw`] if a figure
+/// cannot be drawn or written.
+pub fn plot_run(
+    run: &RunData,
+    overlay: Option<&RunData>,
+    out_dir: &Path,
+    opts: &PlotOptions,
+) -> Result<Vec<PathBuf>, PlotError> {
+    style::register_font();
+    std::fs::create_dir_all(out_dir)
+        .map_err(|source| PlotError::CreateDir { path: out_dir.into(), source })?;
+    let mut written = Vec::new();
+    for drone in &run.drones {
+        let input = Input { run, drone, overlay: overlay.and_then(|o| o.drone(&drone.name)), opts };
+        let stem = |what: &str| format!("{}_{what}", file_safe(&drone.name));
+        written.extend(write_figure(&Angles(&input), out_dir, &stem("angles"))?);
+        written.extend(write_figure(&Velocity(&input, Plane::Xy), out_dir, &stem("velocity_xy"))?);
+        written.extend(write_figure(&Velocity(&input, Plane::Xz), out_dir, &stem("velocity_xz"))?);
+        written.extend(write_figure(&Position3d(&input), out_dir, &stem("position_3d"))?);
+        written.extend(write_figure(&TopView(&input), out_dir, &stem("top_view"))?);
+        written.extend(write_figure(&Inputs(&input), out_dir, &stem("inputs"))?);
+        if SolveTimes::available(&input) {
+            written.extend(write_figure(&SolveTimes(&input), out_dir, &stem("solve_times"))?);
+        }
+    }
+    Ok(written)
+}
+
+/// A drone name usable in a file name (path separators and the like replaced by `_`).
+fn file_safe(name: &str) -> String {
+    name.chars().map(|c| if c.is_alphanumeric() || matches!(c, '-' | '_' | '.') { c } else { '_' }).collect()
+}

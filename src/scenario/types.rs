@@ -45,6 +45,9 @@ pub struct Scenario {
     /// What a collision does.
     #[serde(default)]
     pub on_collision: CollisionPolicySpec,
+    /// The predictive safety filter (all drones).
+    #[serde(default)]
+    pub filter: FilterSpec,
     /// Planner settings (for drones whose mission is `PlanTo`).
     #[serde(default)]
     pub planner: PlannerSpec,
@@ -141,6 +144,71 @@ fn default_plan_goal_radius() -> f64 {
 }
 fn default_plan_speed() -> f64 {
     0.5
+}
+
+/// The predictive safety filter (the paper's eq. 7).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FilterSpec {
+    /// Filter every drone's command (`--no-filter` turns it off for one run).
+    pub enabled: bool,
+    /// Prediction horizon T [steps] (the paper: 20).
+    pub horizon_steps: usize,
+    /// The cost: the paper's first-input cost, or the multi-step cost of Pizarro Bejarano et al.
+    pub cost: FilterCostSpec,
+    /// The prediction model: `Trajectory` (re-linearised every step, the default) or `Hover`.
+    pub linearisation: LinearisationSpec,
+    /// Optional |p|, |q|, |r| bounds [rad/s].
+    pub body_rate_bound_radps: Option<Vec3>,
+    /// Optional |vx|, |vy|, |vz| bounds [m/s].
+    pub velocity_bound_mps: Option<Vec3>,
+    /// Clearance kept between the drone's sphere and obstacles [m], on top of its radius.
+    pub clearance_m: f64,
+    /// Tightening of the angle bounds inside the filter [rad]. It absorbs the mismatch between
+    /// the filter's RK4 model and the rapier plant (semi-implicit Euler over the substeps: up to
+    /// ~6e-4 rad over one step in the harshest manoeuvres at 10 substeps).
+    pub angle_margin_rad: f64,
+}
+
+impl Default for FilterSpec {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            horizon_steps: 20,
+            cost: FilterCostSpec::FirstInput,
+            linearisation: LinearisationSpec::Trajectory,
+            body_rate_bound_radps: None,
+            velocity_bound_mps: None,
+            clearance_m: 0.005,
+            angle_margin_rad: 1e-3,
+        }
+    }
+}
+
+/// The filter's cost.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum FilterCostSpec {
+    /// `||u_des - u(0)||^2` (the paper).
+    #[default]
+    FirstInput,
+    /// `sum_{j<steps} decay^j ||u_pred(j) - u(j)||^2` (less chattering).
+    MultiStep {
+        /// Penalised inputs M.
+        steps: usize,
+        /// Weight ratio 0.85 in the reference.
+        decay: f64,
+    },
+}
+
+/// The filter's prediction model.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LinearisationSpec {
+    /// Re-linearised along the previous plan every step (sees roll/yaw-rate couplings).
+    #[default]
+    Trajectory,
+    /// One model linearised at hover.
+    Hover,
 }
 
 /// RRT* and replanning settings.

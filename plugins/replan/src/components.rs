@@ -47,7 +47,7 @@ pub struct PlannerLog {
     pub adopted: u64,
     /// Wall time of each planning call [ms].
     pub plan_ms: Vec<f64>,
-    /// Cost of the latest path [m].
+    /// Cost of the latest adopted path [m].
     pub last_cost_m: f64,
     /// Steps at which a plan was attempted.
     pub attempt_steps: Vec<u64>,

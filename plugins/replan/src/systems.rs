@@ -57,7 +57,6 @@ pub fn replan_paths(
         match result {
             Ok((found, trajectory)) => {
                 flight.log.replans += 1;
-                flight.log.last_cost_m = found.cost;
                 let better = flight.trajectory.is_none()
                     || lost
                     || found.cost < flight.remaining_length(&start.pos) * (1.0 - settings.min_improvement);
@@ -77,6 +76,7 @@ pub fn replan_paths(
                 );
                 if better {
                     flight.log.adopted += 1;
+                    flight.log.last_cost_m = found.cost;
                     telemetry.set_path("planned_path", clock.step, &found.path, PATH_RGBA);
                     flight.path = found.path;
                     flight.trajectory = Some((trajectory, t));

@@ -1,0 +1,115 @@
+//! Filter step time on the 10 s step-tracking run (the paper's LQR, nominal RK4 plant).
+//!
+//! `cargo bench -p safeflight_filter --bench filter_step` (release). Plain `std::time`; prints
+//! median / p90 / p99 / max of the whole `PredictiveFilter::step` and where the time goes.
+
+use safeflight_filter::{
+    Aabb, CostKind, FilterRequest, FilterSettings, Linearisation, PredictiveFilter, discrete_lqr_gain,
+};
+use safeflight_vehicle::{QuadrotorModel, State, VehicleParams, wrap_angle};
+use std::sync::Arc;
+use std::time::Instant;
+
+const DT: f64 = 0.02;
+
+fn reference(t: f64) -> State {
+    let mut x = State::zeros();
+    let (p, yaw) = if t < 1.0 {
+        ([0.0, 0.0, 1.0], 0.0)
+    } else if t < 5.5 {
+        ([1.0, 1.0, 1.0], 0.0)
+    } else {
+        ([0.5, 0.5, 1.2], 0.4)
+    };
+    x[0] = p[0];
+    x[1] = p[1];
+    x[2] = p[2];
+    x[8] = yaw;
+    x
+}
+
+fn quantile(v: &[f64], p: f64) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
+}
+
+fn run(label: &str, settings: FilterSettings) {
+    let model = Arc::new(QuadrotorModel::new(VehicleParams::crazyflie2()));
+    let (a, b) = model.hover_discrete_jacobians(DT);
+    let k = discrete_lqr_gain(&a, &b, &[5.0, 5.0, 5.0, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1], 0.1)
+        .unwrap();
+    let build = Instant::now();
+    let mut filter = PredictiveFilter::new(model.clone(), settings).unwrap();
+    let build_ms = build.elapsed().as_secs_f64() * 1e3;
+    let region = Aabb::new([-3.0, -3.0, 0.07].into(), [3.0, 3.0, 2.9].into());
+    let mut x = State::zeros();
+    x[2] = 1.0;
+    let (mut step_us, mut qp_step_us, mut clarabel_us) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut qp_steps, mut qps, mut iters, mut fallbacks, mut shortcut) =
+        (0usize, 0usize, 0u32, 0usize, 0usize);
+    let (mut rate_sq, mut last_u): (f64, Option<safeflight_vehicle::Input>) = (0.0, None);
+    for s in 0..500 {
+        let x_ref = reference(s as f64 * DT);
+        let mut e = x - x_ref;
+        e[8] = wrap_angle(e[8]);
+        let u_des = model.clamp_input(&(model.hover_input() - k * e));
+        let o =
+            filter.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x_ref, free_region: &region });
+        step_us.push(o.solve_time_us);
+        if o.qp_solved {
+            qp_steps += 1;
+            qps += o.qp_solves;
+            iters += o.iterations;
+            qp_step_us.push(o.solve_time_us);
+            if o.qp_time_us > 0.0 {
+                clarabel_us.push(o.qp_time_us);
+            }
+        }
+        fallbacks += usize::from(o.fallback.is_some());
+        shortcut += usize::from(o.status == safeflight_filter::FilterStatus::SolvedByActiveSet);
+        if let Some(prev) = last_u {
+            rate_sq += ((o.u_safe - prev) / DT).norm_squared();
+        }
+        last_u = Some(o.u_safe);
+        x = model.rk4_step(&x, &o.u_safe, DT);
+    }
+    let (n, m, p) = filter.qp_size();
+    let q = |v: &[f64], p: f64| if v.is_empty() { 0.0 } else { quantile(v, p) };
+    println!(
+        "{label:<34} QP {n}x({m}+{p}) build {build_ms:6.1} ms | step median {:7.1} p90 {:7.1} p99 {:7.1} max {:7.1} us | \
+         QP on {qp_steps}/500 steps, {:.2} QPs/step, {:.1} it/QP, QP-step median {:7.1} us, Clarabel median {:7.1} us | active-set shortcut {shortcut} | fallbacks {fallbacks} | chattering {:.1} N/s",
+        q(&step_us, 0.5),
+        q(&step_us, 0.9),
+        q(&step_us, 0.99),
+        q(&step_us, 1.0),
+        qps as f64 / qp_steps.max(1) as f64,
+        iters as f64 / qps.max(1) as f64,
+        q(&qp_step_us, 0.5),
+        q(&clarabel_us, 0.5),
+        rate_sq.sqrt(),
+    );
+}
+
+fn main() {
+    for t in [10, 20, 40, 80] {
+        run(&format!("LTV, T={t}"), FilterSettings { horizon: t, ..Default::default() });
+    }
+    run(
+        "LTV, T=20, Clarabel refinement on",
+        FilterSettings { solver_refinement: true, ..Default::default() },
+    );
+    run(
+        "LTV, T=20, no active-set shortcut",
+        FilterSettings { active_set_shortcut: false, ..Default::default() },
+    );
+    run(
+        "LTV, T=20, no u_des pre-check",
+        FilterSettings { certify_desired_first: false, ..Default::default() },
+    );
+    run(
+        "LTV, T=20, multi-step cost M=10",
+        FilterSettings { cost: CostKind::MultiStep { steps: 10, decay: 0.85 }, ..Default::default() },
+    );
+    run("hover model, T=20", FilterSettings { linearisation: Linearisation::Hover, ..Default::default() });
+}

@@ -1,0 +1,61 @@
+//! The backup: the last certified plan, followed by a hover-holding LQR.
+//!
+//! A certified plan `(x(0..=L), u(0..L))` was checked against C, U and S_T when it was made. If a
+//! later step cannot certify anything, the filter applies the plan's next input with the
+//! ancillary feedback `u = u(c) - K (x - x(c))` (the tube's assumption), and once the plan is
+//! used up, `kappa_f(x) = u_hover - K (x - x_hold)` holding the plan's terminal position and yaw
+//! (the hover state the terminal set was certified around). Before any plan exists, the hold
+//! point is the first measured position (flagged loudly by the filter).
+
+use crate::lqr::Gain;
+use safeflight_vehicle::{Input, State, StateIndex, wrap_angle};
+
+/// A plan and the index of the plan step that corresponds to the current time.
+#[derive(Clone, Debug)]
+pub(crate) struct Plan {
+    /// Planned inputs `u(0..L)` [N].
+    pub inputs: Vec<Input>,
+    /// Planned states `x(0..=L)`.
+    pub states: Vec<State>,
+    /// Plan step of the current time.
+    pub cursor: usize,
+}
+
+impl Plan {
+    /// An empty plan that only holds the hover state at `x`'s position and yaw.
+    pub(crate) fn hold(x: &State) -> Self {
+        Self { inputs: Vec::new(), states: vec![*x], cursor: 0 }
+    }
+
+    /// Number of planned inputs.
+    pub(crate) fn len(&self) -> usize {
+        self.inputs.len()
+    }
+
+    /// Moves to the next control step.
+    pub(crate) fn advance(&mut self) {
+        self.cursor = (self.cursor + 1).min(self.len() + 1);
+    }
+
+    /// The hover state held after the plan: final position and yaw, everything else zero.
+    pub(crate) fn hold_state(&self) -> State {
+        let last = self.states[self.states.len() - 1];
+        let mut h = State::zeros();
+        h.fixed_rows_mut::<3>(StateIndex::POS).copy_from(&last.fixed_rows::<3>(StateIndex::POS));
+        h[StateIndex::YAW] = last[StateIndex::YAW];
+        h
+    }
+
+    /// The backup input `offset` steps from now at state `x` (unclamped) [N].
+    pub(crate) fn input(&self, offset: usize, x: &State, k: &Gain, u_hover: &Input) -> Input {
+        let idx = self.cursor + offset;
+        let (u_ff, x_ref) = if idx < self.len() {
+            (self.inputs[idx], self.states[idx])
+        } else {
+            (*u_hover, self.hold_state())
+        };
+        let mut e = x - x_ref;
+        e[StateIndex::YAW] = wrap_angle(e[StateIndex::YAW]);
+        u_ff - k * e
+    }
+}

@@ -1,0 +1,94 @@
+//! Per-drone components of the filter plugin.
+
+use crate::{FallbackKind, FilterOutcome, FilterStatus, PredictiveFilter};
+use bevy_ecs::prelude::Component;
+use safeflight_vehicle::Input;
+
+/// The drone's predictive safety filter. Drones without it are not filtered.
+#[derive(Component)]
+pub struct SafetyFilter(pub Box<PredictiveFilter>);
+
+impl SafetyFilter {
+    /// Wraps a filter.
+    pub fn new(filter: PredictiveFilter) -> Self {
+        Self(Box::new(filter))
+    }
+}
+
+/// Counters and timings of a drone's filter over the run.
+#[derive(Component, Clone, Debug, Default)]
+pub struct FilterStats {
+    /// Steps filtered.
+    pub steps: u64,
+    /// Steps with `||u_safe - u_des|| > intervention_tol_n`.
+    pub interventions: u64,
+    /// Steps that solved a QP.
+    pub qp_solves: u64,
+    /// Steps that applied a backup input.
+    pub fallbacks: u64,
+    /// Steps whose QP was infeasible.
+    pub infeasible: u64,
+    /// Steps whose solver failed or whose solution was rejected.
+    pub solver_failures: u64,
+    /// Fallback steps before any plan was certified (nothing guaranteed the input).
+    pub uncertified_steps: u64,
+    /// Wall-clock time of each step [us] (reports only).
+    pub solve_times_us: Vec<f64>,
+    /// `sum_k ||(u_safe(k) - u_safe(k-1)) f_ctrl||^2` [N^2/s^2].
+    pub input_rate_sq_sum: f64,
+    /// Control rate f_ctrl [Hz].
+    pub control_rate_hz: f64,
+    /// The previous step's applied input [N].
+    pub last_u_safe: Option<Input>,
+    /// The previous step's status and fallback (to journal transitions only).
+    pub last_status: Option<(FilterStatus, Option<FallbackKind>)>,
+}
+
+impl FilterStats {
+    /// Empty statistics for a controller running at `control_rate_hz` [Hz].
+    pub fn new(control_rate_hz: f64) -> Self {
+        Self { control_rate_hz, ..Default::default() }
+    }
+
+    /// Adds one step's outcome.
+    pub fn record(&mut self, out: &FilterOutcome) {
+        self.steps += 1;
+        self.interventions += u64::from(out.intervened);
+        self.qp_solves += u64::from(out.qp_solved);
+        self.fallbacks += u64::from(out.fallback.is_some());
+        self.infeasible += u64::from(out.status == FilterStatus::Infeasible);
+        self.solver_failures += u64::from(matches!(
+            out.status,
+            FilterStatus::MaxIterations | FilterStatus::SolverFailure | FilterStatus::SolutionRejected
+        ));
+        self.uncertified_steps += u64::from(out.fallback == Some(FallbackKind::NoCertifiedPlan));
+        self.solve_times_us.push(out.solve_time_us);
+        if let Some(prev) = self.last_u_safe {
+            self.input_rate_sq_sum += ((out.u_safe - prev) * self.control_rate_hz).norm_squared();
+        }
+        self.last_u_safe = Some(out.u_safe);
+        self.last_status = Some((out.status, out.fallback));
+    }
+
+    /// Chattering: the Frobenius norm of the applied input's rate of change over the run,
+    /// `sqrt(sum_k ||(u_safe(k) - u_safe(k-1)) f_ctrl||^2)` [N/s].
+    pub fn chattering(&self) -> f64 {
+        self.input_rate_sq_sum.sqrt()
+    }
+
+    /// The `p`-quantile (0..=1, nearest rank) of the step times [us].
+    pub fn solve_time_quantile_us(&self, p: f64) -> Option<f64> {
+        quantile(&self.solve_times_us, p)
+    }
+}
+
+/// Nearest-rank quantile of `values` (`p` in 0..=1).
+pub fn quantile(values: &[f64], p: f64) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let rank = ((p.clamp(0.0, 1.0) * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    Some(v[rank - 1])
+}

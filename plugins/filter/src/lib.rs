@@ -1,0 +1,83 @@
+//! Predictive safety filter for quadrotors (the paper's eq. 7) as a sparse convex QP in
+//! Clarabel, with certified fallback, plus a thin bevy_ecs plugin.
+//!
+//! # The method
+//! Every control step the filter receives the measured state `x(k)` and the controller's input
+//! `u_des(k)` and returns `u_safe(k)`: the first input of a plan that keeps the predicted state
+//! inside the constraint set C (attitude bounds, optional rate and velocity bounds, the robot
+//! sphere inside an obstacle-free box) and the inputs inside the motor bounds U for `T` steps,
+//! and ends in a terminal set S_T around hover, minimising `||u_des - u(0)||^2`
+//! (see [`filter`] for the QP and the step, [`tube`] for robustness and the terminal set,
+//! [`free_space`] for the position constraint). When nothing can be certified, the last
+//! certified plan's next input (with LQR feedback) is applied, then an LQR hover hold; `u_des`
+//! is never applied uncertified.
+//!
+//! ```
+//! use std::sync::Arc;
+//! use safeflight_filter::{Aabb, FilterRequest, FilterSettings, PredictiveFilter};
+//! use safeflight_vehicle::{QuadrotorModel, State, VehicleParams};
+//! let model = Arc::new(QuadrotorModel::new(VehicleParams::crazyflie2()));
+//! let mut filter = PredictiveFilter::new(model.clone(), FilterSettings::default()).unwrap();
+//! let mut x = State::zeros();
+//! x[2] = 1.0;
+//! let region = Aabb::new([-1.0, -1.0, 0.1].into(), [1.0, 1.0, 2.0].into());
+//! // Full thrust on motors 1 and 2: a violent roll the filter must refuse.
+//! let u_des = model.hover_input() + nalgebra::Vector4::new(0.05, 0.05, -0.03, -0.03);
+//! let out = filter.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x, free_region: &region });
+//! assert!(out.status.is_certified() && out.intervened);
+//! ```
+//!
+//! # Units
+//! Inputs are motor thrusts [N]; the QP works internally with inputs scaled by half the motor
+//! range `σ = (f_max - f_min)/2` (the cost `||u_des - u(0)||^2` has the same minimiser in both),
+//! but every public number is in newtons.
+//!
+//! # Solving
+//! At `T = 20` the QP has 320 variables, 240 equality and 412 inequality rows. Each step tries,
+//! in order: `u_des` itself (a rollout check, no QP); the previous active set shifted by one
+//! step; the Goldfarb-Idnani dual active-set method; Clarabel (sparse interior point, pattern
+//! and symbolic factorisation built once, numbers updated in place). The active-set answers are
+//! accepted only when they satisfy the QP's KKT conditions, so they are Clarabel's answer (tested
+//! to 1e-8 N); every accepted plan is then rolled out on the prediction model and checked.
+//!
+//! # Per drone in an app
+//! Insert `SafetyFilter::new(PredictiveFilter::new(model, settings)?)` and
+//! `FilterStats::new(1.0 / dt_s)` on the drone entity and add [`SafetyFilterPlugin`]; the system
+//! reads `MeasuredState`, `DesiredControl`, `Reference`, the `Obstacle`s and the `Room`.
+#![warn(missing_docs)]
+// Index loops over matrix rows and columns read like the maths they implement.
+#![allow(clippy::needless_range_loop)]
+
+mod active_set;
+mod backup;
+mod components;
+pub mod filter;
+pub mod free_space;
+pub mod lqr;
+mod outcome;
+mod plugin;
+mod predictor;
+mod qp_layout;
+mod settings;
+mod systems;
+pub mod tube;
+
+pub use components::{FilterStats, SafetyFilter};
+pub use filter::{FilterError, FilterRequest, PredictiveFilter};
+pub use free_space::{Aabb, FreeSpaceError, free_box};
+pub use lqr::{Gain, LqrError, discrete_lqr_gain};
+pub use outcome::{FallbackKind, FilterOutcome, FilterStatus};
+pub use plugin::SafetyFilterPlugin;
+pub use settings::{
+    CostKind, DisturbanceBounds, FilterSettings, Linearisation, SettingsError, StateBounds,
+    TerminalSetSettings,
+};
+pub use systems::filter_controls;
+
+/// Everything an app usually needs.
+pub mod prelude {
+    pub use crate::{
+        Aabb, CostKind, DisturbanceBounds, FilterSettings, FilterStats, Linearisation, PredictiveFilter,
+        SafetyFilter, SafetyFilterPlugin, StateBounds,
+    };
+}

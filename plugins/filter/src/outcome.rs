@@ -1,0 +1,117 @@
+//! What one filter step did: data, not errors.
+
+use safeflight_vehicle::{Input, State};
+
+/// How the applied input was certified, or why it could not be.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FilterStatus {
+    /// `u_des` followed by the shifted backup passed every constraint on the prediction model:
+    /// applied unchanged, no QP.
+    DesiredCertified,
+    /// Clarabel returned `Solved` and the solution passed the filter's own constraint check.
+    Solved,
+    /// The active-set shortcut found the QP's optimum (KKT conditions verified), no Clarabel.
+    SolvedByActiveSet,
+    /// Clarabel returned `AlmostSolved` and the solution passed the constraint check.
+    AlmostSolved,
+    /// The solver claimed success but the solution violated the constraints by more than
+    /// `accept_tol`: rejected.
+    SolutionRejected,
+    /// The QP is infeasible (no input keeps the prediction inside C and reaches S_T).
+    Infeasible,
+    /// Clarabel hit its iteration limit.
+    MaxIterations,
+    /// Clarabel failed numerically (numerical error, insufficient progress, dual infeasible...).
+    SolverFailure,
+    /// A non-finite state, input or region was given: nothing was solved.
+    NonFiniteInput,
+    /// Every QP plan violated C on the prediction model (the linearisation error exceeded
+    /// `angle_margin_rad`), even after `max_qp_solves - 1` re-linearisations.
+    NotVerified,
+}
+
+impl FilterStatus {
+    /// Whether the applied input is `u(0)` of a freshly certified plan.
+    pub fn is_certified(self) -> bool {
+        matches!(
+            self,
+            FilterStatus::DesiredCertified
+                | FilterStatus::Solved
+                | FilterStatus::SolvedByActiveSet
+                | FilterStatus::AlmostSolved
+        )
+    }
+
+    /// A stable numeric code for logs: 0 certified u_des, 1 solved, 2 almost solved, 3 rejected,
+    /// 4 infeasible, 5 max iterations, 6 solver failure, 7 non-finite input, 8 not verified, 9 solved by the active-set shortcut.
+    pub fn code(self) -> u8 {
+        match self {
+            FilterStatus::DesiredCertified => 0,
+            FilterStatus::Solved => 1,
+            FilterStatus::AlmostSolved => 2,
+            FilterStatus::SolutionRejected => 3,
+            FilterStatus::Infeasible => 4,
+            FilterStatus::MaxIterations => 5,
+            FilterStatus::SolverFailure => 6,
+            FilterStatus::NonFiniteInput => 7,
+            FilterStatus::NotVerified => 8,
+            FilterStatus::SolvedByActiveSet => 9,
+        }
+    }
+}
+
+/// Which backup was applied when nothing could be certified.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FallbackKind {
+    /// Input `index` of the last certified plan, with LQR feedback towards its state.
+    BackupPlan {
+        /// Plan step applied.
+        index: usize,
+    },
+    /// The last plan is used up: LQR holding its terminal hover state.
+    HoverHold,
+    /// No plan was ever certified: LQR holding the first measured position. Loud: nothing
+    /// guarantees this input.
+    NoCertifiedPlan,
+}
+
+impl FallbackKind {
+    /// A numeric code for logs: 1 backup plan, 2 hover hold, 3 no certified plan (0 = none).
+    pub fn code(self) -> u8 {
+        match self {
+            FallbackKind::BackupPlan { .. } => 1,
+            FallbackKind::HoverHold => 2,
+            FallbackKind::NoCertifiedPlan => 3,
+        }
+    }
+}
+
+/// The result of one filter step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilterOutcome {
+    /// The input to apply [N] (always inside the motor bounds).
+    pub u_safe: Input,
+    /// `||u_safe - u_des||_2` [N].
+    pub intervention_n: f64,
+    /// `intervention_n > intervention_tol_n`.
+    pub intervened: bool,
+    /// How `u_safe` was obtained.
+    pub status: FilterStatus,
+    /// Whether a QP was solved this step.
+    pub qp_solved: bool,
+    /// QPs solved this step (more than one when a plan failed verification on the prediction
+    /// model and the dynamics were re-linearised around it).
+    pub qp_solves: usize,
+    /// Clarabel iterations (0 without a QP).
+    pub iterations: u32,
+    /// Wall-clock time of the whole step [us]. Measured for reports only; never used in a
+    /// decision.
+    pub solve_time_us: f64,
+    /// Of which inside Clarabel's `solve` (its own timer, which includes the KKT factorisations)
+    /// [us]; 0 without a QP.
+    pub qp_time_us: f64,
+    /// The backup applied, if nothing could be certified.
+    pub fallback: Option<FallbackKind>,
+    /// Predicted states `x(0..=T)` of the applied plan (the backup's rollout on a fallback).
+    pub predicted: Vec<State>,
+}

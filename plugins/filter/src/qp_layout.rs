@@ -1,0 +1,411 @@
+//! Assembly of the QP: variable layout, sparsity pattern built once, numbers updated in place.
+//!
+//! # The QP
+//! Around a nominal trajectory `(x̄(0..=T), ū(0..T))` with `x̄(0) = x(k)` and
+//! `x̄(i+1) = f_d(x̄(i), ū(i))` (so the affine residual is zero), the variables are the scaled
+//! input deviations and the state deviations
+//!
+//! ```text
+//! z = [ũ(0), ..., ũ(T-1), δx(1), ..., δx(T)],   u(i) = ū(i) + σ ũ(i),   x(i) = x̄(i) + δx(i),
+//! ```
+//! with `σ = (u_max - u_min) / 2` [N] so that every input variable lives in about `[-1, 1]`
+//! (inputs in newtons are `~0.06`, which conditions the KKT system badly next to states of order
+//! one). Clarabel solves `min 1/2 z'Pz + q'z  s.t.  A z + s = b, s in {0}^{12T} x R_+^{m}`:
+//!
+//! - dynamics (zero cone): `δx(i+1) - A_i δx(i) - σ B_i ũ(i) = 0`, `i = 0..T-1`, `δx(0) = 0`;
+//! - inputs: `u_lo(i) <= ū(i) + σ ũ(i) <= u_hi(i)` (U tightened by the tube);
+//! - states: `x_lo(i) <= x̄(i) + δx(i) <= x_hi(i)` for the constrained components at
+//!   `i = 1..T-1` (angles, position, optional rates and velocity) and all twelve at `i = T` (S_T);
+//! - cost (divided by `σ²`, i.e. in units of the scaled input):
+//!   `1/2 ||ũ(0) - (u_des - ū(0))/σ||^2` (paper's eq. 7, the minimiser is the same in newtons), plus
+//!   for the multi-step kind `1/2 sum_{1<=j<M} decay^j ||ũ(j) + K_c δx(j)/σ + c_j||^2` with
+//!   `c_j = (ū(j) - u_hover + K_c (x̄(j) - x_ref))/σ`, plus `1/2 ε ||ũ(j)||^2` for `j >= 1`:
+//!   a proximal term towards the nominal (the previous plan shifted), needed because `u(1..T-1)`
+//!   would otherwise not be unique and to keep the plan where the linearisation holds
+//!   (see `FilterSettings::tail_proximal_weight`).
+//!
+//! `P` is constant (it depends on the cost kind and `K_c` only). `A_i, B_i` change every step in
+//! place (their structural pattern is the union of the RK4 Jacobians' nonzeros at generic states);
+//! `q` and `b` change every step.
+#![allow(non_snake_case)]
+
+use crate::predictor::{InputMatrix, StateMatrix};
+use clarabel::algebra::CscMatrix;
+use nalgebra::SMatrix;
+use safeflight_vehicle::{Input, N_INPUTS, N_STATES, State};
+
+const NU: usize = N_INPUTS;
+const NX: usize = N_STATES;
+
+/// The bound an inequality row carries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) enum Row {
+    InputUpper { i: usize, m: usize },
+    InputLower { i: usize, m: usize },
+    StateUpper { i: usize, c: usize },
+    StateLower { i: usize, c: usize },
+}
+
+/// A triplet list that remembers where each pushed entry lands in the CSC arrays.
+struct Triplets {
+    rows: usize,
+    cols: usize,
+    entries: Vec<(usize, usize, f64)>,
+}
+
+impl Triplets {
+    fn new(rows: usize, cols: usize) -> Self {
+        Self { rows, cols, entries: Vec::new() }
+    }
+    fn push(&mut self, r: usize, c: usize, v: f64) -> usize {
+        debug_assert!(r < self.rows && c < self.cols);
+        self.entries.push((r, c, v));
+        self.entries.len() - 1
+    }
+    /// The CSC matrix and, for each pushed entry, its index in `nzval`.
+    fn build(self) -> (CscMatrix<f64>, Vec<usize>) {
+        let mut order: Vec<usize> = (0..self.entries.len()).collect();
+        order.sort_by_key(|&k| (self.entries[k].1, self.entries[k].0));
+        let mut colptr = vec![0usize; self.cols + 1];
+        let mut rowval = Vec::with_capacity(order.len());
+        let mut nzval = Vec::with_capacity(order.len());
+        let mut slot = vec![0usize; order.len()];
+        for (pos, &k) in order.iter().enumerate() {
+            let (r, c, v) = self.entries[k];
+            if pos > 0 {
+                let (pr, pc, _) = self.entries[order[pos - 1]];
+                assert!((pr, pc) != (r, c), "duplicate entry ({r}, {c}) in the QP pattern");
+            }
+            colptr[c + 1] += 1;
+            rowval.push(r);
+            nzval.push(v);
+            slot[k] = pos;
+        }
+        for c in 0..self.cols {
+            colptr[c + 1] += colptr[c];
+        }
+        (CscMatrix::new(self.rows, self.cols, colptr, rowval, nzval), slot)
+    }
+}
+
+/// Sparsity pattern of one discrete step: the `(row, col)` entries that may be nonzero.
+#[derive(Clone, Debug)]
+pub(crate) struct StepPattern {
+    pub a: Vec<(usize, usize)>,
+    pub b: Vec<(usize, usize)>,
+    pub a_mask: [[bool; NX]; NX],
+    pub b_mask: [[bool; NU]; NX],
+}
+
+impl StepPattern {
+    /// Union of the nonzeros of the given Jacobians, plus the diagonal of `A`.
+    pub(crate) fn from_samples(samples: &[(StateMatrix, InputMatrix)]) -> Self {
+        let mut a = Vec::new();
+        let mut b = Vec::new();
+        for c in 0..NX {
+            for r in 0..NX {
+                if r == c || samples.iter().any(|(sa, _)| sa[(r, c)] != 0.0) {
+                    a.push((r, c));
+                }
+            }
+        }
+        for c in 0..NU {
+            for r in 0..NX {
+                if samples.iter().any(|(_, sb)| sb[(r, c)] != 0.0) {
+                    b.push((r, c));
+                }
+            }
+        }
+        let mut a_mask = [[false; NX]; NX];
+        let mut b_mask = [[false; NU]; NX];
+        for &(r, c) in &a {
+            a_mask[r][c] = true;
+        }
+        for &(r, m) in &b {
+            b_mask[r][m] = true;
+        }
+        Self { a, b, a_mask, b_mask }
+    }
+}
+
+/// What the cost needs: kind, weights, the controller gain.
+#[derive(Clone, Debug)]
+pub(crate) struct CostData {
+    /// Penalised inputs M (1 = first input only).
+    pub steps: usize,
+    /// Weight ratio.
+    pub decay: f64,
+    /// Controller gain K_c (multi-step only).
+    pub k_ctrl: SMatrix<f64, NU, NX>,
+    /// Regularisation of `ũ(j)`, `j >= 1`.
+    pub reg: f64,
+}
+
+/// The QP data and where every number lives.
+pub(crate) struct QpLayout {
+    pub t: usize,
+    pub sigma: f64,
+    pub inter: Vec<usize>,
+    pub n_var: usize,
+    pub n_eq: usize,
+    pub P: CscMatrix<f64>,
+    pub A: CscMatrix<f64>,
+    pub q: Vec<f64>,
+    pub b: Vec<f64>,
+    pattern: StepPattern,
+    a_slot: Vec<Vec<usize>>,
+    b_slot: Vec<Vec<usize>>,
+    pub rows: Vec<Row>,
+    row_index: std::collections::HashMap<Row, usize>,
+    /// `diag(P)` over the inputs when P has no other entries (first-input cost).
+    pub u_diag: Option<Vec<f64>>,
+    cost: CostData,
+}
+
+impl QpLayout {
+    /// Column of `ũ(i)`, `i = 0..T-1`.
+    pub(crate) fn u_col(&self, i: usize) -> usize {
+        NU * i
+    }
+    /// Column of `δx(i)`, `i = 1..=T`.
+    pub(crate) fn x_col(&self, i: usize) -> usize {
+        NU * self.t + NX * (i - 1)
+    }
+
+    /// Builds the pattern for horizon `t`, the intermediate constrained components `inter`, the
+    /// input scale `sigma` [N] and the cost.
+    pub(crate) fn new(t: usize, inter: Vec<usize>, sigma: f64, pattern: StepPattern, cost: CostData) -> Self {
+        let n_var = (NU + NX) * t;
+        let n_eq = NX * t;
+        let mut layout = Self {
+            t,
+            sigma,
+            inter,
+            n_var,
+            n_eq,
+            P: CscMatrix::zeros((0, 0)),
+            A: CscMatrix::zeros((0, 0)),
+            q: vec![0.0; n_var],
+            b: Vec::new(),
+            pattern,
+            a_slot: Vec::new(),
+            b_slot: Vec::new(),
+            rows: Vec::new(),
+            row_index: std::collections::HashMap::new(),
+            u_diag: None,
+            cost,
+        };
+        layout.build_p();
+        layout.build_a();
+        layout
+    }
+
+    fn build_p(&mut self) {
+        let t = self.t;
+        let mut p = Triplets::new(self.n_var, self.n_var);
+        let kc = self.cost.k_ctrl / self.sigma;
+        let ktk = kc.transpose() * kc;
+        for j in 0..t {
+            let w = if j < self.cost.steps { self.cost.decay.powi(j as i32) } else { 0.0 };
+            let reg = if j == 0 { 0.0 } else { self.cost.reg };
+            let uc = self.u_col(j);
+            for m in 0..NU {
+                p.push(uc + m, uc + m, w + reg);
+            }
+            if j >= 1 && j < self.cost.steps {
+                let xc = self.x_col(j);
+                // Cross block (u rows before x columns: upper triangle) and the x block.
+                for c in 0..NX {
+                    for m in 0..NU {
+                        p.push(uc + m, xc + c, w * kc[(m, c)]);
+                    }
+                    for r in 0..=c {
+                        p.push(xc + r, xc + c, w * ktk[(r, c)]);
+                    }
+                }
+            }
+        }
+        self.P = p.build().0;
+        let n_u = NU * t;
+        let mut diag = vec![0.0; n_u];
+        let mut only_diag = true;
+        for c in 0..self.P.n {
+            for k in self.P.colptr[c]..self.P.colptr[c + 1] {
+                let r = self.P.rowval[k];
+                if r == c && c < n_u {
+                    diag[c] = self.P.nzval[k];
+                } else if self.P.nzval[k] != 0.0 || c >= n_u {
+                    only_diag = false;
+                }
+            }
+        }
+        self.u_diag = (only_diag && diag.iter().all(|d| *d > 0.0)).then_some(diag);
+    }
+
+    fn build_a(&mut self) {
+        let t = self.t;
+        let mut rows = Vec::new();
+        for i in 0..t {
+            for m in 0..NU {
+                rows.push(Row::InputUpper { i, m });
+                rows.push(Row::InputLower { i, m });
+            }
+        }
+        for i in 1..=t {
+            let comps: Vec<usize> = if i < t { self.inter.clone() } else { (0..NX).collect() };
+            for c in comps {
+                rows.push(Row::StateUpper { i, c });
+                rows.push(Row::StateLower { i, c });
+            }
+        }
+        let m_total = self.n_eq + rows.len();
+        let mut a = Triplets::new(m_total, self.n_var);
+        let mut a_ids = vec![Vec::new(); t];
+        let mut b_ids = vec![Vec::new(); t];
+        for i in 0..t {
+            let r0 = NX * i;
+            let xn = self.x_col(i + 1);
+            for r in 0..NX {
+                a.push(r0 + r, xn + r, 1.0);
+            }
+            if i >= 1 {
+                let xc = self.x_col(i);
+                for &(r, c) in &self.pattern.a {
+                    a_ids[i].push(a.push(r0 + r, xc + c, 0.0));
+                }
+            }
+            let uc = self.u_col(i);
+            for &(r, m) in &self.pattern.b {
+                b_ids[i].push(a.push(r0 + r, uc + m, 0.0));
+            }
+        }
+        for (k, row) in rows.iter().enumerate() {
+            let r = self.n_eq + k;
+            match *row {
+                Row::InputUpper { i, m } => a.push(r, self.u_col(i) + m, 1.0),
+                Row::InputLower { i, m } => a.push(r, self.u_col(i) + m, -1.0),
+                Row::StateUpper { i, c } => a.push(r, self.x_col(i) + c, 1.0),
+                Row::StateLower { i, c } => a.push(r, self.x_col(i) + c, -1.0),
+            };
+        }
+        // `I` sits in the columns of δx(i+1) and `-A_i` in those of δx(i): no collision.
+        let (mat, slot) = a.build();
+        self.a_slot = a_ids.into_iter().map(|ids| ids.into_iter().map(|id| slot[id]).collect()).collect();
+        self.b_slot = b_ids.into_iter().map(|ids| ids.into_iter().map(|id| slot[id]).collect()).collect();
+        self.A = mat;
+        self.b = vec![0.0; m_total];
+        self.row_index = rows.iter().enumerate().map(|(k, r)| (*r, k)).collect();
+        self.rows = rows;
+    }
+
+    /// Index of an inequality row, if the QP has it.
+    pub(crate) fn row_index(&self, row: &Row) -> Option<usize> {
+        self.row_index.get(row).copied()
+    }
+
+    /// Number of inequality rows.
+    pub(crate) fn n_ineq(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Writes the Jacobians of step `i` into `A` (in place). Entries outside the pattern must be
+    /// zero; returns the largest one dropped (0 if none).
+    pub(crate) fn set_dynamics(&mut self, i: usize, ad: &StateMatrix, bd: &InputMatrix) -> f64 {
+        let nz = &mut self.A.nzval;
+        if i >= 1 {
+            for (k, &(r, c)) in self.pattern.a.iter().enumerate() {
+                nz[self.a_slot[i][k]] = -ad[(r, c)];
+            }
+        }
+        for (k, &(r, m)) in self.pattern.b.iter().enumerate() {
+            nz[self.b_slot[i][k]] = -self.sigma * bd[(r, m)];
+        }
+        let mut dropped: f64 = 0.0;
+        for r in 0..NX {
+            for c in 0..NX {
+                if i >= 1 && !self.pattern.a_mask[r][c] {
+                    dropped = dropped.max(ad[(r, c)].abs());
+                }
+            }
+            for m in 0..NU {
+                if !self.pattern.b_mask[r][m] {
+                    dropped = dropped.max(bd[(r, m)].abs());
+                }
+            }
+        }
+        dropped
+    }
+
+    /// Fills `b` from the nominal trajectory and the (tightened) bounds, and `q` from the cost.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn set_vectors(
+        &mut self,
+        x_nom: &[State],
+        u_nom: &[Input],
+        x_lo: &[State],
+        x_hi: &[State],
+        u_lo: &[Input],
+        u_hi: &[Input],
+        u_des: &Input,
+        u_hover: &Input,
+        x_ref: &State,
+    ) {
+        let s = self.sigma;
+        for v in &mut self.b[..self.n_eq] {
+            *v = 0.0;
+        }
+        for (k, row) in self.rows.iter().enumerate() {
+            self.b[self.n_eq + k] = match *row {
+                Row::InputUpper { i, m } => (u_hi[i][m] - u_nom[i][m]) / s,
+                Row::InputLower { i, m } => (u_nom[i][m] - u_lo[i][m]) / s,
+                Row::StateUpper { i, c } => x_hi[i][c] - x_nom[i][c],
+                Row::StateLower { i, c } => x_nom[i][c] - x_lo[i][c],
+            };
+        }
+        self.q.iter_mut().for_each(|v| *v = 0.0);
+        let d = (u_des - u_nom[0]) / s;
+        for m in 0..NU {
+            self.q[m] = -d[m];
+        }
+        let kc = self.cost.k_ctrl / s;
+        for j in 1..self.cost.steps.min(self.t) {
+            let w = self.cost.decay.powi(j as i32);
+            let mut e = x_nom[j] - x_ref;
+            e[8] = safeflight_vehicle::wrap_angle(e[8]);
+            let cj = (u_nom[j] - u_hover + self.cost.k_ctrl * e) / s;
+            let (uc, xc) = (self.u_col(j), self.x_col(j));
+            for m in 0..NU {
+                self.q[uc + m] += w * cj[m];
+            }
+            let g = kc.transpose() * cj;
+            for c in 0..NX {
+                self.q[xc + c] += w * g[c];
+            }
+        }
+    }
+
+    /// Largest violation of `A z + s = b, s in cones` by `z`: `(equality, inequality)`.
+    pub(crate) fn violation(&self, z: &[f64]) -> (f64, f64) {
+        let mut az = vec![0.0; self.A.m];
+        for col in 0..self.A.n {
+            for k in self.A.colptr[col]..self.A.colptr[col + 1] {
+                az[self.A.rowval[k]] += self.A.nzval[k] * z[col];
+            }
+        }
+        let eq = (0..self.n_eq).map(|r| (az[r] - self.b[r]).abs()).fold(0.0, f64::max);
+        let ineq = (self.n_eq..self.A.m).map(|r| (az[r] - self.b[r]).max(0.0)).fold(0.0, f64::max);
+        (eq, ineq)
+    }
+
+    /// Input of step `i` of the solution `z` [N].
+    pub(crate) fn input(&self, z: &[f64], u_nom: &Input, i: usize) -> Input {
+        let c = self.u_col(i);
+        u_nom + Input::from_column_slice(&z[c..c + NU]) * self.sigma
+    }
+
+    /// State of step `i >= 1` of the solution `z`.
+    pub(crate) fn state(&self, z: &[f64], x_nom: &State, i: usize) -> State {
+        let c = self.x_col(i);
+        x_nom + State::from_column_slice(&z[c..c + NX])
+    }
+}

@@ -1,0 +1,310 @@
+//! Settings of the predictive safety filter, with validation.
+//!
+//! Every field carries its unit in its name. [`FilterSettings::validate`] checks the numbers;
+//! [`crate::PredictiveFilter::new`] also checks the consequences (the tube must not eat a
+//! constraint, the terminal set must be admissible under the ancillary LQR).
+
+use serde::{Deserialize, Serialize};
+
+/// How the prediction model of the QP is linearised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Linearisation {
+    /// One discrete model for the whole horizon: the RK4 Jacobians at hover (zero yaw). Cheap, but
+    /// blind to the roll/yaw-rate couplings away from hover (e.g. pitch during a yaw manoeuvre).
+    Hover,
+    /// Linear time-varying: re-linearised every step along a nominal trajectory (the previous
+    /// certified plan shifted by one step, tracked with the ancillary LQR), with the exact RK4
+    /// Jacobians of the nonlinear model. The default.
+    #[default]
+    Trajectory,
+}
+
+/// What the QP minimises.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub enum CostKind {
+    /// The paper's eq. 7: `||u_des - u(0)||^2` only.
+    #[default]
+    FirstInput,
+    /// Pizarro Bejarano et al. 2023: `sum_{j<steps} decay^j ||u_pred(j) - u(j)||^2` with
+    /// `u_pred(0) = u_des` and `u_pred(j) = u_hover - K_c (x(j) - x_ref)` the controller's input
+    /// along the predicted trajectory (`x(j)` is a decision variable, so the cost stays convex).
+    MultiStep {
+        /// Number of penalised inputs M (1..=horizon).
+        steps: usize,
+        /// Weight ratio between consecutive inputs (0.85 in the reference).
+        decay: f64,
+    },
+}
+
+/// The constraint set C on the state (world-frame velocity, ZYX Euler angles, body rates).
+/// Position constraints come from the free-space box given at each step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StateBounds {
+    /// |roll| bound [rad] (paper: 0.2).
+    pub roll_rad: f64,
+    /// |pitch| bound [rad] (paper: 0.05).
+    pub pitch_rad: f64,
+    /// |yaw| bound [rad] (paper: 0.2).
+    pub yaw_rad: f64,
+    /// Optional |p|, |q|, |r| bounds [rad/s].
+    pub body_rate_radps: Option<[f64; 3]>,
+    /// Optional |vx|, |vy|, |vz| bounds [m/s], world frame.
+    pub velocity_mps: Option<[f64; 3]>,
+}
+
+impl Default for StateBounds {
+    fn default() -> Self {
+        Self { roll_rad: 0.2, pitch_rad: 0.05, yaw_rad: 0.2, body_rate_radps: None, velocity_mps: None }
+    }
+}
+
+/// The terminal set S_T: a box around the hover manifold (any position inside the free region,
+/// any admissible yaw, zero velocity, tilt and rates), given by its half widths.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TerminalSetSettings {
+    /// Per-axis |v| bound at the end of the horizon [m/s].
+    pub speed_mps: f64,
+    /// |roll|, |pitch| bound at the end of the horizon [rad].
+    pub tilt_rad: f64,
+    /// |p|, |q|, |r| bound at the end of the horizon [rad/s].
+    pub body_rate_radps: f64,
+}
+
+impl Default for TerminalSetSettings {
+    fn default() -> Self {
+        Self { speed_mps: 0.1, tilt_rad: 0.01, body_rate_radps: 0.1 }
+    }
+}
+
+/// A bounded additive disturbance, known at start-up: per control step, any force and torque with
+/// `|F_i| <= force_n[i]` (world frame) and `|tau_i| <= torque_nm[i]` (body frame), held over the
+/// step. Zero means the nominal model is trusted.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub struct DisturbanceBounds {
+    /// Force bound per world axis [N].
+    pub force_n: [f64; 3],
+    /// Torque bound per body axis [N m].
+    pub torque_nm: [f64; 3],
+}
+
+/// Everything the filter needs to know before the first step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FilterSettings {
+    /// Prediction horizon T [steps] (paper: 20).
+    pub horizon: usize,
+    /// Control period [s] (paper: 0.02).
+    pub dt_s: f64,
+    /// The state constraint set C.
+    pub bounds: StateBounds,
+    /// The terminal set S_T.
+    pub terminal: TerminalSetSettings,
+    /// Disturbance bounds for the constraint tightening (tube).
+    pub disturbance: DisturbanceBounds,
+    /// The cost.
+    pub cost: CostKind,
+    /// The prediction model.
+    pub linearisation: Linearisation,
+    /// Try `u_des` first: if `u_des` followed by the shifted backup plan (with LQR feedback), rolled
+    /// out on the prediction model, satisfies every constraint, apply it without a QP.
+    pub certify_desired_first: bool,
+    /// `u_safe` counts as an intervention when `||u_safe - u_des||_2` exceeds this [N].
+    pub intervention_tol_n: f64,
+    /// Extra tightening of the angle bounds [rad], absorbing the linearisation error of the LTV
+    /// prediction and the solver tolerance so that the nonlinear trajectory stays inside C.
+    pub angle_margin_rad: f64,
+    /// Extra tightening of the position bounds [m] (same purpose as `angle_margin_rad`).
+    pub position_margin_m: f64,
+    /// Extra tightening of the velocity bounds (terminal set, optional bounds) [m/s].
+    pub velocity_margin_mps: f64,
+    /// Extra tightening of the body-rate bounds (terminal set, optional bounds) [rad/s].
+    pub rate_margin_radps: f64,
+    /// Extra clearance kept between the robot sphere and obstacles [m] (on top of the radius).
+    pub clearance_m: f64,
+    /// QPs per step at most: after a QP, its plan is rolled out on the prediction model (the
+    /// nonlinear model for the LTV kind) and must satisfy C with at most `angle_margin_rad` of
+    /// angle error; if not, the dynamics are re-linearised around that rollout and the QP is
+    /// solved again (sequential QP), up to this many times, then the backup is applied.
+    pub max_qp_solves: usize,
+    /// Before Clarabel, try the previous step's active set (shifted) on the first-input QP and
+    /// accept the result only if it satisfies the QP's KKT conditions (see `active_set`).
+    pub active_set_shortcut: bool,
+    /// Active-set changes the warm-started guess may make before the dual active-set method
+    /// (Goldfarb-Idnani, from the unconstrained optimum) takes over.
+    pub active_set_max_changes: usize,
+    /// Steps the dual active-set method may take before handing over to Clarabel.
+    pub active_set_max_iter: usize,
+    /// Clarabel's gap and feasibility tolerances (absolute and relative).
+    pub solver_tol: f64,
+    /// Clarabel's iterative refinement of each KKT solve. It costs about half of Clarabel's time
+    /// on this problem; the filter checks every solution itself (`accept_tol`, then the
+    /// rollout on the prediction model), so it is off by default.
+    pub solver_refinement: bool,
+    /// Clarabel's iteration limit (no time limit: decisions must not depend on the wall clock).
+    pub solver_max_iter: u32,
+    /// A QP solution is accepted only if it satisfies the constraints of the QP to this tolerance
+    /// (checked by the filter itself, in the QP's units: scaled inputs, state units).
+    pub accept_tol: f64,
+    /// Weight of `||ũ(j)||^2 = ||u(j) - ū(j)||^2 / σ^2`, `j >= 1`: a proximal term pulling the plan's
+    /// tail towards the nominal (the previous plan, shifted). The paper's cost leaves `u(1..T-1)`
+    /// free, so some weight is needed for uniqueness; a weight of order one (the weight of `u(0)`)
+    /// is needed for the LTV linearisation to stay valid: measured on the 10 s step-tracking run,
+    /// weight 1e-3: 746 QPs, 25 fallbacks (plans failing verification on the nonlinear model),
+    /// chattering 63.5 N/s; weight 0.1: 680 QPs, 3 fallbacks, 39.2 N/s; weight 1: 585 QPs,
+    /// 0 fallbacks, 16.7 N/s. It does not enter `u(0)`'s own term.
+    pub tail_proximal_weight: f64,
+    /// Diagonal state weight of the ancillary LQR (tube, terminal law, backup, nominal tracking).
+    pub ancillary_q: [f64; 12],
+    /// Input weight of the ancillary LQR [1/N^2].
+    pub ancillary_r: f64,
+}
+
+impl Default for FilterSettings {
+    fn default() -> Self {
+        Self {
+            horizon: 20,
+            dt_s: 0.02,
+            bounds: StateBounds::default(),
+            terminal: TerminalSetSettings::default(),
+            disturbance: DisturbanceBounds::default(),
+            cost: CostKind::FirstInput,
+            linearisation: Linearisation::Trajectory,
+            certify_desired_first: true,
+            intervention_tol_n: 1e-6,
+            angle_margin_rad: 1e-4,
+            position_margin_m: 1e-3,
+            velocity_margin_mps: 2e-3,
+            rate_margin_radps: 1e-2,
+            clearance_m: 0.005,
+            max_qp_solves: 3,
+            active_set_shortcut: true,
+            active_set_max_changes: 3,
+            active_set_max_iter: 100,
+            solver_tol: 1e-7,
+            solver_refinement: false,
+            solver_max_iter: 60,
+            accept_tol: 1e-6,
+            tail_proximal_weight: 1.0,
+            ancillary_q: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.01, 0.01, 0.01],
+            ancillary_r: 100.0,
+        }
+    }
+}
+
+/// A setting, or a consequence of the settings, that cannot work.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SettingsError {
+    /// A number outside its range.
+    #[error("filter setting `{field}` = {value}: {allowed}")]
+    OutOfRange {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+    /// The disturbance tube consumes a whole constraint within the horizon.
+    #[error(
+        "the disturbance tube tightens `{component}` by {tightening} at step {step}, more than its half width {half_width}"
+    )]
+    TubeTooWide {
+        /// Constrained quantity.
+        component: &'static str,
+        /// Horizon step.
+        step: usize,
+        /// Tightening at that step.
+        tightening: f64,
+        /// Half width of the constraint.
+        half_width: f64,
+    },
+    /// The terminal set is not admissible: the ancillary LQR started in it leaves C.
+    #[error(
+        "terminal set not admissible: `{component}` reaches {excursion} under the terminal law, limit {limit}"
+    )]
+    TerminalSetNotAdmissible {
+        /// Quantity that leaves its bound.
+        component: &'static str,
+        /// Largest excursion from S_T under the terminal law.
+        excursion: f64,
+        /// Its bound.
+        limit: f64,
+    },
+    /// The ancillary LQR did not converge.
+    #[error("ancillary LQR: {0}")]
+    Lqr(#[from] crate::lqr::LqrError),
+}
+
+fn check(field: &'static str, value: f64, ok: bool, allowed: &'static str) -> Result<(), SettingsError> {
+    if ok && value.is_finite() { Ok(()) } else { Err(SettingsError::OutOfRange { field, value, allowed }) }
+}
+
+impl FilterSettings {
+    /// The linearisation margins per state component (position, velocity, angles, rates).
+    pub fn linearisation_margins(&self) -> safeflight_vehicle::State {
+        let mut m = safeflight_vehicle::State::zeros();
+        for i in 0..3 {
+            m[i] = self.position_margin_m;
+            m[3 + i] = self.velocity_margin_mps;
+            m[6 + i] = self.angle_margin_rad;
+            m[9 + i] = self.rate_margin_radps;
+        }
+        m
+    }
+
+    /// Checks every number against its range.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let pos = |f: &'static str, v: f64| check(f, v, v > 0.0, "must be finite and > 0");
+        let nonneg = |f: &'static str, v: f64| check(f, v, v >= 0.0, "must be finite and >= 0");
+        check("horizon", self.horizon as f64, (2..=400).contains(&self.horizon), "must be in 2..=400")?;
+        pos("dt_s", self.dt_s)?;
+        pos("bounds.roll_rad", self.bounds.roll_rad)?;
+        pos("bounds.pitch_rad", self.bounds.pitch_rad)?;
+        pos("bounds.yaw_rad", self.bounds.yaw_rad)?;
+        check("bounds.roll_rad", self.bounds.roll_rad, self.bounds.roll_rad < 1.2, "must be < 1.2 rad")?;
+        check("bounds.pitch_rad", self.bounds.pitch_rad, self.bounds.pitch_rad < 1.2, "must be < 1.2 rad")?;
+        if let Some(r) = self.bounds.body_rate_radps {
+            for v in r {
+                pos("bounds.body_rate_radps", v)?;
+            }
+        }
+        if let Some(r) = self.bounds.velocity_mps {
+            for v in r {
+                pos("bounds.velocity_mps", v)?;
+            }
+        }
+        pos("terminal.speed_mps", self.terminal.speed_mps)?;
+        pos("terminal.tilt_rad", self.terminal.tilt_rad)?;
+        pos("terminal.body_rate_radps", self.terminal.body_rate_radps)?;
+        for v in self.disturbance.force_n {
+            nonneg("disturbance.force_n", v)?;
+        }
+        for v in self.disturbance.torque_nm {
+            nonneg("disturbance.torque_nm", v)?;
+        }
+        if let CostKind::MultiStep { steps, decay } = self.cost {
+            check("cost.steps", steps as f64, steps >= 1 && steps <= self.horizon, "must be in 1..=horizon")?;
+            check("cost.decay", decay, decay > 0.0 && decay <= 1.0, "must be in (0, 1]")?;
+        }
+        nonneg("intervention_tol_n", self.intervention_tol_n)?;
+        nonneg("angle_margin_rad", self.angle_margin_rad)?;
+        nonneg("clearance_m", self.clearance_m)?;
+        nonneg("position_margin_m", self.position_margin_m)?;
+        nonneg("velocity_margin_mps", self.velocity_margin_mps)?;
+        nonneg("rate_margin_radps", self.rate_margin_radps)?;
+        check(
+            "solver_tol",
+            self.solver_tol,
+            self.solver_tol > 0.0 && self.solver_tol < 1e-2,
+            "must be in (0, 1e-2)",
+        )?;
+        check("max_qp_solves", self.max_qp_solves as f64, self.max_qp_solves >= 1, "must be >= 1")?;
+        check("solver_max_iter", self.solver_max_iter as f64, self.solver_max_iter >= 1, "must be >= 1")?;
+        pos("accept_tol", self.accept_tol)?;
+        pos("tail_proximal_weight", self.tail_proximal_weight)?;
+        for v in self.ancillary_q {
+            nonneg("ancillary_q", v)?;
+        }
+        pos("ancillary_r", self.ancillary_r)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,212 @@
+//! The filter's system: read the drone, run the pure filter, write the command.
+
+use crate::free_space::{Aabb, FreeSpaceError, free_box};
+use crate::{FallbackKind, FilterRequest, FilterStats, SafetyFilter};
+use bevy_ecs::prelude::*;
+use nalgebra::Vector3;
+use safeflight_core::{
+    AppliedControl, DesiredControl, Drone, Journal, MeasuredState, Obstacle, Reference, Room, Severity,
+    SimClock, Telemetry,
+};
+use safeflight_vehicle::StateExt;
+
+/// How far a free-box face moves per growth round [m].
+const GROWTH_STEP_M: f64 = 0.1;
+
+/// For every drone with a [`SafetyFilter`] (in `Drone::index` order): computes the free box around
+/// it from the [`Obstacle`]s and the [`Room`], runs the filter on its [`MeasuredState`],
+/// [`DesiredControl`] and [`Reference`], writes [`AppliedControl`] (u_safe), updates
+/// [`FilterStats`], publishes the `filter` record and the `predicted_plan` path into its
+/// [`Telemetry`] and journals fallbacks (on each change of status).
+///
+/// The step time in the outcome is wall-clock; it is recorded, never used in a decision, so runs
+/// stay deterministic.
+#[allow(clippy::type_complexity)]
+pub fn filter_controls(
+    clock: Res<SimClock>,
+    room: Option<Res<Room>>,
+    mut journal: Option<ResMut<Journal>>,
+    obstacles: Query<&Obstacle>,
+    mut drones: Query<(
+        &Drone,
+        &MeasuredState,
+        &DesiredControl,
+        Option<&Reference>,
+        &mut SafetyFilter,
+        &mut FilterStats,
+        &mut AppliedControl,
+        Option<&mut Telemetry>,
+    )>,
+) {
+    let room_box = match &room {
+        Some(r) => Aabb::new(r.min, r.max),
+        None => Aabb::new(Vector3::repeat(-1e3), Vector3::repeat(1e3)),
+    };
+    let mut obstacle_boxes: Vec<(String, Aabb)> = obstacles
+        .iter()
+        .map(|o| (o.name.clone(), Aabb::from_center_half_extents(&o.center, &o.half_extents)))
+        .collect();
+    obstacle_boxes.sort_by(|a, b| a.0.cmp(&b.0));
+    let obstacle_boxes: Vec<Aabb> = obstacle_boxes.into_iter().map(|(_, b)| b).collect();
+    let mut items: Vec<_> = drones.iter_mut().collect();
+    items.sort_by_key(|item| item.0.index);
+    let (step, time_s) = (clock.step, clock.time_s());
+    for (drone, measured, desired, reference, mut filter, mut stats, mut applied, telemetry) in items {
+        let x = measured.0;
+        let (room_c, obstacles_c) = filter.0.centre_region(&room_box, &obstacle_boxes);
+        let mut targets = filter.0.plan_positions();
+        let x_ref = reference.map(|r| r.to_state()).unwrap_or(x);
+        targets.push(x_ref.position());
+        let position = x.position();
+        let region = match free_box(&position, &targets, &obstacles_c, &room_c, GROWTH_STEP_M) {
+            Ok(b) => b,
+            Err(e) => {
+                if let Some(j) = journal.as_deref_mut() {
+                    let what = match e {
+                        FreeSpaceError::StartInObstacle { .. } => "inside an inflated obstacle",
+                        FreeSpaceError::StartOutsideRoom { .. } => "outside the shrunk room",
+                    };
+                    j.push(
+                        step,
+                        time_s,
+                        Some(&drone.name),
+                        Severity::Warning,
+                        format!("filter: drone {what}: {e}"),
+                    );
+                }
+                Aabb::point(&position)
+            }
+        };
+        let previous = stats.last_status;
+        let out = filter.0.step(&FilterRequest {
+            state: &x,
+            u_des: &desired.0,
+            reference: &x_ref,
+            free_region: &region,
+        });
+        applied.0 = out.u_safe;
+        stats.record(&out);
+        if let Some(j) = journal.as_deref_mut()
+            && out.fallback.is_some()
+            && previous != Some((out.status, out.fallback))
+        {
+            let severity = if out.fallback == Some(FallbackKind::NoCertifiedPlan) {
+                Severity::Error
+            } else {
+                Severity::Warning
+            };
+            j.push(
+                step,
+                time_s,
+                Some(&drone.name),
+                severity,
+                format!("safety filter fallback {:?} after {:?}", out.fallback.expect("checked"), out.status),
+            );
+        }
+        if let Some(mut tel) = telemetry {
+            tel.set_record(
+                "filter",
+                step,
+                &[
+                    ("intervention_n", out.intervention_n),
+                    ("status", f64::from(out.status.code())),
+                    ("iterations", f64::from(out.iterations)),
+                    ("wall_solve_us", out.solve_time_us),
+                    ("fallback", f64::from(out.fallback.map_or(0, |f| f.code()))),
+                ],
+            );
+            let points: Vec<Vector3<f64>> = out.predicted.iter().map(|s| s.position()).collect();
+            tel.set_path("predicted_plan", step, &points, [1.0, 0.4, 0.0, 1.0]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod test {
+    use super::*;
+    use crate::{FilterSettings, FilterStatus, PredictiveFilter};
+    use bevy_ecs::system::RunSystemOnce;
+    use safeflight_core::Vehicle;
+    use safeflight_vehicle::{Input, QuadrotorModel, State, VehicleParams};
+    use std::sync::Arc;
+
+    fn world_with_two_drones(pitch: f64) -> (World, Entity, Entity, Input) {
+        let model = Arc::new(QuadrotorModel::new(VehicleParams::crazyflie2()));
+        let mut world = World::new();
+        world.insert_resource(SimClock::new(0.02));
+        world.insert_resource(Journal::default());
+        world.insert_resource(Room { min: Vector3::new(-2.0, -2.0, 0.0), max: Vector3::new(2.0, 2.0, 2.5) });
+        world.spawn(Obstacle {
+            name: "wall".into(),
+            center: Vector3::new(1.0, 0.0, 1.0),
+            half_extents: Vector3::new(0.1, 2.0, 1.25),
+        });
+        let mut x = State::zeros();
+        x[2] = 1.0;
+        x[7] = pitch;
+        // Full thrust on motors 2 and 3: a violent pitch command.
+        let u_des = model.hover_input() + Input::new(-0.03, 0.08, 0.08, -0.03);
+        let filter = PredictiveFilter::new(model.clone(), FilterSettings::default()).unwrap();
+        let filtered = world
+            .spawn((
+                Drone { name: "a".into(), index: 0 },
+                Vehicle(model.clone()),
+                MeasuredState(x),
+                DesiredControl(u_des),
+                Reference::hover(Vector3::new(0.0, 0.0, 1.0), 0.0),
+                AppliedControl(u_des),
+                SafetyFilter::new(filter),
+                FilterStats::new(50.0),
+                Telemetry::default(),
+            ))
+            .id();
+        let bare = world
+            .spawn((
+                Drone { name: "b".into(), index: 1 },
+                Vehicle(model.clone()),
+                MeasuredState(x),
+                DesiredControl(u_des),
+                AppliedControl(u_des),
+            ))
+            .id();
+        (world, filtered, bare, u_des)
+    }
+
+    #[test]
+    fn filters_only_drones_with_the_component_and_publishes_telemetry() {
+        let (mut world, filtered, bare, u_des) = world_with_two_drones(0.0);
+        world.run_system_once(filter_controls).unwrap();
+        let applied = world.get::<AppliedControl>(filtered).unwrap().0;
+        assert!((applied - u_des).norm() > 1e-3, "the violent command must be filtered");
+        assert_eq!(world.get::<AppliedControl>(bare).unwrap().0, u_des);
+        let stats = world.get::<FilterStats>(filtered).unwrap();
+        assert_eq!((stats.steps, stats.interventions, stats.fallbacks), (1, 1, 0));
+        let tel = world.get::<Telemetry>(filtered).unwrap();
+        let (_, rec) = tel.records.iter().find(|(t, _)| *t == "filter").unwrap();
+        let field = |name: &str| rec.fields.iter().find(|(n, _)| *n == name).unwrap().1;
+        assert!(field("intervention_n") > 1e-3);
+        assert_eq!(field("status"), f64::from(FilterStatus::SolvedByActiveSet.code()));
+        assert_eq!(field("iterations"), 0.0, "the active-set shortcut needs no Clarabel iteration");
+        assert!(field("wall_solve_us") > 0.0);
+        assert_eq!(field("fallback"), 0.0);
+        let (_, path) = tel.paths.iter().find(|(n, _)| *n == "predicted_plan").unwrap();
+        assert_eq!(path.points.len(), 21);
+        assert!(world.resource::<Journal>().entries.is_empty());
+    }
+
+    #[test]
+    fn a_failure_is_journaled_and_u_des_is_not_applied() {
+        let (mut world, filtered, _, u_des) = world_with_two_drones(0.3);
+        world.run_system_once(filter_controls).unwrap();
+        world.run_system_once(filter_controls).unwrap();
+        let applied = world.get::<AppliedControl>(filtered).unwrap().0;
+        assert!((applied - u_des).norm() > 1e-3);
+        let stats = world.get::<FilterStats>(filtered).unwrap();
+        assert_eq!((stats.fallbacks, stats.uncertified_steps), (2, 2));
+        let journal = world.resource::<Journal>();
+        // One entry for the transition into the fallback, not one per step.
+        assert_eq!(journal.entries.len(), 1);
+        assert_eq!(journal.entries[0].severity, Severity::Error);
+        assert_eq!(journal.entries[0].drone.as_deref(), Some("a"));
+    }
+}

@@ -1,0 +1,13 @@
+//! One file per figure of the paper.
+
+mod angles;
+mod inputs;
+mod position;
+mod solve_times;
+mod velocity;
+
+pub use angles::Angles;
+pub use inputs::Inputs;
+pub use position::{Position3d, TopView};
+pub use solve_times::SolveTimes;
+pub use velocity::{Plane, Velocity};

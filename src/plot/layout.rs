@@ -1,0 +1,135 @@
+//! Page layout shared by the figures: the title, a legend column beside the plots, and the
+//! writing of one figure as PNG and SVG.
+
+use super::PlotOptions;
+use super::data::{DroneData, RunData};
+use super::error::PlotError;
+use super::style;
+use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// The result of drawing on backend `DB`.
+pub type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// Width of the legend column [px].
+pub const LEGEND_W: u32 = 250;
+
+/// What one figure of one drone is drawn from.
+pub struct Input<'a> {
+    /// The run plotted.
+    pub run: &'a RunData,
+    /// Its drone.
+    pub drone: &'a DroneData,
+    /// The same drone in the comparison run.
+    pub overlay: Option<&'a DroneData>,
+    /// Bounds, labels, thresholds.
+    pub opts: &'a PlotOptions,
+}
+
+impl Input<'_> {
+    /// `"<drone>: <what> (<scenario>, seed <seed>)"`.
+    pub fn title(&self, what: &str) -> String {
+        format!("{}: {what}  ({}, seed {})", self.drone.name, self.run.scenario, self.run.seed)
+    }
+
+    /// Legend label of the run plotted: "filtered" next to an overlay, else "flown".
+    pub fn run_label(&self) -> &str {
+        if self.overlay.is_some() { &self.opts.run_label } else { "flown" }
+    }
+
+    /// Legend label of the overlay.
+    pub fn overlay_label(&self) -> &str {
+        &self.opts.overlay_label
+    }
+}
+
+/// One figure, drawable on any backend.
+pub trait Figure {
+    /// Size of the page [px].
+    fn size(&self) -> (u32, u32);
+    /// Draws the whole page on `root` (already filled white).
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
+}
+
+/// Writes `fig` as `<out_dir>/<stem>.png` and `.svg`; returns both paths.
+pub fn write_figure(fig: &impl Figure, out_dir: &Path, stem: &str) -> Result<[PathBuf; 2], PlotError> {
+    let png = out_dir.join(format!("{stem}.png"));
+    let svg = out_dir.join(format!("{stem}.svg"));
+    let failed = |path: &Path, reason: String| PlotError::Draw { path: path.into(), reason };
+    render(&BitMapBackend::new(&png, fig.size()).into_drawing_area(), fig)
+        .map_err(|e| failed(&png, e.to_string()))?;
+    render(&SVGBackend::new(&svg, fig.size()).into_drawing_area(), fig)
+        .map_err(|e| failed(&svg, e.to_string()))?;
+    Ok([png, svg])
+}
+
+fn render<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &impl Figure) -> DrawResult<DB> {
+    root.fill(&WHITE)?;
+    fig.draw(root)?;
+    root.present()
+}
+
+/// Draws the title and splits the rest into the plot area and the legend column at the right.
+pub fn page<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+) -> Result<(DrawingArea<DB, Shift>, DrawingArea<DB, Shift>), DrawingAreaErrorKind<DB::ErrorType>> {
+    let body = root.titled(title, style::title_font())?;
+    let (w, _) = body.dim_in_pixel();
+    Ok(body.split_horizontally(w.saturating_sub(LEGEND_W)))
+}
+
+/// How a legend entry is drawn.
+#[derive(Clone, Copy, Debug)]
+pub enum Sample {
+    /// A solid line of the colour and width [px].
+    Line(RGBColor, u32),
+    /// A dashed line of the colour and width [px].
+    Dashed(RGBColor, u32),
+    /// A filled square.
+    Box(RGBColor),
+    /// A filled dot.
+    Dot(RGBColor),
+}
+
+/// A legend: one line per entry, from the top of `area`, inside a frame.
+pub fn legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[(Sample, String)],
+) -> DrawResult<DB> {
+    if entries.is_empty() {
+        return Ok(());
+    }
+    let (row, x0, top) = (26, 12, 40);
+    let (w, _) = area.dim_in_pixel();
+    let bottom = top + row * entries.len() as i32;
+    area.draw(&Rectangle::new([(4, top - 18), (w as i32 - 6, bottom - 6)], WHITE.filled()))?;
+    area.draw(&Rectangle::new([(4, top - 18), (w as i32 - 6, bottom - 6)], BLACK.stroke_width(1)))?;
+    area.draw(&Text::new("legend", (x0, top - 16), style::label_font().color(&RGBColor(90, 90, 90))))?;
+    for (i, (sample, label)) in entries.iter().enumerate() {
+        let y = top + 12 + row * i as i32;
+        let (a, b) = ((x0, y), (x0 + 30, y));
+        match *sample {
+            Sample::Line(c, width) => area.draw(&PathElement::new(vec![a, b], style::solid(c, width)))?,
+            Sample::Dashed(c, width) => {
+                area.draw(&DashedPathElement::new(vec![a, b], 7, 4, style::solid(c, width)))?;
+            }
+            Sample::Box(c) => area.draw(&Rectangle::new([(x0 + 6, y - 7), (x0 + 24, y + 7)], c.filled()))?,
+            Sample::Dot(c) => area.draw(&Circle::new((x0 + 15, y), 4, c.filled()))?,
+        }
+        area.draw(&Text::new(label.as_str(), (x0 + 40, y - 8), style::label_font()))?;
+    }
+    Ok(())
+}
+
+/// Median spacing of sorted times [s] (the log period), 0.02 s if unknown.
+pub fn sample_period(time_s: &[f64]) -> f64 {
+    let mut d: Vec<f64> = time_s.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).collect();
+    if d.is_empty() {
+        return 0.02;
+    }
+    d.sort_by(f64::total_cmp);
+    d[d.len() / 2]
+}

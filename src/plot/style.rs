@@ -1,0 +1,127 @@
+//! The look shared by every figure: font, colours, line styles, shading, axis ranges.
+
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use std::ops::Range;
+use std::sync::Once;
+
+/// Font family of every text (the shipped DejaVu Sans, registered by [`register_font`]).
+pub const FONT: &str = "sans-serif";
+
+/// Registers `assets/fonts/DejaVuSans.ttf` as [`FONT`], once per process. Bitmap text needs a
+/// registered font (the `ab_glyph` backend has no system fonts).
+pub fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        let bytes = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+        // The font is shipped with the crate and parsed in the tests: this cannot fail at run time.
+        let _ = plotters::style::register_font(FONT, FontStyle::Normal, bytes);
+    });
+}
+
+/// The flown trajectory (the run being plotted; "filtered" when compared).
+pub const FLOWN: RGBColor = RGBColor(31, 119, 180);
+/// The comparison run ("bare LQR").
+pub const OVERLAY: RGBColor = RGBColor(214, 39, 40);
+/// Planned paths and references.
+pub const PLANNED: RGBColor = RGBColor(0, 0, 0);
+/// Earlier (superseded) planned paths.
+pub const EARLIER: RGBColor = RGBColor(150, 150, 150);
+/// The bounds of the safe set.
+pub const BOUND: RGBColor = RGBColor(220, 0, 0);
+/// Shading of the safe band.
+pub const SAFE_FILL: RGBColor = RGBColor(214, 242, 214);
+/// Shading outside the safe band.
+pub const UNSAFE_FILL: RGBColor = RGBColor(250, 220, 220);
+/// Safety-filter interventions.
+pub const INTERVENTION: RGBColor = RGBColor(148, 52, 180);
+/// Obstacles.
+pub const WALL: RGBColor = RGBColor(205, 110, 70);
+/// The room's outline.
+pub const ROOM: RGBColor = RGBColor(110, 110, 110);
+/// Colours of the four motors.
+pub const MOTORS: [RGBColor; 4] =
+    [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(255, 127, 14), RGBColor(148, 103, 189)];
+
+/// Title of a figure [px].
+pub fn title_font() -> TextStyle<'static> {
+    (FONT, 26).into_font().into()
+}
+
+/// Panel captions [px].
+pub fn caption_font() -> TextStyle<'static> {
+    (FONT, 20).into_font().into()
+}
+
+/// Axis descriptions [px].
+pub fn axis_font() -> TextStyle<'static> {
+    (FONT, 18).into_font().into()
+}
+
+/// Tick labels and legends [px].
+pub fn label_font() -> TextStyle<'static> {
+    (FONT, 15).into_font().into()
+}
+
+/// A solid line of `width` px.
+pub fn solid(color: RGBColor, width: u32) -> ShapeStyle {
+    color.stroke_width(width)
+}
+
+/// Dash length and gap [px] of dashed series.
+pub const DASH: (u32, u32) = (10, 6);
+
+/// Finite min and max of `values`, if any.
+pub fn span(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
+    values.into_iter().filter(|v| v.is_finite()).fold(None, |acc, v| match acc {
+        None => Some((v, v)),
+        Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+    })
+}
+
+/// `lo..hi` widened by `frac` of its width on each side, and to at least `min_width`.
+pub fn padded((lo, hi): (f64, f64), frac: f64, min_width: f64) -> Range<f64> {
+    let width = (hi - lo).max(min_width);
+    let mid = 0.5 * (lo + hi);
+    let half = 0.5 * width * (1.0 + 2.0 * frac);
+    (mid - half)..(mid + half)
+}
+
+/// The union of two optional spans.
+pub fn union(a: Option<(f64, f64)>, b: Option<(f64, f64)>) -> Option<(f64, f64)> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some((a.0.min(b.0), a.1.max(b.1))),
+        (a, b) => a.or(b),
+    }
+}
+
+/// Widens `x` or `y` so that one metre spans as many pixels on both axes of a `w_px` x `h_px`
+/// plotting area (a top view or a velocity plane at true aspect).
+pub fn equal_aspect(x: Range<f64>, y: Range<f64>, w_px: u32, h_px: u32) -> (Range<f64>, Range<f64>) {
+    let (dx, dy) = (x.end - x.start, y.end - y.start);
+    let target = f64::from(w_px.max(1)) / f64::from(h_px.max(1));
+    if dx / dy < target {
+        let grow = 0.5 * (dy * target - dx);
+        ((x.start - grow)..(x.end + grow), y)
+    } else {
+        let grow = 0.5 * (dx / target - dy);
+        (x, (y.start - grow)..(y.end + grow))
+    }
+}
+
+/// `(x, y)` pairs where both are finite, split into runs at the non-finite ones (a missing
+/// sample breaks the line instead of drawing through it).
+pub fn runs(xs: &[f64], ys: &[f64]) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for (&x, &y) in xs.iter().zip(ys) {
+        if x.is_finite() && y.is_finite() {
+            if let Some(last) = out.last_mut() {
+                last.push((x, y));
+            }
+        } else if out.last().is_some_and(|l| !l.is_empty()) {
+            out.push(Vec::new());
+        }
+    }
+    out.retain(|r| !r.is_empty());
+    out
+}
