@@ -38,6 +38,18 @@ pub enum Command {
         #[arg(required = true)]
         files: Vec<String>,
     },
+    /// Run a scenario filtered and bare with one seed; write both logs, both summaries and the
+    /// figures, and print a side-by-side table.
+    Compare {
+        /// Scenario file or built-in name (default: paper_maze).
+        scenario: Option<String>,
+        /// Output folder.
+        #[arg(long, default_value = "out/compare")]
+        out: PathBuf,
+        /// Seed instead of the scenario's.
+        #[arg(long)]
+        seed: Option<u64>,
+    },
     /// Run only the planner, from each drone's start to its goal, and print the paths.
     Plan {
         /// Scenario file or built-in name.
@@ -110,6 +122,7 @@ pub fn main_with(cli: Cli) -> ExitCode {
             }
             ExitCode::SUCCESS
         }
+        Command::Compare { scenario, out, seed } => compare(scenario.as_deref(), &out, seed),
         Command::Plan { scenario, iterations, time_ms, seed, json } => {
             plan(&scenario, iterations, time_ms, seed, json)
         }
@@ -158,6 +171,33 @@ fn plan(
         emit(&crate::plan_cmd::to_text(&reports));
     }
     ExitCode::SUCCESS
+}
+
+fn compare(scenario: Option<&str>, out: &std::path::Path, seed: Option<u64>) -> ExitCode {
+    let loaded = match LoadedScenario::from_arg(scenario.unwrap_or(DEFAULT_SCENARIO)) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let flag = interrupt.clone();
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    match crate::compare::compare(&loaded, seed, out, &interrupt) {
+        Ok(c) => {
+            emit(&crate::compare::to_text(&c));
+            if interrupt.load(Ordering::Relaxed) {
+                ExitCode::from(EXIT_INTERRUPTED)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_FAILURE)
+        }
+    }
 }
 
 fn check(files: &[String]) -> ExitCode {

@@ -8,6 +8,7 @@
 pub mod app;
 pub mod bench;
 pub mod cli;
+pub mod compare;
 pub mod plan_cmd;
 pub mod plot;
 pub mod scenario;

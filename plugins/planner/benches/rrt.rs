@@ -7,9 +7,12 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector3;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
-use safeflight_planner::{BoxObstacle, Budget, PlannerSettings, PlanningWorld, Room, plan};
+use safeflight_planner::{
+    BoxObstacle, Budget, PlannerSettings, PlanningWorld, Room, StartState, Trajectory, TrajectorySettings,
+    plan, plan_warm,
+};
 
-fn paper_maze() -> PlanningWorld {
+fn paper_maze(margin: f64) -> PlanningWorld {
     PlanningWorld::new(
         Room { min: [-0.3, -0.3, -0.1], max: [1.3, 1.5, 1.0] },
         vec![
@@ -17,7 +20,7 @@ fn paper_maze() -> PlanningWorld {
             BoxObstacle::new("wall_b", [0.75, 0.85, 0.45], [0.55, 0.025, 0.55]),
         ],
         0.07,
-        0.0,
+        margin,
     )
     .expect("world")
 }
@@ -28,7 +31,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    let world = paper_maze();
+    let world = paper_maze(0.0);
     let (start, goal) = (Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 1.2, 0.5));
 
     // Time to first solution: stop right after it (iteration budget large enough).
@@ -72,6 +75,45 @@ fn main() {
             median(iters)
         );
     }
+
+    // The replanning loop of the simulation (margin 0.02, v_max 0.5 m/s, a_max 0.29 m/s^2):
+    // a 1500-iteration plan, its trajectory, then warm replans of 300 iterations from points
+    // along the flight.
+    let maze = paper_maze(0.02);
+    let limits = TrajectorySettings::new(0.5, 0.29);
+    let (mut t_plan, mut t_traj, mut ratio, mut t_warm) = (vec![], vec![], vec![], vec![]);
+    for seed in 0..9 {
+        let s = PlannerSettings::default().with_budget(Budget::Iterations(1500));
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let t = Instant::now();
+        let p = plan(&maze, start, goal, &s, &mut rng).expect("path");
+        t_plan.push(t.elapsed().as_secs_f64() * 1e3);
+        let t = Instant::now();
+        let tr = Trajectory::new(&maze, &p.path, &StartState::at_rest(start), &limits).expect("trajectory");
+        t_traj.push(t.elapsed().as_secs_f64() * 1e3);
+        ratio.push(tr.duration() / (p.cost / limits.v_max + limits.v_max / limits.a_max));
+        let warm = PlannerSettings::default().with_budget(Budget::Iterations(300));
+        let mut prev = p.path.clone();
+        for k in 1..8 {
+            let at = tr.sample(tr.duration() * k as f64 / 8.0).pos;
+            let t = Instant::now();
+            let q = plan_warm(&maze, at, goal, &warm, &prev, &mut rng).expect("warm path");
+            t_warm.push(t.elapsed().as_secs_f64() * 1e3);
+            prev = q.path;
+        }
+    }
+    println!(
+        "maze margin 0.02: plan 1500 iterations median {:.2} ms; trajectory median {:.3} ms, \
+         duration / (L/v_max + v_max/a_max) median {:.2} (worst {:.2}) (9 seeds)",
+        median(t_plan),
+        median(t_traj),
+        median(ratio.clone()),
+        ratio.iter().copied().fold(0.0, f64::max)
+    );
+    println!(
+        "warm replan (300 iterations, 7 points along the flight x 9 seeds): median {:.2} ms",
+        median(t_warm)
+    );
 
     // Capsule edge check: random 0.5 m segments in the free box.
     let (lo, hi) = world.free_box();

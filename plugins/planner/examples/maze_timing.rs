@@ -45,7 +45,13 @@ fn main() {
         }
         println!(
             "{iters:5} it: plan {:6.2} ms, cost {:.3}, {:3.0} pts, {:3.0} shortenings, {:7.0} checks | traj {:6.2} ms, ratio {:.2}",
-            median(tp), median(cost), median(npts), median(short), median(checks), median(tt), median(ratio)
+            median(tp),
+            median(cost),
+            median(npts),
+            median(short),
+            median(checks),
+            median(tt),
+            median(ratio)
         );
     }
 }

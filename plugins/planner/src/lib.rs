@@ -5,9 +5,11 @@
 //! - [`PlanningWorld`]: room bounds, named axis-aligned box obstacles, robot radius and safety
 //!   margin; exact point and swept-sphere (capsule) checks against a parry BVH.
 //! - [`plan`]: RRT* with k-nearest rewiring, goal bias, informed sampling and deterministic
-//!   path shortening, driven by a borrowed, caller-seeded RNG.
-//! - [`Trajectory`]: a smooth timed reference (minimum-jerk polynomials) through the path,
-//!   within speed and acceleration limits, swept collision-free.
+//!   path shortening, driven by a borrowed, caller-seeded RNG; [`plan_warm`] warm-starts it
+//!   from the path being flown (replanning: never returns a longer path than that one).
+//! - [`Trajectory`]: a smooth (C^2) timed reference through the path (quintic Hermite pieces
+//!   on a speed profile, closed form), within speed and acceleration limits, swept
+//!   collision-free.
 //!
 //! Units: metres, seconds, radians; world frame, z up.
 //!
@@ -48,7 +50,7 @@ mod world;
 mod test;
 
 pub use error::{InvalidReason, PlanError, TrajectoryError, WorldError};
-pub use rrt_star::{Budget, Plan, PlanOutcome, PlannerSettings, plan};
+pub use rrt_star::{Budget, Plan, PlanOutcome, PlannerSettings, plan, plan_warm};
 pub use stats::PlannerStats;
 pub use trajectory::{RefSample, StartState, Trajectory, TrajectorySettings};
 pub use world::{BoxObstacle, PlanningWorld, Room};

@@ -15,7 +15,8 @@
 //! exact goal. Anytime behaviour: whenever the tree's best cost improves by more than
 //! `reshorten_gain` (relative) since the last shortening, the tree path is shortened
 //! ([`crate::shortcut`] docs) and kept if shorter than the best so far; its cost bounds the
-//! informed set. The shortening depends only on the iteration history, so with an iteration
+//! informed set. [`plan_warm`] starts with an incumbent (the previous path, shortened) whose cost
+//! bounds the informed set from the first iteration. The shortening depends only on the iteration history, so with an iteration
 //! budget the returned cost never increases with the number of iterations (same seed).
 
 use std::time::{Duration, Instant};
@@ -122,6 +123,9 @@ struct Node {
 }
 
 const NO_PARENT: u32 = u32::MAX;
+/// With a warm-start incumbent of length `c`, tree paths are shortened once their cost is
+/// below `WARM_SHORTEN_SLACK c` (shortening typically gains 5-10 % on a tree path).
+const WARM_SHORTEN_SLACK: f64 = 1.15;
 /// `e (1 + 1/d)` for d = 3 (OMPL's k-nearest RRT* constant).
 const K_RRT: f64 = std::f64::consts::E * (1.0 + 1.0 / 3.0);
 
@@ -188,6 +192,67 @@ pub fn plan<R: Rng + ?Sized>(
     settings: &PlannerSettings,
     rng: &mut R,
 ) -> PlanOutcome {
+    plan_seeded(world, start, goal, settings, &[], rng)
+}
+
+/// [`plan`] warm-started from the path being flown, for replanning.
+///
+/// The seed is `start`, then `previous_path` from its vertex nearest to `start` onwards
+/// (from the one after it if that edge is free too), ending at `goal` (appended if the
+/// previous path ended elsewhere). If every edge of the seed is collision-free, it is
+/// shortened ([`crate::shorten_path`]) and becomes the incumbent solution before the first
+/// iteration: its cost bounds the informed sampling from the start, and it is returned unless
+/// the search finds a shorter path. So the result is never longer than the seed, and a small
+/// budget (a few hundred iterations) suffices. If the seed is blocked (or `previous_path` is
+/// empty) this is exactly [`plan`].
+///
+/// With a seed, [`PlannerStats::first_solution_iteration`] is `Some(0)` and
+/// [`PlannerStats::tree_cost`] is the tree's own best (infinite if the tree did not reach the
+/// goal). Deterministic like [`plan`].
+///
+/// ## Performance note
+/// About 1-3 ms in release on the paper maze with 300 iterations.
+pub fn plan_warm<R: Rng + ?Sized>(
+    world: &PlanningWorld,
+    start: Vector3<f64>,
+    goal: Vector3<f64>,
+    settings: &PlannerSettings,
+    previous_path: &[Vector3<f64>],
+    rng: &mut R,
+) -> PlanOutcome {
+    plan_seeded(world, start, goal, settings, previous_path, rng)
+}
+
+/// The collision-free seed of [`plan_warm`] (before shortening), if any.
+fn warm_seed(
+    world: &PlanningWorld,
+    start: Vector,
+    goal: Vector,
+    previous: &[Vector3<f64>],
+) -> Option<Vec<Vector>> {
+    let prev: Vec<Vector> = previous.iter().map(to_glam).collect();
+    let nearest = (0..prev.len())
+        .min_by(|&a, &b| (prev[a] - start).length_squared().total_cmp(&(prev[b] - start).length_squared()))?;
+    let mut from = nearest;
+    if from + 1 < prev.len() && world.segment_valid(start, prev[from + 1]) {
+        from += 1;
+    }
+    let mut seed = vec![start];
+    seed.extend(prev[from..].iter().copied().filter(|p| (*p - start).length() > 1e-12));
+    if seed.last().is_none_or(|p| (*p - goal).length() > 1e-12) {
+        seed.push(goal);
+    }
+    seed.windows(2).all(|e| world.segment_valid(e[0], e[1])).then_some(seed)
+}
+
+fn plan_seeded<R: Rng + ?Sized>(
+    world: &PlanningWorld,
+    start: Vector3<f64>,
+    goal: Vector3<f64>,
+    settings: &PlannerSettings,
+    previous_path: &[Vector3<f64>],
+    rng: &mut R,
+) -> PlanOutcome {
     let t0 = Instant::now();
     let checks0 = world.collision_checks();
     settings.validate()?;
@@ -207,6 +272,15 @@ pub fn plan<R: Rng + ?Sized>(
     let mut best_tree: Option<(u32, f64)> = None;
     let mut last_shortened_cost = f64::INFINITY;
     let mut best_path: Option<(Vec<Vector>, f64)> = None;
+    if let Some(seed) = warm_seed(world, start, goal, previous_path) {
+        let p = if settings.shorten { shorten(world, &seed, 8) } else { seed };
+        let len = path_length(&p);
+        // Tree paths much longer than the incumbent are not worth shortening.
+        last_shortened_cost = len * WARM_SHORTEN_SLACK;
+        best_path = Some((p, len));
+        stats.first_solution_iteration = Some(0);
+        stats.time_to_first_solution = Some(t0.elapsed());
+    }
     let mut candidates: Vec<(f64, u32)> = Vec::new();
     let mut stack: Vec<u32> = Vec::new();
     let mut iterations: u64 = 0;

@@ -389,5 +389,87 @@ fn overshoot_is_repaired_by_waypoints() {
     let start = StartState::at_rest(path[0]);
     let traj = Trajectory::new(&w, &path, &start, &s).unwrap();
     check_trajectory(&w, &traj, &start, path[3], &s);
-    assert!(traj.waypoints().len() > path.len(), "expected inserted waypoints");
+    // The curve interpolates its waypoints, which start and end at the path's ends (the
+    // sweep above, not an insertion count, is what proves the overshoot harmless).
+    let wp = traj.waypoints();
+    assert_eq!(wp[0], path[0]);
+    assert_eq!(*wp.last().unwrap(), path[3]);
+}
+
+#[test]
+fn trajectory_duration_near_time_optimal_on_maze() {
+    // Goal 1: duration / (L / v_max + v_max / a_max) on the maze, every seed.
+    let w = paper_maze(0.02);
+    let s = TrajectorySettings::new(0.5, 0.29);
+    for seed in 0..4 {
+        let p = run(&w, MAZE_START, MAZE_GOAL, 1500, seed);
+        let start = StartState::at_rest(p.path[0]);
+        let traj = Trajectory::new(&w, &p.path, &start, &s).unwrap();
+        check_trajectory(&w, &traj, &start, MAZE_GOAL.into(), &s);
+        let ratio = traj.duration() / (p.cost / s.v_max + s.v_max / s.a_max);
+        assert!(ratio < 1.85, "seed {seed}: ratio {ratio}");
+        // The reduced waypoint set is small and every edge of it is free.
+        let wp = traj.waypoints();
+        assert!(wp.len() < 16, "{} waypoints", wp.len());
+        assert_path_free(&w, wp);
+    }
+}
+
+#[test]
+fn trajectory_through_sharp_and_stopping_corners() {
+    // A 150 deg hairpin (a stop) and a zero-length start edge from a moving state.
+    let w = cluttered_hall();
+    let path = [v(0.2, 0.2, 0.3), v(0.2, 1.0, 0.3), v(0.35, 0.3, 0.3)];
+    let s = TrajectorySettings::new(0.8, 1.0);
+    let start = StartState::at_rest(path[0]);
+    let traj = Trajectory::new(&w, &path, &start, &s).unwrap();
+    check_trajectory(&w, &traj, &start, path[2], &s);
+    let moving = StartState::moving(v(0.2, 0.2, 0.3), v(0.0, 0.3, 0.0));
+    let traj = Trajectory::new(&w, &[v(0.2, 0.2, 0.3)], &moving, &s).unwrap();
+    check_trajectory(&w, &traj, &moving, v(0.2, 0.2, 0.3), &s);
+}
+
+/// Length of the warm-start seed bound: `start` to the nearest vertex, then the rest.
+fn seed_bound(start: &Vector3<f64>, prev: &[Vector3<f64>]) -> f64 {
+    let j = (0..prev.len())
+        .min_by(|&a, &b| (prev[a] - start).norm().total_cmp(&(prev[b] - start).norm()))
+        .unwrap();
+    (prev[j] - start).norm() + prev[j..].windows(2).map(|e| (e[1] - e[0]).norm()).sum::<f64>()
+}
+
+#[test]
+fn warm_start_never_worse_than_previous_path() {
+    let w = paper_maze(0.02);
+    let goal = Vector3::from(MAZE_GOAL);
+    for seed in 0..3 {
+        let cold = run(&w, MAZE_START, MAZE_GOAL, 1500, seed);
+        let traj = Trajectory::new(
+            &w,
+            &cold.path,
+            &StartState::at_rest(cold.path[0]),
+            &TrajectorySettings::new(0.5, 0.29),
+        )
+        .unwrap();
+        let mut prev = cold.path.clone();
+        let mut rng = ChaCha8Rng::seed_from_u64(100 + seed);
+        let settings = PlannerSettings::default().with_budget(Budget::Iterations(300));
+        // Replan along the flight, each time from the path returned by the last replan.
+        for k in 1..8 {
+            let at = traj.sample(traj.duration() * k as f64 / 8.0).pos;
+            let bound = seed_bound(&at, &prev);
+            let p = crate::plan_warm(&w, at, goal, &settings, &prev, &mut rng).unwrap();
+            check_plan(&w, &p, at.into(), MAZE_GOAL);
+            assert!(p.cost <= bound + 1e-9, "seed {seed} step {k}: {} > {bound}", p.cost);
+            assert_eq!(p.stats.first_solution_iteration, Some(0));
+            prev = p.path;
+        }
+    }
+    // A blocked previous path (straight through wall_a) is ignored: a plain plan.
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let s = PlannerSettings::default().with_budget(Budget::Iterations(1500));
+    let p = crate::plan_warm(&w, MAZE_START.into(), goal, &s, &[MAZE_START.into(), goal], &mut rng).unwrap();
+    check_plan(&w, &p, MAZE_START, MAZE_GOAL);
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let q = plan(&w, MAZE_START.into(), goal, &s, &mut rng).unwrap();
+    assert_eq!(p.path, q.path);
 }

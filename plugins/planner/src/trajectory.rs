@@ -1,46 +1,51 @@
-//! Smooth timed reference through a geometric path: piecewise minimum-jerk polynomials.
+//! Smooth timed reference through a geometric path: quintic Hermite pieces on a speed profile.
 //!
 //! ## Method
-//! Waypoints `w_0 .. w_n` (the start state's position, then the path) and segment durations
-//! `T_0 .. T_{n-1}` define the minimum-jerk curve: on each segment a quintic
-//! `p_i(tau) = sum_k c_ik tau^k`, `tau in [0, T_i]`, minimising `sum_i int |p_i'''|^2` subject
-//! to `p_i(0) = w_i`, `p_i(T_i) = w_{i+1}`, the start velocity and acceleration, and zero
-//! velocity and acceleration at the end. Its optimality conditions are continuity of the
-//! derivatives 1 to 4 at the interior waypoints, which gives a square linear system of `6n`
-//! unknowns (one LU, three right-hand sides). The curve is C^4: position, velocity and
-//! acceleration are continuous, so the LQR tracker sees no steps.
+//! 1. *Waypoints*: the start position, then the path, after greedy vertex reduction (every
+//!    kept edge passes the capsule check with 1 mm of extra clearance, or is an input edge).
+//! 2. *Waypoint states*: at an interior waypoint `w_i` with unit edge directions `u_{i-1}`,
+//!    `u_i`, turning angle `theta_i` and shorter adjacent edge `d_i`, the tangent is the
+//!    bisector `unit(u_{i-1} + u_i)`, the discrete curvature `kappa_i = theta_i / d_i` and the
+//!    normal `n_i = unit(u_i - u_{i-1})`. The speed cap is `min(v_max, sqrt(0.8 a_max /
+//!    kappa_i))` (0 for turns above 100 deg: the robot stops there), the acceleration
+//!    `v_i^2 kappa_i n_i` (the centripetal one). The last waypoint is a stop; the first carries
+//!    the given start velocity and acceleration.
+//! 3. *Speed profile*: a backward then forward pass over the edges bounds
+//!    `|v_{i+1}^2 - v_i^2| <= d_i a_i / 0.75` with `a_i = 0.9 a_max / max_j |u_ij|` (per-axis
+//!    limit along the edge direction); that is what a smooth ramp can do (below).
+//! 4. *Pieces*: each edge is a ramp up to the cruise speed `v_c = min(v_max, ..)`, a cruise
+//!    and a ramp down (ramps shorter than 10 % of the edge are merged). A piece between
+//!    positions `s_a`, `s_b` with speeds `v_a`, `v_b` lasts `T = 2 (s_b - s_a) / (v_a + v_b)`
+//!    and is the quintic Hermite interpolant of the two end states (position, velocity,
+//!    acceleration). Inside an edge the states are `v u_i` with zero acceleration, so a ramp
+//!    is `v(t) = v_a + (v_b - v_a)(3 x^2 - 2 x^3)`, `x = t / T`, on the straight edge: peak
+//!    acceleration `1.5 |v_b - v_a| / T`, position exactly on the edge. Pieces touching a
+//!    moving waypoint curve away from the edge. The curve is C^2: position, velocity and
+//!    acceleration are continuous, so the LQR tracker sees no steps.
+//! 5. *Limits*: every piece is checked on a `check_dt` grid (peak `|v|`, peak per-axis `|a_j|`);
+//!    a piece over the limit by the ratio `q = max(v / v_max, sqrt(a / a_max))` lowers the
+//!    speed caps of its edge's waypoints by `1.05 q` (speed scaling: velocities scale by `1/q`,
+//!    accelerations by `1/q^2`, the shape stays), and the profile is rebuilt. A piece leaving
+//!    a moving start (whose speed is fixed) is stretched in time instead.
 //!
-//! Why this method: it interpolates the (collision-free) waypoints exactly, honours an
-//! arbitrary initial velocity and acceleration (for continuity when replanning mid-flight),
-//! and its limits scale predictably with time (`v ~ 1/s`, `a ~ 1/s^2` for a time scale `s`),
-//! which a corner-rounding + speed-profile scheme does not give as simply. Its weakness is
-//! overshoot between waypoints, which is why the sweep below exists.
-//!
-//! ## Limits: time allocation and scaling
-//! Initial durations are `d_i / v_max`, plus `v_max / (2 a_max)` on the first and last. Then, repeatedly,
-//! each segment's peak speed `|v|` and peak per-axis `|a_j|` are measured on a dense grid
-//! (`check_dt`); with `s = max_i max(v_peak / v_max, sqrt(a_peak / a_max))` all durations are
-//! multiplied by `1.01 s` if `s > 1` (slower) or by `max(s / 0.95, 0.5)` if `s < 0.9`
-//! (faster). Uniform scaling keeps the curve's shape; from rest it meets the limits exactly
-//! in one step, from a moving start (fixed `v0`) it converges in a few. The fastest
-//! trajectory seen with `s <= 0.999` (on the grid) is kept. Then a local refinement speeds up
-//! the slack segments (ratio `s_i < 0.9`: duration times `max(s_i / 0.95, 0.7)`), rescales
-//! globally if that broke a limit, and keeps the result while the total duration drops, so a
-//! tight corner slows only its own neighbourhood. (Pure per-segment scaling diverges: with
-//! short segments next to long ones the coupling moves the peaks.)
+//! Closed form per piece, linear in the number of waypoints: no global linear system.
 //!
 //! ## Collision sweep and repair
-//! The robot sphere is swept along the grid: a capsule between consecutive samples, of radius
-//! `robot_radius + safety_margin + sqrt(3) a h^2 / 8` (the chord-to-curve distance bound for
-//! per-axis acceleration `a` over a step `h`), so the sweep is conservative. Where a segment
-//! collides, the midpoint of its (collision-free) polyline edge is inserted as a waypoint and
-//! the limits loop runs again; after `max_insertions` the build fails with
+//! A straight piece (both end states along the edge) lies on its polyline edge, which is
+//! collision-free: one exact capsule check. A curved piece is swept with capsules between
+//! samples every `h <= 0.05 s`, of radius `robot_radius + safety_margin + sqrt(3) a h^2 / 8`
+//! (the chord-to-curve distance bound for the per-axis acceleration `a` over a step `h`, `a`
+//! being 1.1 x the peak on the limit grid), so the sweep is conservative. Where a piece
+//! collides, the edge's midpoint is inserted as a waypoint (edges longer than 5 cm, up to half of
+//! `max_insertions`), otherwise the edge's waypoints become stops (which makes the pieces
+//! next to them straight); after `max_insertions` repairs the build fails with
 //! [`TrajectoryError::Collision`].
 
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::Vector3;
 
 use crate::error::TrajectoryError;
-use crate::world::{PlanningWorld, to_glam};
+use crate::shortcut::reduce_vertices;
+use crate::world::{PlanningWorld, to_glam, to_na};
 
 /// Limits and options for [`Trajectory::new`].
 #[derive(Debug, Clone, PartialEq)]
@@ -110,13 +115,49 @@ struct Poly {
 }
 
 impl Poly {
+    /// Quintic Hermite interpolant from `(p0, v0, a0)` to `(p1, v1, a1)` over `dur` [s].
+    fn hermite(t0: f64, dur: f64, s0: [Vector3<f64>; 3], s1: [Vector3<f64>; 3]) -> Self {
+        let t = dur;
+        let (t2, t3) = (t * t, t * t * t);
+        let c = std::array::from_fn(|ax| {
+            let (p0, v0, a0) = (s0[0][ax], s0[1][ax], s0[2][ax]);
+            let (p1, v1, a1) = (s1[0][ax], s1[1][ax], s1[2][ax]);
+            let dp = p1 - p0;
+            [
+                p0,
+                v0,
+                0.5 * a0,
+                (20.0 * dp - (8.0 * v1 + 12.0 * v0) * t - (3.0 * a0 - a1) * t2) / (2.0 * t3),
+                (-30.0 * dp + (14.0 * v1 + 16.0 * v0) * t + (3.0 * a0 - 2.0 * a1) * t2) / (2.0 * t3 * t),
+                (12.0 * dp - 6.0 * (v1 + v0) * t - (a0 - a1) * t2) / (2.0 * t3 * t2),
+            ]
+        });
+        Self { t0, dur, c }
+    }
+
     fn eval(&self, tau: f64, order: usize) -> Vector3<f64> {
         let row = deriv_row(tau, order);
         Vector3::from_fn(|a, _| (0..6).map(|k| row[k] * self.c[a][k]).sum())
     }
+
+    /// Position, velocity and acceleration at `tau` (Horner).
+    fn eval3(&self, tau: f64) -> [Vector3<f64>; 3] {
+        let mut out = [Vector3::zeros(); 3];
+        for (a, c) in self.c.iter().enumerate() {
+            out[0][a] = c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * c[5]))));
+            out[1][a] =
+                c[1] + tau * (2.0 * c[2] + tau * (3.0 * c[3] + tau * (4.0 * c[4] + tau * 5.0 * c[5])));
+            out[2][a] = 2.0 * c[2] + tau * (6.0 * c[3] + tau * (12.0 * c[4] + tau * 20.0 * c[5]));
+        }
+        out
+    }
 }
 
 /// A timed, smooth reference through a path (see the module docs).
+///
+/// ## Performance note
+/// Building is linear in the number of waypoints and in the duration over `check_dt`: about
+/// a millisecond for the 3 m paper-maze path in release (no linear system is solved).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trajectory {
     polys: Vec<Poly>,
@@ -135,90 +176,158 @@ fn deriv_row(tau: f64, order: usize) -> [f64; 6] {
     row
 }
 
-fn solve(w: &[Vector3<f64>], times: &[f64], start: &StartState) -> Option<Vec<Poly>> {
-    let n = times.len();
-    let m = 6 * n;
-    let mut a = DMatrix::<f64>::zeros(m, m);
-    let mut b = DMatrix::<f64>::zeros(m, 3);
-    let mut r = 0;
-    let put = |a: &mut DMatrix<f64>, r: usize, seg: usize, row: [f64; 6], sign: f64| {
-        for k in 0..6 {
-            a[(r, 6 * seg + k)] += sign * row[k];
-        }
-    };
-    for (order, value) in [(1, start.vel), (2, start.acc)] {
-        put(&mut a, r, 0, deriv_row(0.0, order), 1.0);
-        b.row_mut(r).copy_from(&value.transpose());
-        r += 1;
-    }
-    for i in 0..n {
-        put(&mut a, r, i, deriv_row(0.0, 0), 1.0);
-        b.row_mut(r).copy_from(&w[i].transpose());
-        put(&mut a, r + 1, i, deriv_row(times[i], 0), 1.0);
-        b.row_mut(r + 1).copy_from(&w[i + 1].transpose());
-        r += 2;
-    }
-    for j in 1..n {
-        for order in 1..=4 {
-            put(&mut a, r, j - 1, deriv_row(times[j - 1], order), 1.0);
-            put(&mut a, r, j, deriv_row(0.0, order), -1.0);
-            r += 1;
-        }
-    }
-    for order in [1, 2] {
-        put(&mut a, r, n - 1, deriv_row(times[n - 1], order), 1.0);
-        r += 1;
-    }
-    debug_assert_eq!(r, m);
-    let x = a.lu().solve(&b)?;
-    if x.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
-    let mut t0 = 0.0;
-    let polys = (0..n)
+const MIN_PIECE_TIME: f64 = 0.02;
+const LIMIT_ITERATIONS: usize = 60;
+/// Fraction of `a_max` used by the centripetal acceleration at a waypoint.
+const LATERAL_SHARE: f64 = 0.8;
+/// Fraction of the per-axis `a_max` used by the ramps along an edge.
+const RAMP_SHARE: f64 = 0.9;
+/// Turns sharper than this [rad] stop the robot at the waypoint.
+const STOP_ANGLE: f64 = 100.0 * std::f64::consts::PI / 180.0;
+/// Ramp and cruise knots stay this far from the edge ends [m] (shorter ramps are merged):
+/// a piece leaving a turning waypoint needs room to align with the edge.
+const SPLIT_MIN: f64 = 0.12;
+/// Longest sweep step on curved pieces [s].
+const SWEEP_STEP: f64 = 0.05;
+/// Longest trajectory considered [s].
+const MAX_DURATION: f64 = 3600.0;
+
+/// Geometry of a waypoint: unit tangent, curvature [1/m] times unit normal.
+#[derive(Clone, Copy)]
+struct Knot {
+    pos: Vector3<f64>,
+    tangent: Vector3<f64>,
+    curv: Vector3<f64>,
+    /// Speed cap [m/s] (curvature, repairs, limit loop).
+    cap: f64,
+}
+
+/// One piece, with its edge and whether it lies on the edge.
+struct Piece {
+    poly: Poly,
+    edge: usize,
+    straight: bool,
+    /// Part of an edge split into ramps / cruise.
+    ramp: bool,
+    /// Peak per-axis acceleration on the limit grid [m/s^2].
+    a_peak: f64,
+}
+
+fn unit(v: Vector3<f64>) -> Option<Vector3<f64>> {
+    let n = v.norm();
+    (n > 1e-12).then(|| v / n)
+}
+
+fn knots(w: &[Vector3<f64>], s: &TrajectorySettings) -> Vec<Knot> {
+    let n = w.len();
+    (0..n)
         .map(|i| {
-            let c = std::array::from_fn(|axis| std::array::from_fn(|k| x[(6 * i + k, axis)]));
-            let p = Poly { t0, dur: times[i], c };
-            t0 += times[i];
-            p
-        })
-        .collect();
-    Some(polys)
-}
-
-fn grid(dur: f64, dt: f64) -> usize {
-    ((dur / dt).ceil() as usize).max(8)
-}
-
-/// Limit ratio `max(v_peak / v_max, sqrt(a_peak / a_max))` of each segment.
-fn ratios(polys: &[Poly], s: &TrajectorySettings) -> Vec<f64> {
-    polys
-        .iter()
-        .map(|p| {
-            let n = grid(p.dur, s.check_dt);
-            let (mut vp, mut ap) = (0.0f64, 0.0f64);
-            for k in 0..=n {
-                let tau = p.dur * k as f64 / n as f64;
-                vp = vp.max(p.eval(tau, 1).norm());
-                ap = ap.max(p.eval(tau, 2).amax());
+            let mut k = Knot { pos: w[i], tangent: Vector3::zeros(), curv: Vector3::zeros(), cap: 0.0 };
+            if i == 0 || i + 1 == n {
+                if let Some(u) = unit(if i == 0 { w[(i + 1).min(n - 1)] - w[i] } else { w[i] - w[i - 1] }) {
+                    k.tangent = u;
+                }
+                return k;
             }
-            (vp / s.v_max).max((ap / s.a_max).sqrt())
+            let (d0, d1) = ((w[i] - w[i - 1]).norm(), (w[i + 1] - w[i]).norm());
+            let (u0, u1) = ((w[i] - w[i - 1]) / d0, (w[i + 1] - w[i]) / d1);
+            let theta = u0.dot(&u1).clamp(-1.0, 1.0).acos();
+            if theta > STOP_ANGLE {
+                return k;
+            }
+            k.tangent = unit(u0 + u1).unwrap_or(u1);
+            let kappa = theta / d0.min(d1);
+            k.cap = s.v_max;
+            if let Some(nrm) = unit(u1 - u0) {
+                k.curv = nrm * kappa;
+                if kappa > 0.0 {
+                    k.cap = k.cap.min((LATERAL_SHARE * s.a_max / kappa).sqrt());
+                }
+            }
+            k
         })
         .collect()
 }
 
-const MIN_SEGMENT_TIME: f64 = 0.05;
-const SCALING_ITERATIONS: usize = 40;
-const REFINE_ITERATIONS: usize = 30;
-/// Longest trajectory considered [s].
-const MAX_DURATION: f64 = 3600.0;
+/// Outward push of the waypoints close to a surface [m] before vertex reduction.
+const PUSH: f64 = 0.02;
+
+/// Few waypoints with free edges (module docs, step 1): points closer than `PUSH` to a
+/// surface are pushed out to clearance `inflation + PUSH` (an arc around a corner becomes
+/// a wider concentric arc whose chords stay clear), pushes that break an edge are undone,
+/// then greedy vertex reduction.
+fn sparse_waypoints(world: &PlanningWorld, w: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    let orig: Vec<_> = w.iter().map(to_glam).collect();
+    let mut q = orig.clone();
+    let want = world.inflation() + PUSH;
+    for i in 1..q.len().saturating_sub(1) {
+        if let Some((c, dir)) = world.nearest_surface(q[i])
+            && c < want
+        {
+            q[i] += dir * (want - c);
+        }
+    }
+    loop {
+        let bad: Vec<usize> = (0..q.len() - 1).filter(|&i| !world.segment_valid(q[i], q[i + 1])).collect();
+        if bad.is_empty() {
+            break;
+        }
+        for i in bad {
+            q[i] = orig[i];
+            q[i + 1] = orig[i + 1];
+        }
+    }
+    reduce_vertices(world, &q).into_iter().map(to_na).collect()
+}
+
+/// Backward / forward speed passes (module docs, step 3). `v0` is the fixed start speed.
+fn speed_profile(k: &[Knot], ramp: &[f64], v0: f64, s: &TrajectorySettings) -> Vec<f64> {
+    let n = k.len();
+    let acc: Vec<f64> = k.windows(2).zip(ramp).map(|(e, r)| r * edge_acc(e[1].pos - e[0].pos, s)).collect();
+    let len: Vec<f64> = k.windows(2).map(|e| (e[1].pos - e[0].pos).norm()).collect();
+    let mut v: Vec<f64> = k.iter().map(|q| q.cap).collect();
+    v[0] = v0;
+    v[n - 1] = 0.0;
+    for i in (0..n - 1).rev() {
+        let reach = (v[i + 1] * v[i + 1] + len[i] * acc[i] / 0.75).sqrt();
+        if i > 0 {
+            v[i] = v[i].min(reach);
+        }
+    }
+    for i in 0..n - 1 {
+        let reach = (v[i] * v[i] + len[i] * acc[i] / 0.75).sqrt();
+        v[i + 1] = v[i + 1].min(reach);
+    }
+    v
+}
+
+/// Acceleration available along the direction `d` within the per-axis limit [m/s^2].
+fn edge_acc(d: Vector3<f64>, s: &TrajectorySettings) -> f64 {
+    let m = d.amax() / d.norm().max(1e-12);
+    RAMP_SHARE * s.a_max / m.max(1e-3)
+}
+
+/// Limit ratio `max(v_peak / v_max, sqrt(a_peak / a_max))` of a polynomial, and its peak
+/// per-axis acceleration.
+fn ratio(p: &Poly, s: &TrajectorySettings) -> (f64, f64) {
+    let n = ((p.dur / s.check_dt).ceil() as usize).max(8);
+    let (mut vp, mut ap) = (0.0f64, 0.0f64);
+    for k in 0..=n {
+        let [_, v, a] = p.eval3(p.dur * k as f64 / n as f64);
+        vp = vp.max(v.norm_squared());
+        ap = ap.max(a.amax());
+    }
+    ((vp.sqrt() / s.v_max).max((ap / s.a_max).sqrt()), ap)
+}
 
 impl Trajectory {
     /// Builds a trajectory from `start` through `path` [m] (world frame) ending at rest at the
     /// last point, within `settings`' limits and collision-free in `world`.
     ///
     /// `path[0]` may equal `start.pos` (it is then skipped); otherwise `start.pos` is joined
-    /// to it. Every polyline edge (from `start.pos` on) must be collision-free.
+    /// to it. Every polyline edge (from `start.pos` on) must be collision-free. The curve
+    /// passes through a subset of the path's points (greedy vertex reduction, module docs)
+    /// plus any waypoints inserted by collision repair ([`Trajectory::waypoints`]).
     pub fn new(
         world: &PlanningWorld,
         path: &[Vector3<f64>],
@@ -260,149 +369,200 @@ impl Trajectory {
             return Err(TrajectoryError::Collision { t: 0.0, position: w[i].into(), reason });
         }
         let end = w[w.len() - 1];
+        let moving = start.vel.norm() > 0.0 || start.acc.norm() > 0.0;
         if w.len() == 1 {
-            if start.vel.norm() == 0.0 && start.acc.norm() == 0.0 {
+            if !moving {
                 return Ok(Self { polys: Vec::new(), waypoints: w, end, yaw: s.yaw });
             }
-            // Moving at the goal: a stop-and-return segment.
+            // Moving at the goal: a stop-and-return piece.
             w.push(end);
+        } else {
+            w = sparse_waypoints(world, &w);
         }
-        // Cruise at v_max, plus the acceleration / braking time on the first / last segment.
-        let mut times: Vec<f64> =
-            w.windows(2).map(|e| ((e[1] - e[0]).norm() / s.v_max).max(MIN_SEGMENT_TIME)).collect();
-        let nseg = times.len();
-        times[0] += 0.5 * s.v_max / s.a_max;
-        times[nseg - 1] += 0.5 * s.v_max / s.a_max;
-        let mut insertions = 0;
+        let mut k = knots(&w, s);
+        let mut stretch0 = 1.0;
+        let mut repairs = 0;
         loop {
-            let polys = Self::fit_limits(&w, &mut times, start, s)?;
-            match Self::sweep(world, &polys, s) {
+            let pieces = Self::fit_limits(&mut k, start, &mut stretch0, s)?;
+            match Self::sweep(world, &pieces, s) {
                 None => {
-                    return Ok(Self { polys, waypoints: w, end, yaw: s.yaw });
+                    let polys = pieces.into_iter().map(|p| p.poly).collect();
+                    let waypoints = k.iter().map(|q| q.pos).collect();
+                    return Ok(Self { polys, waypoints, end, yaw: s.yaw });
                 }
-                Some((seg, t, pos)) => {
-                    if insertions >= s.max_insertions {
+                Some((e, t, pos)) => {
+                    if repairs >= s.max_insertions {
                         let reason = match world.is_point_valid(pos) {
                             Err(r) => r.to_string(),
                             Ok(()) => "swept sphere collides between samples".to_owned(),
                         };
                         return Err(TrajectoryError::Collision { t, position: pos.into(), reason });
                     }
-                    insertions += 1;
-                    let mid = (w[seg] + w[seg + 1]) * 0.5;
-                    w.insert(seg + 1, mid);
-                    let half = (times[seg] * 0.5).max(MIN_SEGMENT_TIME);
-                    times[seg] = half;
-                    times.insert(seg + 1, half);
+                    repairs += 1;
+                    let (a, b) = (k[e].pos, k[e + 1].pos);
+                    let stopped = k[e].cap == 0.0 && k[e + 1].cap == 0.0;
+                    if (b - a).norm() > 0.05 && repairs <= s.max_insertions / 2 || stopped {
+                        let mut mid = Knot { pos: (a + b) * 0.5, ..k[e] };
+                        mid.tangent = unit(b - a).unwrap_or(k[e].tangent);
+                        mid.curv = Vector3::zeros();
+                        mid.cap = s.v_max.min(k[e].cap.max(k[e + 1].cap));
+                        k.insert(e + 1, mid);
+                        if stopped {
+                            k[e + 1].cap = 0.0;
+                        }
+                    } else {
+                        k[e].cap = 0.0;
+                        k[e + 1].cap = 0.0;
+                    }
                 }
             }
         }
     }
 
-    /// Time scaling until every segment is within the limits (module docs); returns the
-    /// fastest feasible solution seen and leaves its durations in `times`.
-    fn fit_limits(
-        w: &[Vector3<f64>],
-        times: &mut Vec<f64>,
+    /// The pieces of the current profile (module docs, step 4).
+    fn pieces(
+        k: &[Knot],
+        v: &[f64],
+        ramp: &[f64],
         start: &StartState,
+        stretch0: f64,
         s: &TrajectorySettings,
-    ) -> Result<Vec<Poly>, TrajectoryError> {
-        let mut best: Option<(f64, Vec<f64>, Vec<Poly>)> = None;
-        for _ in 0..SCALING_ITERATIONS {
-            let polys = solve(w, times, start)
-                .ok_or(TrajectoryError::InvalidInput("singular minimum-jerk system"))?;
-            let q = ratios(&polys, s).into_iter().fold(0.0, f64::max);
-            let factor = if q <= 0.999 {
-                let total: f64 = times.iter().sum();
-                if best.as_ref().is_none_or(|(b, _, _)| total < *b) {
-                    best = Some((total, times.clone(), polys));
-                }
-                if q >= 0.9 {
-                    break;
-                }
-                (q / 0.95).max(0.5)
+    ) -> Vec<Piece> {
+        let state = |i: usize| -> [Vector3<f64>; 3] {
+            if i == 0 {
+                [k[0].pos, start.vel, start.acc]
             } else {
-                (q * 1.01).min(4.0)
-            };
-            for t in times.iter_mut() {
-                *t = (*t * factor).max(MIN_SEGMENT_TIME);
+                [k[i].pos, k[i].tangent * v[i], k[i].curv * (v[i] * v[i])]
             }
-            if times.iter().sum::<f64>() > MAX_DURATION {
+        };
+        let mut out = Vec::with_capacity(k.len() * 2);
+        let mut t0 = 0.0;
+        for e in 0..k.len() - 1 {
+            let (a, b) = (k[e].pos, k[e + 1].pos);
+            let d = (b - a).norm();
+            let u = if d > 0.0 { (b - a) / d } else { Vector3::zeros() };
+            let (v0, v1) = (v[e], v[e + 1]);
+            let acc = ramp[e] * edge_acc(b - a, s);
+            let vc = s.v_max.min(((d * acc / 0.75 + v0 * v0 + v1 * v1) * 0.5).sqrt()).max(v0.max(v1));
+            let up = 0.75 * (vc * vc - v0 * v0) / acc;
+            let down = 0.75 * (vc * vc - v1 * v1) / acc;
+            let along_edge = |st: &[Vector3<f64>; 3]| {
+                st[1].cross(&u).norm() < 1e-12 && st[1].dot(&u) >= 0.0 && st[2].norm() < 1e-12
+            };
+            // A piece leaving (reaching) a turning waypoint needs room to align with the edge.
+            let (st_a, st_b) = (state(e), state(e + 1));
+            let lead_a = if along_edge(&st_a) { 0.0 } else { SPLIT_MIN };
+            let lead_b = if along_edge(&st_b) { 0.0 } else { SPLIT_MIN };
+            let fits = |x: f64| x > lead_a.max(1e-9) && x < d - lead_b.max(1e-9);
+            // Knots along the edge: (arc position [m], speed [m/s]).
+            let mut along = vec![(0.0, v0)];
+            if up + down >= d - 1e-9 {
+                if fits(up) && vc > v0.max(v1) {
+                    along.push((up, vc));
+                }
+            } else {
+                if fits(up) && up > 1e-3 {
+                    along.push((up, vc));
+                }
+                if fits(d - down) && down > 1e-3 {
+                    along.push((d - down, vc));
+                }
+            }
+            along.push((d, v1));
+            let m = along.len();
+            for j in 0..m - 1 {
+                let ((sa, va), (sb, vb)) = (along[j], along[j + 1]);
+                let s0 = if j == 0 { st_a } else { [a + u * sa, u * va, Vector3::zeros()] };
+                let s1 = if j + 2 == m { st_b } else { [a + u * sb, u * vb, Vector3::zeros()] };
+                let mut dur = if va + vb > 0.0 { 2.0 * (sb - sa) / (va + vb) } else { 0.0 };
+                let fixed_start = e == 0 && j == 0;
+                if fixed_start {
+                    dur *= stretch0;
+                }
+                dur = dur.max(MIN_PIECE_TIME * if fixed_start { stretch0 } else { 1.0 });
+                let straight = d > 0.0 && along_edge(&s0) && along_edge(&s1);
+                let poly = Poly::hermite(t0, dur, s0, s1);
+                t0 += dur;
+                out.push(Piece { poly, edge: e, straight, ramp: m > 2, a_peak: 0.0 });
+            }
+        }
+        out
+    }
+
+    /// Speed-cap iteration until every piece is within the limits (module docs, step 5).
+    fn fit_limits(
+        k: &mut [Knot],
+        start: &StartState,
+        stretch0: &mut f64,
+        s: &TrajectorySettings,
+    ) -> Result<Vec<Piece>, TrajectoryError> {
+        let v0 = start.vel.norm();
+        let mut ramp = vec![1.0; k.len() - 1];
+        for it in 0..LIMIT_ITERATIONS {
+            if it == LIMIT_ITERATIONS / 2 {
+                // Fallback: stop at every waypoint; every piece but one leaving a moving start
+                // is then a straight ramp, within the limits by construction.
+                k.iter_mut().for_each(|q| q.cap = 0.0);
+            }
+            let v = speed_profile(k, &ramp, v0, s);
+            let mut pieces = Self::pieces(k, &v, &ramp, start, *stretch0, s);
+            let mut ok = true;
+            for p in &mut pieces {
+                let (q, a_peak) = ratio(&p.poly, s);
+                p.a_peak = a_peak;
+                if q <= 0.995 {
+                    continue;
+                }
+                ok = false;
+                let f = 1.0 / (1.02 * q);
+                let e = p.edge;
+                if e == 0 && v0 > 0.0 && p.poly.t0 == 0.0 {
+                    *stretch0 *= 1.05 * q.sqrt().min(1.5);
+                }
+                if p.ramp {
+                    ramp[e] = (ramp[e] * f * f).max(0.05);
+                }
+                k[e].cap = k[e].cap.min(v[e] * f);
+                k[e + 1].cap = k[e + 1].cap.min(v[e + 1] * f);
+            }
+            let total = pieces.last().map_or(0.0, |p| p.poly.t0 + p.poly.dur);
+            if total > MAX_DURATION {
                 break;
             }
-        }
-        // Local refinement: speed up the slack segments, rescale globally if that broke a
-        // limit, keep the result if the total is shorter.
-        if let Some((mut best_total, mut best_times, mut best_polys)) = best.take() {
-            for _ in 0..REFINE_ITERATIONS {
-                let polys = solve(w, &best_times, start)
-                    .ok_or(TrajectoryError::InvalidInput("singular minimum-jerk system"))?;
-                let r = ratios(&polys, s);
-                if r.iter().all(|&q| q >= 0.9) {
-                    break;
-                }
-                let mut cand: Vec<f64> = best_times
-                    .iter()
-                    .zip(&r)
-                    .map(|(&t, &q)| if q < 0.9 { (t * (q / 0.95).max(0.7)).max(MIN_SEGMENT_TIME) } else { t })
-                    .collect();
-                let mut accepted = None;
-                for _ in 0..4 {
-                    let polys = solve(w, &cand, start)
-                        .ok_or(TrajectoryError::InvalidInput("singular minimum-jerk system"))?;
-                    let q = ratios(&polys, s).into_iter().fold(0.0, f64::max);
-                    if q <= 0.999 {
-                        accepted = Some(polys);
-                        break;
-                    }
-                    for t in cand.iter_mut() {
-                        *t *= q * 1.01;
-                    }
-                }
-                let total: f64 = cand.iter().sum();
-                match accepted {
-                    Some(polys) if total < best_total * 0.999 => {
-                        best_total = total;
-                        best_times = cand;
-                        best_polys = polys;
-                    }
-                    _ => break,
-                }
+            if ok {
+                return Ok(pieces);
             }
-            best = Some((best_total, best_times, best_polys));
         }
-        match best {
-            Some((_, t, polys)) => {
-                *times = t;
-                Ok(polys)
-            }
-            None => Err(TrajectoryError::LimitsNotMet { iterations: SCALING_ITERATIONS }),
-        }
+        Err(TrajectoryError::LimitsNotMet { iterations: LIMIT_ITERATIONS })
     }
 
-    /// First colliding segment, time and position of the conservative sweep, if any.
+    /// Edge, time and position of the first collision of the conservative sweep, if any.
     fn sweep(
         world: &PlanningWorld,
-        polys: &[Poly],
+        pieces: &[Piece],
         s: &TrajectorySettings,
     ) -> Option<(usize, f64, Vector3<f64>)> {
-        for (i, p) in polys.iter().enumerate() {
-            let n = grid(p.dur, s.check_dt);
+        for pc in pieces {
+            let p = &pc.poly;
+            if pc.straight {
+                let (a, b) = (p.eval(0.0, 0), p.eval(p.dur, 0));
+                if !world.segment_valid_radius(to_glam(&a), to_glam(&b), world.inflation()) {
+                    return Some((pc.edge, p.t0, a));
+                }
+                continue;
+            }
+            let a = 1.1 * pc.a_peak + 1e-6;
+            let n = ((p.dur / SWEEP_STEP.max(s.check_dt)).ceil() as usize).max(2);
             let h = p.dur / n as f64;
+            let radius = world.inflation() + 3f64.sqrt() * a * h * h / 8.0;
             let mut prev = p.eval(0.0, 0);
-            let mut prev_a = p.eval(0.0, 2).amax();
-            for k in 1..=n {
-                let tau = h * k as f64;
+            for j in 1..=n {
+                let tau = h * j as f64;
                 let cur = p.eval(tau, 0);
-                let cur_a = p.eval(tau, 2).amax();
-                // Peak acceleration over the step, padded for the grid, bounds the sagitta.
-                let a = 1.1 * prev_a.max(cur_a) + 1e-6;
-                let radius = world.inflation() + 3f64.sqrt() * a * h * h / 8.0;
                 if !world.segment_valid_radius(to_glam(&prev), to_glam(&cur), radius) {
-                    return Some((i, p.t0 + tau, cur));
+                    return Some((pc.edge, p.t0 + tau, cur));
                 }
                 prev = cur;
-                prev_a = cur_a;
             }
         }
         None

@@ -3,7 +3,7 @@
 use crate::{PlannedFlight, ReplanSettings};
 use bevy_ecs::prelude::*;
 use safeflight_core::{Drone, Journal, MeasuredState, Reference, Severity, SimClock, Telemetry};
-use safeflight_planner::{StartState, Trajectory, plan};
+use safeflight_planner::{StartState, Trajectory, plan_warm};
 use std::time::Instant;
 
 /// Colour of the planned path in the scene.
@@ -14,7 +14,8 @@ const PATH_RGBA: [f64; 4] = [0.1, 0.4, 1.0, 1.0];
 /// its reference, or the straight line from the drone to its reference is blocked).
 ///
 /// A regular replan starts at the current reference, so the new trajectory continues the old
-/// one in position and velocity. A replan caused by a lost plan starts at the drone's measured
+/// one in position, velocity and acceleration, and it is warm-started with the path being
+/// flown (`plan_warm`), so it never returns a longer path than that one. A replan caused by a lost plan starts at the drone's measured
 /// position and velocity. A failed replan keeps the previous trajectory and is journaled.
 pub fn replan_paths(
     settings: Res<ReplanSettings>,
@@ -46,7 +47,11 @@ pub fn replan_paths(
         };
         let started = Instant::now();
         flight.log.attempt_steps.push(clock.step);
-        let outcome = plan(&flight.world, start.pos, flight.goal, &settings.planner, &mut flight.rng);
+        // Warm start: the path being flown seeds the search (it bounds the informed sampling
+        // and is returned if nothing shorter is found). A drone that left its plan starts cold.
+        let previous: &[_] = if lost { &[] } else { &flight.path };
+        let outcome =
+            plan_warm(&flight.world, start.pos, flight.goal, &settings.planner, previous, &mut flight.rng);
         let result = outcome.map_err(|e| e.to_string()).and_then(|p| {
             Trajectory::new(&flight.world, &p.path, &start, &flight.limits)
                 .map(|tr| (p, tr))
