@@ -61,13 +61,47 @@ pub fn time_steps(loaded: &LoadedScenario, repetitions: usize, steps: u64, log: 
             let _ = std::fs::remove_file(p);
         }
     }
-    let name = format!(
-        "{} step ({}, {})",
-        loaded.scenario.name,
-        if log { "with log" } else { "no log" },
-        "plant+LQR"
-    );
+    let log = if log { "with log" } else { "no log" };
+    let name = format!("{} step (plant+LQR, {log})", loaded.scenario.name);
     Timing::from_samples(&name, samples)
+}
+
+/// A whole mission: wall time and real-time factor (medians over the repetitions).
+#[derive(Clone, Debug, Serialize)]
+pub struct MissionTiming {
+    /// What was run.
+    pub name: String,
+    /// Simulated time [s].
+    pub sim_time_s: f64,
+    /// Median wall time of the step loop [s].
+    pub wall_time_s: f64,
+    /// Simulated over wall time.
+    pub real_time_factor: f64,
+}
+
+/// Runs a whole scenario `repetitions` times (no log) and reports the median wall time.
+pub fn time_mission(loaded: &LoadedScenario, repetitions: usize, no_filter: bool) -> MissionTiming {
+    let mut walls = Vec::new();
+    let mut sim_time_s = 0.0;
+    for _ in 0..repetitions {
+        let options = RunOptions { no_filter, ..Default::default() };
+        let mut sim = Simulation::new(loaded.clone(), &options).expect("bench scenario builds");
+        let s = sim.run(
+            &std::sync::atomic::AtomicBool::new(false),
+            std::time::Duration::from_secs(3600),
+            &mut |_| {},
+        );
+        sim_time_s = s.sim_time_s;
+        walls.push(s.wall_time_s);
+    }
+    walls.sort_by(f64::total_cmp);
+    let wall = walls[walls.len() / 2];
+    let name = format!(
+        "{} mission ({})",
+        loaded.scenario.name,
+        if no_filter { "bare LQR" } else { "as configured" }
+    );
+    MissionTiming { name, sim_time_s, wall_time_s: wall, real_time_factor: sim_time_s / wall }
 }
 
 /// The results of `safeflight bench`.
@@ -79,11 +113,20 @@ pub struct BenchReport {
     pub timings: Vec<Timing>,
     /// Real-time factor of the whole step loop of the default scenario with its log.
     pub real_time_factor_with_log: f64,
+    /// Whole missions.
+    pub missions: Vec<MissionTiming>,
 }
 
 /// Runs the benchmark suite.
 pub fn run_suite(repetitions: usize) -> BenchReport {
-    let maze = LoadedScenario::builtin("paper_maze").expect("built in").expect("valid");
+    let maze = LoadedScenario::builtin("paper_maze_waypoints").expect("built in").expect("valid");
+    let paper = LoadedScenario::builtin("paper_maze").expect("built in").expect("valid");
+    let steps = LoadedScenario::builtin("step_tracking").expect("built in").expect("valid");
+    let missions = vec![
+        time_mission(&paper, repetitions, false),
+        time_mission(&paper, repetitions, true),
+        time_mission(&steps, repetitions, false),
+    ];
     let hover = LoadedScenario::builtin("hover").expect("built in").expect("valid");
     let with_log = time_steps(&maze, repetitions, u64::MAX, true);
     let timings = vec![
@@ -96,6 +139,7 @@ pub fn run_suite(repetitions: usize) -> BenchReport {
         version: env!("CARGO_PKG_VERSION").into(),
         real_time_factor_with_log: dt_us / with_log.median_us,
         timings,
+        missions,
     }
 }
 
@@ -103,12 +147,12 @@ pub fn run_suite(repetitions: usize) -> BenchReport {
 pub fn to_text(r: &BenchReport) -> String {
     let mut out = format!("safeflight {} bench (release build: {})\n", r.version, !cfg!(debug_assertions));
     out += &format!(
-        "  {:<44} {:>8} {:>10} {:>10} {:>10} {:>10}\n",
+        "  {:<52} {:>8} {:>10} {:>10} {:>10} {:>10}\n",
         "timing", "samples", "median us", "p90 us", "p99 us", "max us"
     );
     for t in &r.timings {
         out += &format!(
-            "  {:<44} {:>8} {:>10.1} {:>10.1} {:>10.1} {:>10.1}\n",
+            "  {:<52} {:>8} {:>10.1} {:>10.1} {:>10.1} {:>10.1}\n",
             t.name, t.samples, t.median_us, t.p90_us, t.p99_us, t.max_us
         );
     }
@@ -116,5 +160,11 @@ pub fn to_text(r: &BenchReport) -> String {
         "  real-time factor of one drone with log (from the median step): {:.0}x\n",
         r.real_time_factor_with_log
     );
+    for m in &r.missions {
+        out += &format!(
+            "  {:<52} {:>8.2} s simulated in {:.3} s wall: {:.0}x real time\n",
+            m.name, m.sim_time_s, m.wall_time_s, m.real_time_factor
+        );
+    }
     out
 }
