@@ -50,6 +50,17 @@ pub enum Command {
         #[arg(long)]
         seed: Option<u64>,
     },
+    /// Draw the paper's figures (PNG and SVG) from a run's log.
+    Plot {
+        /// The MCAP log of a safeflight run.
+        log: PathBuf,
+        /// Another run's log to overlay (e.g. the bare run).
+        #[arg(long)]
+        overlay: Option<PathBuf>,
+        /// Output folder.
+        #[arg(long, default_value = "out/figures")]
+        out: PathBuf,
+    },
     /// Run only the planner, from each drone's start to its goal, and print the paths.
     Plan {
         /// Scenario file or built-in name.
@@ -123,6 +134,16 @@ pub fn main_with(cli: Cli) -> ExitCode {
             ExitCode::SUCCESS
         }
         Command::Compare { scenario, out, seed } => compare(scenario.as_deref(), &out, seed),
+        Command::Plot { log, overlay, out } => match crate::plot_cli::plot(&log, overlay.as_deref(), &out) {
+            Ok(files) => {
+                emit(&files.iter().map(|f| format!("{}\n", f.display())).collect::<String>());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(EXIT_BAD_INPUT)
+            }
+        },
         Command::Plan { scenario, iterations, time_ms, seed, json } => {
             plan(&scenario, iterations, time_ms, seed, json)
         }
@@ -185,7 +206,15 @@ fn compare(scenario: Option<&str>, out: &std::path::Path, seed: Option<u64>) -> 
     let flag = interrupt.clone();
     let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
     match crate::compare::compare(&loaded, seed, out, &interrupt) {
-        Ok(c) => {
+        Ok(mut c) => {
+            let filtered = out.join("filtered.mcap");
+            let bare = out.join("bare.mcap");
+            match crate::plot_cli::plot(&filtered, Some(&bare), &out.join("figures")) {
+                Ok(files) => {
+                    c.files.extend(files.into_iter().filter(|f| f.extension().is_some_and(|e| e == "png")))
+                }
+                Err(e) => eprintln!("error: figures: {e}"),
+            }
             emit(&crate::compare::to_text(&c));
             if interrupt.load(Ordering::Relaxed) {
                 ExitCode::from(EXIT_INTERRUPTED)

@@ -11,6 +11,7 @@ pub mod cli;
 pub mod compare;
 pub mod plan_cmd;
 pub mod plot;
+pub mod plot_cli;
 pub mod scenario;
 pub mod simulation;
 pub mod summary;

@@ -94,3 +94,42 @@ fn ctrl_c_ends_the_run_with_a_readable_log_and_a_summary() {
     let n: u64 = summary.stats.unwrap().message_count;
     assert!(n > 100, "{n} messages");
 }
+
+#[test]
+fn compare_writes_both_logs_both_summaries_and_the_figures() {
+    let dir = common::TempDir::new("cli-compare");
+    let out =
+        safeflight().current_dir(&dir.0).args(["compare", "step_tracking", "--out", "cmp"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("filtered") && text.contains("bare LQR") && text.contains("violation steps"),
+        "{text}"
+    );
+    for f in [
+        "filtered.mcap",
+        "bare.mcap",
+        "filtered.json",
+        "bare.json",
+        "figures/cf1_angles.png",
+        "figures/cf1_top_view.svg",
+    ] {
+        assert!(dir.path("cmp").join(f).exists(), "missing {f}");
+    }
+    let bare: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path("cmp/bare.json")).unwrap()).unwrap();
+    assert!(bare["drones"][0]["filter"].is_null());
+    let filtered: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path("cmp/filtered.json")).unwrap()).unwrap();
+    assert!(filtered["drones"][0]["filter"]["interventions"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn plot_refuses_a_file_that_is_not_a_safeflight_log() {
+    let dir = common::TempDir::new("cli-plot");
+    std::fs::write(dir.path("x.mcap"), b"not an mcap file").unwrap();
+    let out = safeflight().current_dir(&dir.0).args(["plot", "x.mcap", "--out", "figs"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.starts_with("error: ") && err.contains("x.mcap"), "{err}");
+}

@@ -166,6 +166,8 @@ fn filtered_planner_run_is_decoded_and_every_figure_is_written() {
     assert_eq!(run.scenario, "paper_maze");
     assert_eq!(run.seed, "1");
     assert!(run.version.starts_with("safeflight"));
+    let text = run.scenario_text.as_deref().expect("scenario attachment");
+    assert!(text.contains("angle_bounds_rad") || text.contains("paper_maze"), "{text}");
     assert_eq!(run.drones.len(), 1);
     let cf1 = run.drone("cf1").expect("drone cf1");
     let n = cf1.state.len();

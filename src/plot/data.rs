@@ -14,6 +14,8 @@ pub struct RunData {
     pub seed: String,
     /// Version of the program that wrote the log (metadata `version`).
     pub version: String,
+    /// Text of the scenario file attached to the log (its angle bounds, for instance), if any.
+    pub scenario_text: Option<String>,
     /// The drones, sorted by name.
     pub drones: Vec<DroneData>,
     /// Room and obstacles, from the latest `/scene` update that drew them.

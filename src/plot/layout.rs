@@ -11,10 +11,16 @@ use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
 /// The result of drawing on backend `DB`.
-pub type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+pub type DrawResult<DB> = Result<(), DrawError<DB>>;
+
+/// A drawing error of backend `DB`.
+pub type DrawError<DB> = DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>;
+
+/// A drawing area in pixels.
+pub type Area<DB> = DrawingArea<DB, Shift>;
 
 /// Width of the legend column [px].
-pub const LEGEND_W: u32 = 250;
+pub const LEGEND_W: u32 = 290;
 
 /// What one figure of one drone is drawn from.
 pub struct Input<'a> {
@@ -24,6 +30,8 @@ pub struct Input<'a> {
     pub drone: &'a DroneData,
     /// The same drone in the comparison run.
     pub overlay: Option<&'a DroneData>,
+    /// The comparison run.
+    pub overlay_run: Option<&'a RunData>,
     /// Bounds, labels, thresholds.
     pub opts: &'a PlotOptions,
 }
@@ -34,14 +42,26 @@ impl Input<'_> {
         format!("{}: {what}  ({}, seed {})", self.drone.name, self.run.scenario, self.run.seed)
     }
 
-    /// Legend label of the run plotted: "filtered" next to an overlay, else "flown".
-    pub fn run_label(&self) -> &str {
-        if self.overlay.is_some() { &self.opts.run_label } else { "flown" }
+    /// Legend label of the run plotted: [`PlotOptions::run_label`] ("filtered") when it had a
+    /// filter and is compared with a run without one, "flown" when alone, else its seed.
+    pub fn run_label(&self) -> String {
+        match self.overlay {
+            None => "flown".into(),
+            Some(o) if self.drone.filter.is_some() && o.filter.is_none() => self.opts.run_label.clone(),
+            Some(_) => format!("seed {}", self.run.seed),
+        }
     }
 
-    /// Legend label of the overlay.
-    pub fn overlay_label(&self) -> &str {
-        &self.opts.overlay_label
+    /// Legend label of the overlay: [`PlotOptions::overlay_label`] ("bare LQR") for a run without
+    /// a filter against a filtered one, else the overlay's seed.
+    pub fn overlay_label(&self) -> String {
+        match (self.overlay, self.overlay_run) {
+            (Some(o), _) if self.drone.filter.is_some() && o.filter.is_none() => {
+                self.opts.overlay_label.clone()
+            }
+            (_, Some(run)) => format!("overlay: seed {}", run.seed),
+            _ => "overlay".into(),
+        }
     }
 }
 
@@ -75,7 +95,7 @@ fn render<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &impl Figure) 
 pub fn page<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title: &str,
-) -> Result<(DrawingArea<DB, Shift>, DrawingArea<DB, Shift>), DrawingAreaErrorKind<DB::ErrorType>> {
+) -> Result<(Area<DB>, Area<DB>), DrawError<DB>> {
     let body = root.titled(title, style::title_font())?;
     let (w, _) = body.dim_in_pixel();
     Ok(body.split_horizontally(w.saturating_sub(LEGEND_W)))
@@ -92,6 +112,8 @@ pub enum Sample {
     Box(RGBColor),
     /// A filled dot.
     Dot(RGBColor),
+    /// No sample: a line of text.
+    Text,
 }
 
 /// A legend: one line per entry, from the top of `area`, inside a frame.
@@ -102,12 +124,11 @@ pub fn legend<DB: DrawingBackend>(
     if entries.is_empty() {
         return Ok(());
     }
-    let (row, x0, top) = (26, 12, 40);
+    let (row, x0, top) = (26, 12, 30);
     let (w, _) = area.dim_in_pixel();
     let bottom = top + row * entries.len() as i32;
-    area.draw(&Rectangle::new([(4, top - 18), (w as i32 - 6, bottom - 6)], WHITE.filled()))?;
-    area.draw(&Rectangle::new([(4, top - 18), (w as i32 - 6, bottom - 6)], BLACK.stroke_width(1)))?;
-    area.draw(&Text::new("legend", (x0, top - 16), style::label_font().color(&RGBColor(90, 90, 90))))?;
+    area.draw(&Rectangle::new([(4, top - 10), (w as i32 - 6, bottom - 2)], WHITE.filled()))?;
+    area.draw(&Rectangle::new([(4, top - 10), (w as i32 - 6, bottom - 2)], BLACK.stroke_width(1)))?;
     for (i, (sample, label)) in entries.iter().enumerate() {
         let y = top + 12 + row * i as i32;
         let (a, b) = ((x0, y), (x0 + 30, y));
@@ -118,6 +139,7 @@ pub fn legend<DB: DrawingBackend>(
             }
             Sample::Box(c) => area.draw(&Rectangle::new([(x0 + 6, y - 7), (x0 + 24, y + 7)], c.filled()))?,
             Sample::Dot(c) => area.draw(&Circle::new((x0 + 15, y), 4, c.filled()))?,
+            Sample::Text => {}
         }
         area.draw(&Text::new(label.as_str(), (x0 + 40, y - 8), style::label_font()))?;
     }

@@ -87,7 +87,13 @@ pub fn plot_run(
         .map_err(|source| PlotError::CreateDir { path: out_dir.into(), source })?;
     let mut written = Vec::new();
     for drone in &run.drones {
-        let input = Input { run, drone, overlay: overlay.and_then(|o| o.drone(&drone.name)), opts };
+        let input = Input {
+            run,
+            drone,
+            overlay: overlay.and_then(|o| o.drone(&drone.name)),
+            overlay_run: overlay,
+            opts,
+        };
         let stem = |what: &str| format!("{}_{what}", file_safe(&drone.name));
         written.extend(write_figure(&Angles(&input), out_dir, &stem("angles"))?);
         written.extend(write_figure(&Velocity(&input, Plane::Xy), out_dir, &stem("velocity_xy"))?);

@@ -27,8 +27,8 @@ pub fn read_run(path: &Path) -> Result<RunData, PlotError> {
     if !bytes.starts_with(mcap::MAGIC) {
         return Err(PlotError::NotMcap { path: path.into(), reason: "no MCAP magic at the start".into() });
     }
-    let metadata =
-        find_metadata(path, &bytes)?.ok_or_else(|| PlotError::NotASafeflightLog { path: path.into() })?;
+    let (metadata, scenario_text) = find_run_records(path, &bytes)?;
+    let metadata = metadata.ok_or_else(|| PlotError::NotASafeflightLog { path: path.into() })?;
     let field = |k: &str| metadata.metadata.get(k).cloned();
     let (Some(scenario), Some(seed), Some(version)) = (field("scenario"), field("seed"), field("version"))
     else {
@@ -47,36 +47,61 @@ pub fn read_run(path: &Path) -> Result<RunData, PlotError> {
         };
         decoder.message(topic, message.log_time, &message.data).map_err(bad)?;
     }
-    Ok(decoder.finish(RunData { path: path.into(), scenario, seed, version, ..RunData::default() }))
+    Ok(decoder.finish(RunData {
+        path: path.into(),
+        scenario,
+        seed,
+        version,
+        scenario_text,
+        ..RunData::default()
+    }))
 }
 
 fn not_mcap(path: &Path, e: &mcap::McapError) -> PlotError {
     PlotError::NotMcap { path: path.into(), reason: e.to_string() }
 }
 
-/// The `safeflight` metadata record: through the summary's index if there is one, else by a
-/// linear scan of the records (chunks are not decompressed).
-fn find_metadata(path: &Path, bytes: &[u8]) -> Result<Option<Metadata>, PlotError> {
+/// The `safeflight` metadata record and the scenario attachment (named by the metadata's
+/// `scenario_file`, else the first attachment): through the summary's indexes if there are any,
+/// else by a linear scan of the records (chunks are not decompressed).
+fn find_run_records(path: &Path, bytes: &[u8]) -> Result<(Option<Metadata>, Option<String>), PlotError> {
+    let corrupt = |source| PlotError::Corrupt { path: path.into(), source };
     if let Ok(Some(summary)) = mcap::Summary::read(bytes)
         && !summary.metadata_indexes.is_empty()
     {
-        return match summary.metadata_indexes.iter().find(|i| i.name == METADATA_NAME) {
-            Some(index) => mcap::read::metadata(bytes, index)
-                .map(Some)
-                .map_err(|source| PlotError::Corrupt { path: path.into(), source }),
-            None => Ok(None),
+        let Some(index) = summary.metadata_indexes.iter().find(|i| i.name == METADATA_NAME) else {
+            return Ok((None, None));
         };
+        let metadata = mcap::read::metadata(bytes, index).map_err(corrupt)?;
+        let wanted = metadata.metadata.get("scenario_file");
+        let indexes = &summary.attachment_indexes;
+        let text = match indexes.iter().find(|a| Some(&a.name) == wanted).or(indexes.first()) {
+            Some(a) => Some(text_of(&mcap::read::attachment(bytes, a).map_err(corrupt)?.data)),
+            None => None,
+        };
+        return Ok((Some(metadata), text));
     }
     let reader = mcap::read::LinearReader::new(bytes).map_err(|e| not_mcap(path, &e))?;
+    let (mut metadata, mut attachments) = (None, Vec::new());
     for record in reader {
         match record {
-            Ok(Record::Metadata(m)) if m.name == METADATA_NAME => return Ok(Some(m)),
+            Ok(Record::Metadata(m)) if m.name == METADATA_NAME => metadata = Some(m),
+            Ok(Record::Attachment { header, data, .. }) => attachments.push((header.name, text_of(&data))),
             Ok(_) => {}
             // A truncated tail (a killed run) ends the scan, not the read.
             Err(_) => break,
         }
     }
-    Ok(None)
+    let wanted = metadata.as_ref().and_then(|m: &Metadata| m.metadata.get("scenario_file").cloned());
+    let text = match attachments.iter().position(|(name, _)| Some(name) == wanted.as_ref()) {
+        Some(i) => Some(attachments.swap_remove(i).1),
+        None => attachments.into_iter().next().map(|(_, t)| t),
+    };
+    Ok((metadata, text))
+}
+
+fn text_of(data: &[u8]) -> String {
+    String::from_utf8_lossy(data).into_owned()
 }
 
 /// Accumulates the messages of one log.

@@ -125,3 +125,66 @@ pub fn runs(xs: &[f64], ys: &[f64]) -> Vec<Vec<(f64, f64)>> {
     out.retain(|r| !r.is_empty());
     out
 }
+
+/// Tick labels for an axis spanning `range`: enough decimals for its ticks, no "-0".
+pub fn ticks(range: &Range<f64>) -> impl Fn(&f64) -> String + use<> {
+    let width = (range.end - range.start).abs().max(1e-12);
+    let decimals = (1.0 - width.log10().floor()).clamp(0.0, 6.0) as usize;
+    move |v| no_negative_zero(format!("{v:.decimals$}"))
+}
+
+/// Tick labels of a log axis: three significant digits at most, no trailing zeros.
+pub fn log_ticks(v: &f64) -> String {
+    let decimals = (2.0 - v.abs().max(1e-12).log10().floor()).clamp(0.0, 6.0) as usize;
+    let s = format!("{v:.decimals$}");
+    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_owned() } else { s };
+    no_negative_zero(s)
+}
+
+fn no_negative_zero(s: String) -> String {
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_owned(),
+        _ => s,
+    }
+}
+
+/// Smallest step kept between consecutive points of a line, as a fraction of each axis' width:
+/// about 2 px on the figures.
+const MIN_STEP: f64 = 2.5e-3;
+
+/// `points` without the ones closer than [`MIN_STEP`] of the axes (`span` = the axes' widths)
+/// to the previously kept one; the last point is always kept. Wide bitmap lines spike at
+/// repeated or back-tracking pixels (plotters' miter joins), and the noise of a 50 Hz log makes
+/// plenty of both.
+pub fn decimate<const N: usize>(points: &[[f64; N]], span: [f64; N]) -> Vec<[f64; N]> {
+    let mut kept: Vec<[f64; N]> = Vec::with_capacity(points.len());
+    for (i, p) in points.iter().enumerate() {
+        let far = kept.last().is_none_or(|q| {
+            let d2: f64 = (0..N).map(|k| ((p[k] - q[k]) / span[k].max(1e-12)).powi(2)).sum();
+            d2 > MIN_STEP * MIN_STEP
+        });
+        if far || i + 1 == points.len() {
+            kept.push(*p);
+        }
+    }
+    kept
+}
+
+/// [`runs`] of `(x, y)` decimated for the axes `x`, `y`.
+pub fn line_runs(xs: &[f64], ys: &[f64], x: &Range<f64>, y: &Range<f64>) -> Vec<Vec<(f64, f64)>> {
+    let span = [x.end - x.start, y.end - y.start];
+    runs(xs, ys)
+        .into_iter()
+        .map(|r| {
+            let pts: Vec<[f64; 2]> = r.iter().map(|&(a, b)| [a, b]).collect();
+            decimate(&pts, span).into_iter().map(|[a, b]| (a, b)).collect()
+        })
+        .collect()
+}
+
+/// A solid polyline as separate two-point segments. plotters joins the segments of one wide
+/// bitmap path with unbounded miters, which spike at the sharp turns of noisy data; separate
+/// segments have no joins (at 2-3 px the missing joins do not show).
+pub fn segments<C: Clone>(points: &[C], style: ShapeStyle) -> impl Iterator<Item = PathElement<C>> + '_ {
+    points.windows(2).map(move |w| PathElement::new(vec![w[0].clone(), w[1].clone()], style))
+}

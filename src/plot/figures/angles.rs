@@ -26,6 +26,7 @@ impl Figure for Angles<'_> {
         );
         let x = style::padded(times.unwrap_or((0.0, 1.0)), 0.0, 1e-3);
         let interventions = intervention_times(input);
+        let max_norm = interventions.iter().map(|p| p.1).fold(f64::MIN_POSITIVE, f64::max);
         let period = layout::sample_period(&d.state.time_s);
         let panels = plots.split_evenly((3, 1));
         for (i, (panel, (name, symbol))) in panels.iter().zip(AXES).enumerate() {
@@ -51,30 +52,36 @@ impl Figure for Angles<'_> {
                 Rectangle::new([(x0, bound), (x1, half)], style::UNSAFE_FILL.filled()),
                 Rectangle::new([(x0, -half), (x1, -bound)], style::UNSAFE_FILL.filled()),
             ])?;
+            let (xt, yt) = (style::ticks(&x), style::ticks(&(-half..half)));
             let mut mesh = chart.configure_mesh();
             mesh.y_desc(format!("{name} [rad]"))
+                .x_label_formatter(&xt)
+                .y_label_formatter(&yt)
                 .axis_desc_style(style::axis_font())
                 .label_style(style::label_font())
-                .light_line_style(BLACK.mix(0.04))
+                .light_line_style(WHITE.mix(0.0))
                 .bold_line_style(BLACK.mix(0.12))
                 .y_labels(7);
             if last {
                 mesh.x_desc("time [s]");
             }
             mesh.draw()?;
-            // Interventions: a strip along the bottom of the panel.
-            let strip = (-half, -half + 0.07 * half);
-            chart.draw_series(interventions.iter().map(|&t| {
+            // Interventions: bars along the bottom of the panel, their height the norm.
+            chart.draw_series(interventions.iter().map(|&(t, n)| {
+                let top = -half + half * (0.01 + 0.14 * n / max_norm);
                 Rectangle::new(
-                    [(t - 0.5 * period, strip.0), (t + 0.5 * period, strip.1)],
+                    [(t - 0.5 * period, -half), (t + 0.5 * period, top)],
                     style::INTERVENTION.filled(),
                 )
             }))?;
             for b in [-bound, bound] {
                 chart.draw_series(LineSeries::new([(x0, b), (x1, b)], style::solid(style::BOUND, 2)))?;
             }
+            for run in style::line_runs(&d.state.time_s, own, &x, &(-half..half)) {
+                chart.draw_series(style::segments(&run, style::solid(style::FLOWN, 2)))?;
+            }
             if let Some(o) = overlay {
-                for run in style::runs(&o.state.time_s, other) {
+                for run in style::line_runs(&o.state.time_s, other, &x, &(-half..half)) {
                     chart.draw_series(DashedLineSeries::new(
                         run,
                         DASH.0,
@@ -83,32 +90,33 @@ impl Figure for Angles<'_> {
                     ))?;
                 }
             }
-            for run in style::runs(&d.state.time_s, own) {
-                chart.draw_series(LineSeries::new(run, style::solid(style::FLOWN, 2)))?;
-            }
         }
-        let mut entries = vec![(Sample::Line(style::FLOWN, 2), input.run_label().to_owned())];
+        let mut entries = vec![(Sample::Line(style::FLOWN, 2), input.run_label())];
         if overlay.is_some() {
-            entries.push((Sample::Dashed(style::OVERLAY, 2), input.overlay_label().to_owned()));
+            entries.push((Sample::Dashed(style::OVERLAY, 2), input.overlay_label()));
         }
         entries.extend([
             (Sample::Line(style::BOUND, 2), "bound of the safe set".to_owned()),
             (Sample::Box(style::SAFE_FILL), "safe states".to_owned()),
             (Sample::Box(style::UNSAFE_FILL), "constraint violated".to_owned()),
         ]);
-        if d.intervention().is_some() {
+        if let Some((_, t, _)) = d.intervention() {
             let n = interventions.len();
-            entries.push((Sample::Box(style::INTERVENTION), format!("filter intervenes ({n} steps)")));
+            entries.push((
+                Sample::Box(style::INTERVENTION),
+                format!("filter intervenes: {n} of {} steps", t.len()),
+            ));
+            entries.push((Sample::Text, format!("(bar height ∝ norm, max {max_norm:.3} N)")));
         }
         layout::legend(&legend_area, &entries)
     }
 }
 
-/// Times [s] at which the filter's intervention norm exceeds the threshold.
-fn intervention_times(input: &Input<'_>) -> Vec<f64> {
+/// `(time [s], norm [N])` where the filter's intervention norm exceeds the threshold.
+fn intervention_times(input: &Input<'_>) -> Vec<(f64, f64)> {
     let Some((_, t, norm)) = input.drone.intervention() else {
         return Vec::new();
     };
     let threshold = input.opts.intervention_threshold_n;
-    t.iter().zip(norm).filter(|(_, n)| **n > threshold).map(|(t, _)| *t).collect()
+    t.iter().zip(norm).filter(|(t, n)| t.is_finite() && **n > threshold).map(|(t, n)| (*t, *n)).collect()
 }

@@ -42,11 +42,14 @@ impl Figure for Inputs<'_> {
                 .x_label_area_size(if last { 50 } else { 28 })
                 .y_label_area_size(85)
                 .build_cartesian_2d(x.clone(), y.clone())?;
+            let (xt, yt) = (style::ticks(&x), style::ticks(&y));
             let mut mesh = chart.configure_mesh();
             mesh.y_desc(format!("{motor} [N]"))
+                .x_label_formatter(&xt)
+                .y_label_formatter(&yt)
                 .axis_desc_style(style::axis_font())
                 .label_style(style::label_font())
-                .light_line_style(BLACK.mix(0.04))
+                .light_line_style(WHITE.mix(0.0))
                 .bold_line_style(BLACK.mix(0.12))
                 .y_labels(5);
             if last {
@@ -55,12 +58,12 @@ impl Figure for Inputs<'_> {
             mesh.draw()?;
             let color = style::MOTORS[i];
             if let Some(safe) = d.u_safe.column(motor) {
-                for run in style::runs(&d.u_safe.time_s, safe) {
-                    chart.draw_series(LineSeries::new(run, style::solid(color, 2)))?;
+                for run in style::line_runs(&d.u_safe.time_s, safe, &x, &y) {
+                    chart.draw_series(style::segments(&run, style::solid(color, 2)))?;
                 }
             }
             if let Some(des) = d.u_des.column(motor) {
-                for run in style::runs(&d.u_des.time_s, des) {
+                for run in style::line_runs(&d.u_des.time_s, des, &x, &y) {
                     chart.draw_series(DashedLineSeries::new(run, DASH.0, DASH.1, style::solid(BLACK, 1)))?;
                 }
             }

@@ -28,6 +28,11 @@ fn positions(s: &crate::plot::data::Series) -> Vec<P3> {
         .collect()
 }
 
+/// The x-y part of `points`.
+fn top(points: &[P3]) -> Vec<[f64; 2]> {
+    points.iter().map(|p| [p[0], p[1]]).collect()
+}
+
 /// The bounds of the scene: the room if drawn, else everything plotted, padded.
 fn bounds(input: &Input<'_>) -> [Range<f64>; 3] {
     let mut points: Vec<P3> = positions(&input.drone.state);
@@ -67,9 +72,9 @@ fn paths(d: &DroneData) -> Paths<'_> {
 }
 
 fn legend_entries(input: &Input<'_>, p: &Paths<'_>) -> Vec<(Sample, String)> {
-    let mut e = vec![(Sample::Line(style::FLOWN, 2), input.run_label().to_owned())];
+    let mut e = vec![(Sample::Line(style::FLOWN, 2), input.run_label())];
     if input.overlay.is_some() {
-        e.push((Sample::Dashed(style::OVERLAY, 2), input.overlay_label().to_owned()));
+        e.push((Sample::Dashed(style::OVERLAY, 2), input.overlay_label()));
     }
     if p.latest.is_some() {
         e.push((Sample::Dashed(style::PLANNED, 2), p.label.to_owned()));
@@ -130,13 +135,14 @@ impl Figure for Position3d<'_> {
         let input = self.0;
         let (area, legend_area) = layout::page(root, &input.title("3D position trajectory"))?;
         let [x, y, z] = bounds(input);
+        let span = [x.end - x.start, y.end - y.start, z.end - z.start];
         // plotters' 3D y axis is vertical: plot (x, z, y).
         let v = |p: &P3| (p[0], p[2], p[1]);
         let mut chart =
             ChartBuilder::on(&area).margin(20).build_cartesian_3d(x.clone(), z.clone(), y.clone())?;
         chart.with_projection(|mut pb| {
             pb.yaw = 0.6;
-            pb.pitch = 0.35;
+            pb.pitch = 0.5;
             pb.scale = 0.85;
             pb.into_matrix()
         });
@@ -154,7 +160,7 @@ impl Figure for Position3d<'_> {
         let (xm, ym) = (0.5 * (x.start + x.end), 0.5 * (y.start + y.end));
         let font = style::axis_font();
         chart.draw_series([
-            Text::new("x [m]", (xm, z.start, y.start - 0.12 * (y.end - y.start)), font.clone()),
+            Text::new("x [m]", (xm, z.start, y.end + 0.14 * (y.end - y.start)), font.clone()),
             Text::new("y [m]", (x.end + 0.12 * (x.end - x.start), z.start, ym), font.clone()),
             Text::new("z [m]", (x.start, z.end + 0.06 * (z.end - z.start), y.end), font.clone()),
         ])?;
@@ -169,7 +175,7 @@ impl Figure for Position3d<'_> {
             chart.draw_series(
                 box_faces(b)
                     .into_iter()
-                    .map(|f| Polygon::new(f.iter().map(v).collect::<Vec<_>>(), style::WALL.mix(0.18))),
+                    .map(|f| Polygon::new(f.iter().map(v).collect::<Vec<_>>(), style::WALL.mix(0.12))),
             )?;
             chart.draw_series(
                 box_edges(b.min(), b.max())
@@ -186,12 +192,13 @@ impl Figure for Position3d<'_> {
             let pts: Vec<_> = latest.iter().map(v).collect();
             chart.draw_series(DashedLineSeries::new(pts, DASH.0, DASH.1, style::solid(style::PLANNED, 2)))?;
         }
+        let flown = style::decimate(&positions(&input.drone.state), span);
+        let flown_3d: Vec<_> = flown.iter().map(v).collect();
+        chart.draw_series(style::segments(&flown_3d, style::solid(style::FLOWN, 3)))?;
         if let Some(o) = input.overlay {
-            let pts: Vec<_> = positions(&o.state).iter().map(v).collect();
+            let pts: Vec<_> = style::decimate(&positions(&o.state), span).iter().map(v).collect();
             chart.draw_series(DashedLineSeries::new(pts, DASH.0, DASH.1, style::solid(style::OVERLAY, 2)))?;
         }
-        let flown = positions(&input.drone.state);
-        chart.draw_series(LineSeries::new(flown.iter().map(v), style::solid(style::FLOWN, 3)))?;
         if let (Some(first), Some(last)) = (flown.first(), flown.last()) {
             chart.draw_series([Circle::new(v(first), 6, BLACK.filled())])?;
             chart.draw_series([Cross::new(v(last), 8, BLACK.stroke_width(3))])?;
@@ -217,6 +224,8 @@ impl Figure for TopView<'_> {
             w.saturating_sub(y_label + 2 * margin),
             h.saturating_sub(x_label + 2 * margin),
         );
+        let (xt, yt) = (style::ticks(&x), style::ticks(&y));
+        let span = [x.end - x.start, y.end - y.start];
         let mut chart = ChartBuilder::on(&area)
             .margin(margin)
             .x_label_area_size(x_label)
@@ -226,9 +235,11 @@ impl Figure for TopView<'_> {
             .configure_mesh()
             .x_desc("x [m]")
             .y_desc("y [m]")
+            .x_label_formatter(&xt)
+            .y_label_formatter(&yt)
             .axis_desc_style(style::axis_font())
             .label_style(style::label_font())
-            .light_line_style(BLACK.mix(0.04))
+            .light_line_style(WHITE.mix(0.0))
             .bold_line_style(BLACK.mix(0.12))
             .draw()?;
         if let Some((lo, hi)) = input.run.scene.room {
@@ -250,15 +261,19 @@ impl Figure for TopView<'_> {
             let pts: Vec<_> = latest.iter().map(xy).collect();
             chart.draw_series(DashedLineSeries::new(pts, DASH.0, DASH.1, style::solid(style::PLANNED, 2)))?;
         }
+        let flown: Vec<(f64, f64)> = style::decimate(&top(&positions(&input.drone.state)), span)
+            .into_iter()
+            .map(|[a, b]| (a, b))
+            .collect();
+        chart.draw_series(style::segments(&flown, style::solid(style::FLOWN, 3)))?;
         if let Some(o) = input.overlay {
-            let pts: Vec<_> = positions(&o.state).iter().map(xy).collect();
+            let pts: Vec<_> =
+                style::decimate(&top(&positions(&o.state)), span).into_iter().map(|[a, b]| (a, b)).collect();
             chart.draw_series(DashedLineSeries::new(pts, DASH.0, DASH.1, style::solid(style::OVERLAY, 2)))?;
         }
-        let flown = positions(&input.drone.state);
-        chart.draw_series(LineSeries::new(flown.iter().map(xy), style::solid(style::FLOWN, 3)))?;
-        if let (Some(first), Some(last)) = (flown.first(), flown.last()) {
-            chart.draw_series([Circle::new(xy(first), 6, BLACK.filled())])?;
-            chart.draw_series([Cross::new(xy(last), 8, BLACK.stroke_width(3))])?;
+        if let (Some(&first), Some(&last)) = (flown.first(), flown.last()) {
+            chart.draw_series([Circle::new(first, 6, BLACK.filled())])?;
+            chart.draw_series([Cross::new(last, 8, BLACK.stroke_width(3))])?;
         }
         layout::legend(&legend_area, &legend_entries(input, &p))
     }

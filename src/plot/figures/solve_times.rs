@@ -50,6 +50,7 @@ impl Figure for SolveTimes<'_> {
         let x = style::padded(style::span(points.iter().map(|p| p.0)).unwrap_or((0.0, 1.0)), 0.01, 1e-3);
         let y = (lo / 1.5)..(hi * 1.5).max(lo * 10.0);
         let u = unit(field);
+        let xt = style::ticks(&x);
         let mut chart = ChartBuilder::on(&area)
             .margin(15)
             .margin_right(25)
@@ -64,7 +65,8 @@ impl Figure for SolveTimes<'_> {
             .label_style(style::label_font())
             .light_line_style(BLACK.mix(0.04))
             .bold_line_style(BLACK.mix(0.12))
-            .y_label_formatter(&|v| format!("{v:.3}"))
+            .x_label_formatter(&xt)
+            .y_label_formatter(&style::log_ticks)
             .draw()?;
         chart.draw_series(points.iter().map(|&p| Circle::new(p, 2, style::FLOWN.mix(0.7).filled())))?;
         chart.draw_series(LineSeries::new(
@@ -73,9 +75,11 @@ impl Figure for SolveTimes<'_> {
         ))?;
         let p90 = sorted.get(sorted.len() * 9 / 10).copied().unwrap_or(median);
         let entries = vec![
-            (Sample::Dot(style::FLOWN), format!("`{field}` per step ({})", points.len())),
+            (Sample::Dot(style::FLOWN), format!("{field}, {} steps", points.len())),
             (Sample::Line(style::BOUND, 2), format!("median {median:.1} {u}")),
-            (Sample::Dot(WHITE), format!("p90 {p90:.1} {u}, max {hi:.1} {u}")),
+            (Sample::Text, format!("p90 {p90:.1} {u}")),
+            (Sample::Text, format!("max {hi:.1} {u}")),
+            (Sample::Text, "(wall-clock: machine-dependent)".to_owned()),
         ];
         layout::legend(&legend_area, &entries)
     }

@@ -50,28 +50,41 @@ impl Figure for Velocity<'_> {
         let ys = style::span(sets.iter().flat_map(|(_, b)| b.iter().copied()));
         let x = style::padded(xs.unwrap_or((-0.1, 0.1)), 0.06, 0.02);
         let y = style::padded(ys.unwrap_or((-0.1, 0.1)), 0.06, 0.02);
+        let (xt, yt) = (style::ticks(&x), style::ticks(&y));
+        let diag = (x.end - x.start, y.end - y.start);
         let mut chart = ChartBuilder::on(&area)
             .margin(15)
             .margin_right(25)
             .x_label_area_size(55)
             .y_label_area_size(85)
-            .build_cartesian_2d(x, y)?;
+            .build_cartesian_2d(x.clone(), y.clone())?;
         chart
             .configure_mesh()
             .x_desc("vx [m/s]")
             .y_desc(format!("{v} [m/s]"))
+            .x_label_formatter(&xt)
+            .y_label_formatter(&yt)
             .axis_desc_style(style::axis_font())
             .label_style(style::label_font())
-            .light_line_style(BLACK.mix(0.04))
+            .light_line_style(WHITE.mix(0.0))
             .bold_line_style(BLACK.mix(0.12))
             .draw()?;
         let (rx, ry) = columns(&d.reference, v);
-        for run in style::runs(rx, ry) {
-            chart.draw_series(DashedLineSeries::new(run, DASH.0, DASH.1, style::solid(style::PLANNED, 1)))?;
+        for run in style::line_runs(rx, ry, &x, &y) {
+            chart.draw_series(DashedLineSeries::new(
+                run,
+                DASH.0,
+                DASH.1,
+                style::PLANNED.mix(0.55).stroke_width(1),
+            ))?;
+        }
+        let (sx, sy) = columns(&d.state, v);
+        for run in style::line_runs(sx, sy, &x, &y) {
+            chart.draw_series(style::segments(&run, style::solid(style::FLOWN, 2)))?;
         }
         if let Some(o) = overlay {
             let (ox, oy) = columns(&o.state, v);
-            for run in style::runs(ox, oy) {
+            for run in style::line_runs(ox, oy, &x, &y) {
                 chart.draw_series(DashedLineSeries::new(
                     run,
                     DASH.0,
@@ -80,24 +93,26 @@ impl Figure for Velocity<'_> {
                 ))?;
             }
         }
-        let (sx, sy) = columns(&d.state, v);
-        for run in style::runs(sx, sy) {
-            chart.draw_series(LineSeries::new(run, style::solid(style::FLOWN, 2)))?;
-        }
         let marked = intervention_points(input, d, v);
-        chart.draw_series(marked.iter().map(|&p| Circle::new(p, 3, style::INTERVENTION.filled())))?;
+        chart.draw_series(
+            spread(&marked, diag).into_iter().map(|p| Circle::new(p, 3, style::INTERVENTION.filled())),
+        )?;
         let ends = style::runs(sx, sy).concat();
         if let (Some(&first), Some(&last)) = (ends.first(), ends.last()) {
             chart.draw_series([Circle::new(first, 6, BLACK.filled())])?;
             chart.draw_series([Cross::new(last, 8, BLACK.stroke_width(3))])?;
         }
-        let mut entries = vec![(Sample::Line(style::FLOWN, 2), input.run_label().to_owned())];
+        let mut entries = vec![(Sample::Line(style::FLOWN, 2), input.run_label())];
         if overlay.is_some() {
-            entries.push((Sample::Dashed(style::OVERLAY, 2), input.overlay_label().to_owned()));
+            entries.push((Sample::Dashed(style::OVERLAY, 2), input.overlay_label()));
         }
-        entries.push((Sample::Dashed(style::PLANNED, 1), "reference (planned)".to_owned()));
+        entries.push((Sample::Dashed(RGBColor(110, 110, 110), 1), "reference (planned)".to_owned()));
         if d.intervention().is_some() {
-            entries.push((Sample::Dot(style::INTERVENTION), format!("filter intervenes ({})", marked.len())));
+            let n = d.intervention().map_or(0, |i| i.1.len());
+            entries.push((
+                Sample::Dot(style::INTERVENTION),
+                format!("filter intervenes ({} of {n} steps)", marked.len()),
+            ));
         }
         entries.push((Sample::Dot(BLACK), "start (dot), end (cross)".to_owned()));
         layout::legend(&legend_area, &entries)
@@ -131,4 +146,20 @@ fn intervention_points(input: &Input<'_>, d: &DroneData, v: &str) -> Vec<(f64, f
         }
     }
     out
+}
+
+/// The points of `points` at least 2 % of the axes (`span` = widths of the x and y ranges) from
+/// the previously kept one: markers that do not hide the line.
+fn spread(points: &[(f64, f64)], span: (f64, f64)) -> Vec<(f64, f64)> {
+    let mut kept: Vec<(f64, f64)> = Vec::new();
+    for &p in points {
+        let far = kept.last().is_none_or(|q| {
+            let (dx, dy) = ((p.0 - q.0) / span.0, (p.1 - q.1) / span.1);
+            dx * dx + dy * dy > 0.02 * 0.02
+        });
+        if far {
+            kept.push(p);
+        }
+    }
+    kept
 }
