@@ -298,15 +298,17 @@ pub fn replan_settings(s: &crate::scenario::Scenario) -> ReplanSettings {
             MissionSpec::Waypoints(_) => None,
         })
         .unwrap_or(0.05);
+    let planner = PlannerSettings {
+        budget: Budget::Iterations(p.iterations),
+        goal_bias: p.goal_bias,
+        goal_radius,
+        range: p.range_m,
+        ..PlannerSettings::default()
+    };
     ReplanSettings {
         replan_every_steps: p.replan_every_steps,
-        planner: PlannerSettings {
-            budget: Budget::Iterations(p.iterations),
-            goal_bias: p.goal_bias,
-            goal_radius,
-            range: p.range_m,
-            ..PlannerSettings::default()
-        },
+        warm_planner: PlannerSettings { budget: Budget::Iterations(p.warm_iterations), ..planner.clone() },
+        planner,
         max_tracking_error_m: p.max_tracking_error_m,
         ..ReplanSettings::default()
     }

@@ -217,8 +217,10 @@ pub enum LinearisationSpec {
 pub struct PlannerSpec {
     /// Replan every this many control steps (the paper's T).
     pub replan_every_steps: u64,
-    /// RRT* iterations per plan (deterministic budget).
+    /// RRT* iterations of a cold plan (the first, and after the drone left its plan).
     pub iterations: u64,
+    /// RRT* iterations of a regular replan, warm-started with the path being flown.
+    pub warm_iterations: u64,
     /// Clearance kept from every surface on top of the vehicle's radius [m].
     pub safety_margin_m: f64,
     /// Probability of sampling the goal.
@@ -234,6 +236,7 @@ impl Default for PlannerSpec {
         Self {
             replan_every_steps: 20,
             iterations: 1500,
+            warm_iterations: 300,
             safety_margin_m: 0.02,
             goal_bias: 0.05,
             range_m: None,

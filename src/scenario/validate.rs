@@ -175,6 +175,12 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
     if p.iterations == 0 || p.iterations > 10_000_000 {
         return Err(("planner.iterations".into(), format!("= {}: must be in 1..=10000000", p.iterations)));
     }
+    if p.warm_iterations == 0 || p.warm_iterations > 10_000_000 {
+        return Err((
+            "planner.warm_iterations".into(),
+            format!("= {}: must be in 1..=10000000", p.warm_iterations),
+        ));
+    }
     non_negative("planner.safety_margin_m", p.safety_margin_m)?;
     finite("planner.goal_bias", p.goal_bias)?;
     if !(0.0..=1.0).contains(&p.goal_bias) {

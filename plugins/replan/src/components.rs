@@ -11,8 +11,12 @@ use std::sync::Arc;
 pub struct ReplanSettings {
     /// Replan every this many control steps (the paper's T, default 20).
     pub replan_every_steps: u64,
-    /// RRT* settings (an iteration budget keeps runs deterministic).
+    /// RRT* settings (an iteration budget keeps runs deterministic) of a cold plan: the first
+    /// one, and after the drone has left its plan.
     pub planner: PlannerSettings,
+    /// RRT* settings of a regular, warm-started replan (the path being flown seeds it, so a
+    /// smaller budget suffices to look for a shorter way).
+    pub warm_planner: PlannerSettings,
     /// A drone further than this from its reference [m] has left its plan: replan from where
     /// it is.
     pub max_tracking_error_m: f64,
@@ -28,6 +32,7 @@ impl Default for ReplanSettings {
         Self {
             replan_every_steps: 20,
             planner: PlannerSettings::default(),
+            warm_planner: PlannerSettings::default(),
             max_tracking_error_m: 0.25,
             min_improvement: 0.02,
         }

@@ -49,9 +49,12 @@ pub fn replan_paths(
         flight.log.attempt_steps.push(clock.step);
         // Warm start: the path being flown seeds the search (it bounds the informed sampling
         // and is returned if nothing shorter is found). A drone that left its plan starts cold.
-        let previous: &[_] = if lost { &[] } else { &flight.path };
-        let outcome =
-            plan_warm(&flight.world, start.pos, flight.goal, &settings.planner, previous, &mut flight.rng);
+        let (previous, budget): (&[_], _) = if lost || flight.path.is_empty() {
+            (&[], &settings.planner)
+        } else {
+            (&flight.path, &settings.warm_planner)
+        };
+        let outcome = plan_warm(&flight.world, start.pos, flight.goal, budget, previous, &mut flight.rng);
         let result = outcome.map_err(|e| e.to_string()).and_then(|p| {
             Trajectory::new(&flight.world, &p.path, &start, &flight.limits)
                 .map(|tr| (p, tr))
