@@ -168,3 +168,92 @@ pub fn to_text(r: &BenchReport) -> String {
     }
     out
 }
+
+/// A scenario of `n` drones on a 1 m grid, each flying a planned, filtered trajectory across its
+/// own cell (no two paths cross): the many-drone benchmark.
+pub fn grid_scenario(n: usize, duration_s: f64) -> String {
+    let side = (n as f64).sqrt().ceil() as usize;
+    let drones: Vec<String> = (0..n)
+        .map(|k| {
+            let (i, j) = ((k % side) as f64, (k / side) as f64);
+            format!(
+                "(name: \"cf{k}\", start: ({i}, {j}, 0.5), mission: PlanTo((goal: ({}, {}, 1.0), max_speed_mps: 0.5)))",
+                i + 0.5,
+                j + 0.5
+            )
+        })
+        .collect();
+    format!(
+        "Scenario(name: \"grid{n}\", seed: 7, duration_s: {duration_s}, \
+         room: (min: (-0.5, -0.5, -0.1), max: ({m}, {m}, 2.0)), drones: [{}], \
+         filter: (enabled: true), disturbance: (force_box_n: (0.001, 0.001, 0.001)), on_collision: Continue)",
+        drones.join(", "),
+        m = side as f64 + 0.5
+    )
+}
+
+/// Peak resident memory of this process since the last reset [bytes] (Linux `VmHWM`).
+pub fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Resets the peak-memory counter (Linux: `5` into `/proc/self/clear_refs`).
+fn reset_peak_rss() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// Per-step cost of many drones in one world.
+#[derive(Clone, Debug, Serialize)]
+pub struct ScalingPoint {
+    /// Drones.
+    pub drones: usize,
+    /// Median wall time of a step [us].
+    pub step_median_us: f64,
+    /// Median step time per drone [us].
+    pub per_drone_us: f64,
+    /// Real-time factor from the median step.
+    pub real_time_factor: f64,
+    /// Peak resident memory during the run, not counting the log (none is written) [MB].
+    pub peak_rss_mb: Option<f64>,
+}
+
+/// Times `grid_scenario(n)` for each `n` (2 s of flight each, no log).
+pub fn scaling(counts: &[usize]) -> Vec<ScalingPoint> {
+    counts
+        .iter()
+        .map(|&n| {
+            let text = grid_scenario(n, 2.0);
+            let loaded =
+                LoadedScenario::from_text(&text, "bench:grid", None).expect("grid scenario is valid");
+            reset_peak_rss();
+            let t = time_steps(&loaded, 1, u64::MAX, false);
+            let peak_rss_mb = peak_rss_bytes().map(|b| b as f64 / 1e6);
+            ScalingPoint {
+                drones: n,
+                step_median_us: t.median_us,
+                per_drone_us: t.median_us / n as f64,
+                real_time_factor: 1e6 / loaded.scenario.control_rate_hz / t.median_us,
+                peak_rss_mb,
+            }
+        })
+        .collect()
+}
+
+/// The scaling table as text.
+pub fn scaling_text(points: &[ScalingPoint]) -> String {
+    let mut out = String::from("  drones   step median   per drone   real time   peak RSS\n");
+    for p in points {
+        out += &format!(
+            "  {:>6} {:>10.0} us {:>9.0} us {:>10.1}x {:>8} MB\n",
+            p.drones,
+            p.step_median_us,
+            p.per_drone_us,
+            p.real_time_factor,
+            p.peak_rss_mb.map_or("?".into(), |m| format!("{m:.0}"))
+        );
+    }
+    out
+}

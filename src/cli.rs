@@ -88,6 +88,9 @@ pub enum Command {
         /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
+        /// Also time many drones in one world (1, 4, 16, 64), each with its own plan and filter.
+        #[arg(long)]
+        scaling: bool,
     },
 }
 
@@ -124,12 +127,17 @@ pub fn main_with(cli: Cli) -> ExitCode {
     match cli.command.unwrap_or(Command::Run(RunArgs::default())) {
         Command::Run(args) => run(args),
         Command::Check { files } => check(&files),
-        Command::Bench { repetitions, json } => {
+        Command::Bench { repetitions, json, scaling } => {
             let report = crate::bench::run_suite(repetitions.max(1));
+            let points = if scaling { crate::bench::scaling(&[1, 4, 16, 64]) } else { Vec::new() };
             if json {
-                emit(&(serde_json::to_string_pretty(&report).expect("serialises") + "\n"));
+                let v = serde_json::json!({ "suite": report, "scaling": points });
+                emit(&(serde_json::to_string_pretty(&v).expect("serialises") + "\n"));
             } else {
                 emit(&crate::bench::to_text(&report));
+                if scaling {
+                    emit(&crate::bench::scaling_text(&points));
+                }
             }
             ExitCode::SUCCESS
         }
