@@ -173,12 +173,9 @@ fn plan(
     seed: Option<u64>,
     json: bool,
 ) -> ExitCode {
-    let loaded = match LoadedScenario::from_arg(scenario) {
+    let loaded = match load(scenario) {
         Ok(l) => l,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_BAD_INPUT);
-        }
+        Err(code) => return code,
     };
     let budget = match (iterations, time_ms) {
         (Some(0), _) => {
@@ -203,12 +200,9 @@ fn plan(
 }
 
 fn compare(scenario: Option<&str>, out: &std::path::Path, seed: Option<u64>) -> ExitCode {
-    let loaded = match LoadedScenario::from_arg(scenario.unwrap_or(DEFAULT_SCENARIO)) {
+    let loaded = match load(scenario.unwrap_or(DEFAULT_SCENARIO)) {
         Ok(l) => l,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_BAD_INPUT);
-        }
+        Err(code) => return code,
     };
     let interrupt = Arc::new(AtomicBool::new(false));
     let flag = interrupt.clone();
@@ -257,12 +251,9 @@ fn check(files: &[String]) -> ExitCode {
 }
 
 fn run(args: RunArgs) -> ExitCode {
-    let loaded = match LoadedScenario::from_arg(args.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO)) {
+    let loaded = match load(args.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO)) {
         Ok(l) => l,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_BAD_INPUT);
-        }
+        Err(code) => return code,
     };
     let seed = args.seed.unwrap_or(loaded.scenario.seed);
     let log_path = if args.no_log || !loaded.scenario.log.enabled {
@@ -321,6 +312,14 @@ fn run(args: RunArgs) -> ExitCode {
         return ExitCode::from(EXIT_INTERRUPTED);
     }
     if summary.completed { ExitCode::SUCCESS } else { ExitCode::from(EXIT_FAILURE) }
+}
+
+/// Loads a scenario file or built-in; on error prints it and returns the exit status.
+fn load(arg: &str) -> Result<LoadedScenario, ExitCode> {
+    LoadedScenario::from_arg(arg).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(EXIT_BAD_INPUT)
+    })
 }
 
 /// Writes to stdout; a closed pipe (`safeflight plan .. | head`) is not an error.
