@@ -11,8 +11,7 @@ use safeflight_core::{
     Reference, Room, SimCorePlugin, Telemetry, Vehicle,
 };
 use safeflight_filter::{
-    CostKind, DisturbanceBounds, FilterSettings, FilterStats, Linearisation, PredictiveFilter, SafetyFilter,
-    SafetyFilterPlugin, StateBounds,
+    CostKind, DisturbanceBounds, FilterSettings, Linearisation, PredictiveFilter, StateBounds,
 };
 use safeflight_log::{LogSettings, McapLogPlugin, RunInfo};
 use safeflight_mission::{
@@ -21,6 +20,7 @@ use safeflight_mission::{
 use safeflight_physics::{DisturbanceSettings, PhysicsPlugin, PlantSettings};
 use safeflight_planner::{Budget, PlannerSettings, PlanningWorld, TrajectorySettings};
 use safeflight_replan::{PlannedFlight, PlannerLog, ReplanPlugin, ReplanSettings};
+use safeflight_safety::{FilterStats, SafetyFilter, SafetyFilterPlugin};
 use safeflight_vehicle::{QuadrotorModel, State};
 use std::path::PathBuf;
 use std::sync::Arc;

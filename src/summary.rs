@@ -111,7 +111,7 @@ pub struct FilterSummary {
 }
 
 impl FilterSummary {
-    fn from(stats: &safeflight_filter::FilterStats) -> Self {
+    fn from(stats: &safeflight_safety::FilterStats) -> Self {
         let q = |p: f64| stats.solve_time_quantile_us(p).unwrap_or(0.0);
         Self {
             steps: stats.steps,
@@ -212,7 +212,7 @@ impl Summary {
             &Collisions,
             &FlightStats,
             Option<&safeflight_replan::PlannedFlight>,
-            Option<&safeflight_filter::FilterStats>,
+            Option<&safeflight_safety::FilterStats>,
         )>();
         let mut drones: Vec<(usize, DroneSummary)> = query
             .iter(world)

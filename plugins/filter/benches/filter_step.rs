@@ -2,6 +2,7 @@
 //!
 //! `cargo bench -p safeflight_filter --bench filter_step` (release). Plain `std::time`; prints
 //! median / p90 / p99 / max of the whole `PredictiveFilter::step` and where the time goes.
+//! `FILTER_BENCH_ONLY="LTV, T=80"` runs only the case with that label.
 
 use safeflight_filter::{
     Aabb, CostKind, FilterRequest, FilterSettings, Linearisation, PredictiveFilter, discrete_lqr_gain,
@@ -35,6 +36,10 @@ fn quantile(v: &[f64], p: f64) -> f64 {
 }
 
 fn run(label: &str, settings: FilterSettings) {
+    // `FILTER_BENCH_ONLY="LTV, T=80"` runs only the case with that label (profiling).
+    if std::env::var("FILTER_BENCH_ONLY").is_ok_and(|only| label != only) {
+        return;
+    }
     let model = Arc::new(QuadrotorModel::new(VehicleParams::crazyflie2()));
     let (a, b) = model.hover_discrete_jacobians(DT);
     let k = discrete_lqr_gain(&a, &b, &[5.0, 5.0, 5.0, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1], 0.1)

@@ -75,14 +75,19 @@ pub(crate) fn solve(
     let mut active: Vec<usize> = guess.to_vec();
     active.sort_unstable();
     active.dedup();
-    let mut row = vec![0.0; n_u];
+    // Condensed rows by row index, each computed once per call (the set changes by one row).
+    let mut rows: std::collections::HashMap<usize, Vec<f64>> = std::collections::HashMap::new();
     let mut z = vec![0.0; layout.n_var];
     for changes in 0..=max_changes {
         let n_a = active.len();
         let mut cmat = DMatrix::<f64>::zeros(n_a, n_u);
         let mut rhs = DVector::<f64>::zeros(n_a);
         for (r, &k) in active.iter().enumerate() {
-            condensed_row(layout, jac, k, &mut row);
+            let row = rows.entry(k).or_insert_with(|| {
+                let mut row = vec![0.0; n_u];
+                condensed_row(layout, jac, k, &mut row);
+                row
+            });
             let mut cu0 = 0.0;
             for j in 0..n_u {
                 cmat[(r, j)] = row[j];

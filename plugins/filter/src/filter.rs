@@ -29,14 +29,30 @@
 //!    satisfies the QP's constraints to `accept_tol` (checked here, independently of the solver).
 //! 3. Roll the plan (inputs with feedback towards its states) out on the prediction model and
 //!    check C, U and S_T with the linearisation margins as the only slack. If that fails,
-//!    re-linearise around that rollout and solve again (sequential QP, `max_qp_solves`).
+//!    re-linearise around that rollout, move every violated state bound of the next QP inwards
+//!    by the linearisation error seen there (back-off, see `back_off`; the check keeps the true
+//!    bounds) and solve again (sequential QP, `max_qp_solves`).
 //! 4. Otherwise fall back: the last certified plan's next input with feedback, then the hover
 //!    hold. `u_des` is never applied uncertified.
 //!
 //! ## Performance note
-//! Measured on the 10 s step-tracking run (2-core machine shared with builds), T = 20: median
-//! 0.24-0.42 ms, p99 2.7-4.5 ms per step; Clarabel alone (no active-set shortcut) 3.2 ms median.
-//! `cargo bench -p safeflight_filter --bench filter_step` prints the breakdown.
+//! Measured on the 10 s step-tracking run (2-core machine shared with builds; medians of three
+//! runs of `cargo bench -p safeflight_filter --bench filter_step`, which prints the breakdown):
+//!
+//! | T  | step median | p99     | QPs per QP step | fallbacks |
+//! |----|-------------|---------|-----------------|-----------|
+//! | 10 | 0.10-0.17 ms| 0.4-0.6 | 1.16            | 0         |
+//! | 20 | 0.17-0.27 ms| 1.9-2.5 | 1.30            | 0         |
+//! | 40 | 0.5-0.8 ms  | 4.6-6.3 | 1.53            | 0         |
+//! | 80 | 1.3-1.7 ms  | 4.3-4.6 | 1.71            | 1         |
+//!
+//! Almost every QP is solved by the dual active-set method (Clarabel alone, no shortcut: 3 ms
+//! median at T = 20, 15-20 ms at T = 80). Its cost is `O(steps * (T * 12^2 + n_active * 4T))`
+//! with 30-40 steps on average and up to ~100 at T = 80: that, not the factorisation, is the
+//! p90/p99 tail and the super-linear growth with T. Before the back-off of step 3, T = 80 needed
+//! 2.33 QPs per QP step and fell back on 225 of 500 steps: the first re-linearised plan missed
+//! the terminal tilt bound (0.01 rad, margin 1e-4) by 2e-4 to 6e-4 rad and the sequential QP
+//! only converged linearly towards it.
 
 use crate::active_set;
 use crate::backup::Plan;
@@ -108,6 +124,10 @@ pub struct PredictiveFilter {
     u_hi: Vec<Input>,
     x_lo: Vec<State>,
     x_hi: Vec<State>,
+    /// The QP's state bounds: `x_lo`/`x_hi` backed off by the linearisation error observed in
+    /// this step's earlier re-checks (see [`PredictiveFilter::back_off`]).
+    qp_lo: Vec<State>,
+    qp_hi: Vec<State>,
     layout: QpLayout,
     solver: DefaultSolver<f64>,
     plan: Option<Plan>,
@@ -132,6 +152,10 @@ fn probe_points(model: &QuadrotorModel) -> Vec<(State, Input)> {
 
 /// Safety factor on the linear yaw excursion of the terminal law (nonlinear/linear measured 1.48).
 const YAW_EXCURSION_FACTOR: f64 = 2.0;
+
+/// Over-correction of [`PredictiveFilter::back_off`]: the next QP's linearisation error at a
+/// violated bound is about the last one (a little less, as the nominal moves closer).
+const BACK_OFF_GAIN: f64 = 1.25;
 
 const COMPONENT: [&str; N_STATES] = ["x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r"];
 
@@ -365,6 +389,8 @@ impl PredictiveFilter {
             base_hi,
             u_lo,
             u_hi,
+            qp_lo: filter_lo.clone(),
+            qp_hi: filter_hi.clone(),
             x_lo: filter_lo,
             x_hi: filter_hi,
             layout,
@@ -503,6 +529,24 @@ impl PredictiveFilter {
             })
     }
 
+    /// After a plan failed its re-check: moves each violated state bound of the next QP inwards
+    /// by the linearisation error seen there (rollout minus QP prediction, less the margin the
+    /// check allows), times [`BACK_OFF_GAIN`]. The check itself keeps the true bounds
+    /// (`x_lo`/`x_hi`): a backed-off QP is only more conservative, never less safe.
+    fn back_off(&mut self, qp: &Plan) {
+        for i in 1..=self.settings.horizon {
+            for c in 0..N_STATES {
+                let (r, q, w) = (self.nom_x[i][c], qp.states[i][c], self.margins[c]);
+                if r > self.x_hi[i][c] + w {
+                    self.qp_hi[i][c] -= BACK_OFF_GAIN * (r - q - w).max(0.0);
+                }
+                if r < self.x_lo[i][c] - w {
+                    self.qp_lo[i][c] += BACK_OFF_GAIN * (q - r - w).max(0.0);
+                }
+            }
+        }
+    }
+
     /// The last accepted active set, one step later: each row moved one step earlier, plus the
     /// terminal rows as they were.
     fn shifted_active_rows(&self) -> Vec<usize> {
@@ -570,6 +614,8 @@ impl PredictiveFilter {
                 return self.outcome(*u_des, u_des, FilterStatus::DesiredCertified, 0, 0, None, started);
             }
         }
+        self.qp_lo.copy_from_slice(&self.x_lo);
+        self.qp_hi.copy_from_slice(&self.x_hi);
         // Nominal: the backup (shifted plan with feedback).
         let mut dropped = self.rollout(None, x, None, true);
         let mut iterations = 0;
@@ -580,8 +626,8 @@ impl PredictiveFilter {
             self.layout.set_vectors(
                 &self.nom_x,
                 &self.nom_u,
-                &self.x_lo,
-                &self.x_hi,
+                &self.qp_lo,
+                &self.qp_hi,
                 &self.u_lo,
                 &self.u_hi,
                 u_des,
@@ -602,7 +648,7 @@ impl PredictiveFilter {
                     active_set::dual_active_set(
                         &self.layout,
                         &self.jac,
-                        self.settings.active_set_max_iter,
+                        self.settings.active_set_max_iter * t.div_ceil(20),
                         1e-10,
                     )
                 })
@@ -670,6 +716,7 @@ impl PredictiveFilter {
             self.rollout(Some(&qp_plan), x, None, false);
             let verified = self.rollout_is_safe(true);
             if !verified && solve < self.settings.max_qp_solves {
+                self.back_off(&qp_plan);
                 dropped = self.rollout(Some(&qp_plan), x, None, true);
             }
             if verified {

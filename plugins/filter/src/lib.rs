@@ -1,5 +1,6 @@
 //! Predictive safety filter for quadrotors (the paper's eq. 7) as a sparse convex QP in
-//! Clarabel, with certified fallback, plus a thin bevy_ecs plugin.
+//! Clarabel, with certified fallback. Pure: no ECS, usable and benchmarkable on its own (the
+//! bevy_ecs plugin is `safeflight_safety`).
 //!
 //! # The method
 //! Every control step the filter receives the measured state `x(k)` and the controller's input
@@ -40,44 +41,36 @@
 //! accepted only when they satisfy the QP's KKT conditions, so they are Clarabel's answer (tested
 //! to 1e-8 N); every accepted plan is then rolled out on the prediction model and checked.
 //!
-//! # Per drone in an app
-//! Insert `SafetyFilter::new(PredictiveFilter::new(model, settings)?)` and
-//! `FilterStats::new(1.0 / dt_s)` on the drone entity and add [`SafetyFilterPlugin`]; the system
-//! reads `MeasuredState`, `DesiredControl`, `Reference`, the `Obstacle`s and the `Room`.
+//! # In an app
+//! The ECS side (the `SafetyFilter` and `FilterStats` components, the `filter_controls` system and
+//! `SafetyFilterPlugin`) lives in the `safeflight_safety` crate.
 #![warn(missing_docs)]
 // Index loops over matrix rows and columns read like the maths they implement.
 #![allow(clippy::needless_range_loop)]
 
 mod active_set;
 mod backup;
-mod components;
 pub mod filter;
 pub mod free_space;
 pub mod lqr;
 mod outcome;
-mod plugin;
 mod predictor;
 mod qp_layout;
 mod settings;
-mod systems;
 pub mod tube;
 
-pub use components::{FilterStats, SafetyFilter};
 pub use filter::{FilterError, FilterRequest, PredictiveFilter};
 pub use free_space::{Aabb, FreeSpaceError, free_box};
 pub use lqr::{Gain, LqrError, discrete_lqr_gain};
 pub use outcome::{FallbackKind, FilterOutcome, FilterStatus};
-pub use plugin::SafetyFilterPlugin;
 pub use settings::{
     CostKind, DisturbanceBounds, FilterSettings, Linearisation, SettingsError, StateBounds,
     TerminalSetSettings,
 };
-pub use systems::filter_controls;
 
 /// Everything an app usually needs.
 pub mod prelude {
     pub use crate::{
-        Aabb, CostKind, DisturbanceBounds, FilterSettings, FilterStats, Linearisation, PredictiveFilter,
-        SafetyFilter, SafetyFilterPlugin, StateBounds,
+        Aabb, CostKind, DisturbanceBounds, FilterSettings, Linearisation, PredictiveFilter, StateBounds,
     };
 }

@@ -131,7 +131,9 @@ pub struct FilterSettings {
     /// Active-set changes the warm-started guess may make before the dual active-set method
     /// (Goldfarb-Idnani, from the unconstrained optimum) takes over.
     pub active_set_max_changes: usize,
-    /// Steps the dual active-set method may take before handing over to Clarabel.
+    /// Steps the dual active-set method may take before handing over to Clarabel, per 20 steps
+    /// of horizon (the limit is `active_set_max_iter * ceil(T / 20)`: the number of constraints
+    /// that become active grows with T; at T = 80 the method needs up to ~100 steps).
     pub active_set_max_iter: usize,
     /// Clarabel's gap and feasibility tolerances (absolute and relative).
     pub solver_tol: f64,

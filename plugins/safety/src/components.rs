@@ -1,7 +1,7 @@
 //! Per-drone components of the filter plugin.
 
-use crate::{FallbackKind, FilterOutcome, FilterStatus, PredictiveFilter};
 use bevy_ecs::prelude::Component;
+use safeflight_filter::{FallbackKind, FilterOutcome, FilterStatus, PredictiveFilter};
 use safeflight_vehicle::Input;
 
 /// The drone's predictive safety filter. Drones without it are not filtered.

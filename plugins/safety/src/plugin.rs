@@ -18,9 +18,10 @@ impl Plugin for SafetyFilterPlugin {
 #[cfg(test)]
 mod test {
     use super::*;
-    use crate::{FilterSettings, FilterStats, PredictiveFilter, SafetyFilter};
+    use crate::{FilterStats, SafetyFilter};
     use nalgebra::Vector3;
     use safeflight_core::{AppliedControl, DesiredControl, Drone, MeasuredState, Reference, SimCorePlugin};
+    use safeflight_filter::{FilterSettings, PredictiveFilter};
     use safeflight_vehicle::{QuadrotorModel, State, VehicleParams};
     use std::sync::Arc;
 

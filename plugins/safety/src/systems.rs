@@ -1,13 +1,13 @@
 //! The filter's system: read the drone, run the pure filter, write the command.
 
-use crate::free_space::{Aabb, FreeSpaceError, free_box};
-use crate::{FallbackKind, FilterRequest, FilterStats, SafetyFilter};
+use crate::{FilterStats, SafetyFilter};
 use bevy_ecs::prelude::*;
 use nalgebra::Vector3;
 use safeflight_core::{
     AppliedControl, DesiredControl, Drone, Journal, MeasuredState, Obstacle, Reference, Room, Severity,
     SimClock, Telemetry,
 };
+use safeflight_filter::{Aabb, FallbackKind, FilterRequest, FreeSpaceError, free_box};
 use safeflight_vehicle::StateExt;
 
 /// How far a free-box face moves per growth round [m].
@@ -124,9 +124,9 @@ pub fn filter_controls(
 #[cfg(test)]
 mod test {
     use super::*;
-    use crate::{FilterSettings, FilterStatus, PredictiveFilter};
     use bevy_ecs::system::RunSystemOnce;
     use safeflight_core::Vehicle;
+    use safeflight_filter::{FilterSettings, FilterStatus, PredictiveFilter};
     use safeflight_vehicle::{Input, QuadrotorModel, State, VehicleParams};
     use std::sync::Arc;
 
