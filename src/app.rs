@@ -20,7 +20,7 @@ use safeflight_mission::{
 use safeflight_physics::{DisturbanceSettings, PhysicsPlugin, PlantSettings};
 use safeflight_planner::{Budget, PlannerSettings, PlanningWorld, TrajectorySettings};
 use safeflight_replan::{PlannedFlight, PlannerLog, ReplanPlugin, ReplanSettings};
-use safeflight_safety::{FilterStats, SafetyFilter, SafetyFilterPlugin};
+use safeflight_safety::{FilterStats, FilterThreads, SafetyFilter, SafetyFilterPlugin};
 use safeflight_vehicle::{QuadrotorModel, State};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -36,6 +36,9 @@ pub struct RunOptions {
     pub log_path: Option<PathBuf>,
     /// Run without the safety filter even if the scenario enables it (the bare-LQR run).
     pub no_filter: bool,
+    /// Threads for the drones' safety filters (`None`: one per core). Results are identical
+    /// whatever the count.
+    pub threads: Option<usize>,
 }
 
 /// Why the app could not be built.
@@ -115,7 +118,9 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
     app.add_plugins((LqrControlPlugin, MissionPlugin));
     let filtered = s.filter.enabled && !options.no_filter;
     if filtered {
-        app.add_plugins(SafetyFilterPlugin);
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        app.add_plugins(SafetyFilterPlugin)
+            .insert_resource(FilterThreads(options.threads.unwrap_or(cores).max(1)));
     }
     let planned = s.drones.iter().any(|d| matches!(d.mission, MissionSpec::PlanTo(_)));
     if planned {

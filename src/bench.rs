@@ -45,11 +45,22 @@ impl Timing {
 /// Times every step of `repetitions` runs of a scenario; `log` writes the MCAP log to a
 /// temporary file as a real run does.
 pub fn time_steps(loaded: &LoadedScenario, repetitions: usize, steps: u64, log: bool) -> Timing {
+    time_steps_on(loaded, repetitions, steps, log, Some(1))
+}
+
+/// [`time_steps`] with the drones' filters on `threads` threads (`None`: one per core).
+pub fn time_steps_on(
+    loaded: &LoadedScenario,
+    repetitions: usize,
+    steps: u64,
+    log: bool,
+    threads: Option<usize>,
+) -> Timing {
     let mut samples = Vec::new();
     let dir = std::env::temp_dir();
     for rep in 0..repetitions {
         let log_path = log.then(|| dir.join(format!("safeflight-bench-{}-{rep}.mcap", std::process::id())));
-        let options = RunOptions { log_path: log_path.clone(), ..Default::default() };
+        let options = RunOptions { log_path: log_path.clone(), threads, ..Default::default() };
         let mut sim = Simulation::new(loaded.clone(), &options).expect("bench scenario builds");
         for _ in 0..steps.min(sim.total_steps()) {
             let t = Instant::now();
@@ -210,29 +221,39 @@ fn reset_peak_rss() {
 pub struct ScalingPoint {
     /// Drones.
     pub drones: usize,
+    /// Threads for the filters.
+    pub threads: usize,
     /// Median wall time of a step [us].
     pub step_median_us: f64,
     /// Median step time per drone [us].
     pub per_drone_us: f64,
     /// Real-time factor from the median step.
     pub real_time_factor: f64,
-    /// Peak resident memory during the run, not counting the log (none is written) [MB].
+    /// Peak resident memory of the process up to the end of this run, not counting the log (none
+    /// is written) [MB]; single-thread runs only.
     pub peak_rss_mb: Option<f64>,
 }
 
-/// Times `grid_scenario(n)` for each `n` (2 s of flight each, no log).
-pub fn scaling(counts: &[usize]) -> Vec<ScalingPoint> {
-    counts
-        .iter()
-        .map(|&n| {
+/// Times `grid_scenario(n)` for each `n` (2 s of flight each, no log), with the filters on one
+/// thread and on `threads`.
+pub fn scaling(counts: &[usize], threads: usize) -> Vec<ScalingPoint> {
+    let mut runs: Vec<(usize, usize)> = counts.iter().map(|&n| (n, 1)).collect();
+    if threads > 1 {
+        runs.extend(counts.iter().filter(|&&n| n > 1).map(|&n| (n, threads)));
+    }
+    runs.into_iter()
+        .map(|(n, threads)| {
             let text = grid_scenario(n, 2.0);
             let loaded =
                 LoadedScenario::from_text(&text, "bench:grid", None).expect("grid scenario is valid");
             reset_peak_rss();
-            let t = time_steps(&loaded, 1, u64::MAX, false);
-            let peak_rss_mb = peak_rss_bytes().map(|b| b as f64 / 1e6);
+            let t = time_steps_on(&loaded, 1, u64::MAX, false, Some(threads));
+            // The process's peak so far; the single-thread runs come first, in increasing size,
+            // so each of them reports its own peak (where the kernel ignores the reset too).
+            let peak_rss_mb = if threads == 1 { peak_rss_bytes().map(|b| b as f64 / 1e6) } else { None };
             ScalingPoint {
                 drones: n,
+                threads,
                 step_median_us: t.median_us,
                 per_drone_us: t.median_us / n as f64,
                 real_time_factor: 1e6 / loaded.scenario.control_rate_hz / t.median_us,
@@ -244,15 +265,16 @@ pub fn scaling(counts: &[usize]) -> Vec<ScalingPoint> {
 
 /// The scaling table as text.
 pub fn scaling_text(points: &[ScalingPoint]) -> String {
-    let mut out = String::from("  drones   step median   per drone   real time   peak RSS\n");
+    let mut out = String::from("  drones  threads   step median   per drone   real time   peak RSS\n");
     for p in points {
         out += &format!(
-            "  {:>6} {:>10.0} us {:>9.0} us {:>10.1}x {:>8} MB\n",
+            "  {:>6} {:>8} {:>10.0} us {:>9.0} us {:>10.1}x {:>8} MB\n",
             p.drones,
+            p.threads,
             p.step_median_us,
             p.per_drone_us,
             p.real_time_factor,
-            p.peak_rss_mb.map_or("?".into(), |m| format!("{m:.0}"))
+            p.peak_rss_mb.map_or("-".into(), |m| format!("{m:.0}"))
         );
     }
     out

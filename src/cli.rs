@@ -111,6 +111,9 @@ pub struct RunArgs {
     /// Run without the safety filter even if the scenario enables it (the bare LQR).
     #[arg(long)]
     pub no_filter: bool,
+    /// Threads for the drones' safety filters (default: one per core; results are identical).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
     /// Duration [s] instead of the scenario's.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub duration: Option<f64>,
@@ -129,7 +132,8 @@ pub fn main_with(cli: Cli) -> ExitCode {
         Command::Check { files } => check(&files),
         Command::Bench { repetitions, json, scaling } => {
             let report = crate::bench::run_suite(repetitions.max(1));
-            let points = if scaling { crate::bench::scaling(&[1, 4, 16, 64]) } else { Vec::new() };
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let points = if scaling { crate::bench::scaling(&[1, 4, 16, 64], cores) } else { Vec::new() };
             if json {
                 let v = serde_json::json!({ "suite": report, "scaling": points });
                 emit(&(serde_json::to_string_pretty(&v).expect("serialises") + "\n"));
@@ -271,8 +275,13 @@ fn run(args: RunArgs) -> ExitCode {
         eprintln!("error: cannot create the log's folder {}: {e}", dir.display());
         return ExitCode::from(EXIT_BAD_INPUT);
     }
-    let options =
-        RunOptions { seed: args.seed, duration_s: args.duration, log_path, no_filter: args.no_filter };
+    let options = RunOptions {
+        seed: args.seed,
+        duration_s: args.duration,
+        log_path,
+        no_filter: args.no_filter,
+        threads: args.threads,
+    };
     let mut sim = match Simulation::new(loaded, &options) {
         Ok(s) => s,
         Err(e) => {

@@ -90,3 +90,32 @@ fn filtered_runs_are_deterministic() {
     let b = strip(common::run(common::builtin("step_tracking"), &RunOptions::default()));
     assert_eq!(a, b);
 }
+
+#[test]
+fn filtering_drones_on_two_threads_gives_bit_identical_runs() {
+    let dir = common::TempDir::new("threads");
+    let text = safeflight::bench::grid_scenario(4, 1.0);
+    let mut logs = Vec::new();
+    let mut summaries = Vec::new();
+    for threads in [1, 2] {
+        let path = dir.path(&format!("t{threads}.mcap"));
+        let options =
+            RunOptions { log_path: Some(path.clone()), threads: Some(threads), ..Default::default() };
+        let mut s = common::run(common::from_text(&text), &options);
+        s.wall_time_s = 0.0;
+        s.real_time_factor = 0.0;
+        s.log_path = None;
+        for d in &mut s.drones {
+            let f = d.filter.as_mut().expect("filtered");
+            f.solve_us = safeflight::summary::SolveTimes { median: 0.0, p90: 0.0, p99: 0.0, max: 0.0 };
+            if let Some(p) = &mut d.planner {
+                p.plan_ms = safeflight::summary::PlanTimes { median: 0.0, max: 0.0 };
+            }
+        }
+        summaries.push(s.to_json());
+        logs.push(std::fs::read(&path).unwrap());
+    }
+    assert_eq!(summaries[0], summaries[1]);
+    assert!(logs[0] == logs[1], "logs differ between 1 and 2 threads");
+    assert!(summaries[0].contains("\"interventions\""));
+}

@@ -7,17 +7,43 @@ use safeflight_core::{
     AppliedControl, DesiredControl, Drone, Journal, MeasuredState, Obstacle, Reference, Room, Severity,
     SimClock, Telemetry,
 };
-use safeflight_filter::{Aabb, FallbackKind, FilterRequest, FreeSpaceError, free_box};
-use safeflight_vehicle::StateExt;
+use safeflight_filter::{
+    Aabb, FallbackKind, FilterOutcome, FilterRequest, FreeSpaceError, PredictiveFilter, free_box,
+};
+use safeflight_vehicle::{Input, State, StateExt};
 
 /// How far a free-box face moves per growth round [m].
 const GROWTH_STEP_M: f64 = 0.1;
+
+/// How many threads [`filter_controls`] may use for the drones' filters (default 1).
+///
+/// Each drone's filter depends only on that drone's own state, command and filter, so the
+/// drones are split into `threads` contiguous groups (in `Drone::index` order) solved in
+/// parallel, and every result is applied afterwards in index order: the run is bit-identical
+/// whatever the thread count. One drone always runs on the calling thread.
+#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FilterThreads(pub usize);
+
+impl Default for FilterThreads {
+    fn default() -> Self {
+        Self(1)
+    }
+}
+
+/// One drone's filter problem of this step.
+struct Job {
+    x: State,
+    u_des: Input,
+    x_ref: State,
+    region: Aabb,
+}
 
 /// For every drone with a [`SafetyFilter`] (in `Drone::index` order): computes the free box around
 /// it from the [`Obstacle`]s and the [`Room`], runs the filter on its [`MeasuredState`],
 /// [`DesiredControl`] and [`Reference`], writes [`AppliedControl`] (u_safe), updates
 /// [`FilterStats`], publishes the `filter` record and the `predicted_plan` path into its
-/// [`Telemetry`] and journals fallbacks (on each change of status).
+/// [`Telemetry`] and journals fallbacks (on each change of status). With [`FilterThreads`] > 1
+/// the filters of different drones run in parallel, with identical results.
 ///
 /// The step time in the outcome is wall-clock; it is recorded, never used in a decision, so runs
 /// stay deterministic.
@@ -25,6 +51,7 @@ const GROWTH_STEP_M: f64 = 0.1;
 pub fn filter_controls(
     clock: Res<SimClock>,
     room: Option<Res<Room>>,
+    threads: Option<Res<FilterThreads>>,
     mut journal: Option<ResMut<Journal>>,
     obstacles: Query<&Obstacle>,
     mut drones: Query<(
@@ -51,7 +78,10 @@ pub fn filter_controls(
     let mut items: Vec<_> = drones.iter_mut().collect();
     items.sort_by_key(|item| item.0.index);
     let (step, time_s) = (clock.step, clock.time_s());
-    for (drone, measured, desired, reference, mut filter, mut stats, mut applied, telemetry) in items {
+
+    // 1. Each drone's problem: its state, command, reference and free box.
+    let mut jobs = Vec::with_capacity(items.len());
+    for (drone, measured, desired, reference, filter, ..) in &items {
         let x = measured.0;
         let (room_c, obstacles_c) = filter.0.centre_region(&room_box, &obstacle_boxes);
         let mut targets = filter.0.plan_positions();
@@ -77,13 +107,43 @@ pub fn filter_controls(
                 Aabb::point(&position)
             }
         };
+        jobs.push(Job { x, u_des: desired.0, x_ref, region });
+    }
+
+    // 2. Solve: independent per drone, so contiguous groups may run on several threads.
+    let mut filters: Vec<&mut PredictiveFilter> = items.iter_mut().map(|item| &mut *item.4.0).collect();
+    let solve = |filters: &mut [&mut PredictiveFilter], jobs: &[Job]| -> Vec<FilterOutcome> {
+        filters
+            .iter_mut()
+            .zip(jobs)
+            .map(|(f, job)| {
+                f.step(&FilterRequest {
+                    state: &job.x,
+                    u_des: &job.u_des,
+                    reference: &job.x_ref,
+                    free_region: &job.region,
+                })
+            })
+            .collect()
+    };
+    let n_threads = threads.map_or(1, |t| t.0).clamp(1, jobs.len().max(1));
+    let outcomes: Vec<FilterOutcome> = if n_threads == 1 {
+        solve(&mut filters, &jobs)
+    } else {
+        let group = jobs.len().div_ceil(n_threads);
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = filters
+                .chunks_mut(group)
+                .zip(jobs.chunks(group))
+                .map(|(f, j)| scope.spawn(move || solve(f, j)))
+                .collect();
+            handles.into_iter().flat_map(|h| h.join().expect("a filter thread panicked")).collect()
+        })
+    };
+
+    // 3. Apply in index order.
+    for ((drone, _, _, _, _, stats, applied, telemetry), out) in items.iter_mut().zip(outcomes) {
         let previous = stats.last_status;
-        let out = filter.0.step(&FilterRequest {
-            state: &x,
-            u_des: &desired.0,
-            reference: &x_ref,
-            free_region: &region,
-        });
         applied.0 = out.u_safe;
         stats.record(&out);
         if let Some(j) = journal.as_deref_mut()
@@ -103,7 +163,7 @@ pub fn filter_controls(
                 format!("safety filter fallback {:?} after {:?}", out.fallback.expect("checked"), out.status),
             );
         }
-        if let Some(mut tel) = telemetry {
+        if let Some(tel) = telemetry {
             tel.set_record(
                 "filter",
                 step,
