@@ -1,5 +1,6 @@
 //! The look shared by every figure: font, colours, line styles, shading, axis ranges.
 
+use plotters::chart::MeshStyle;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::ops::Range;
@@ -187,4 +188,14 @@ pub fn line_runs(xs: &[f64], ys: &[f64], x: &Range<f64>, y: &Range<f64>) -> Vec<
 /// segments have no joins (at 2-3 px the missing joins do not show).
 pub fn segments<C: Clone>(points: &[C], style: ShapeStyle) -> impl Iterator<Item = PathElement<C>> + '_ {
     points.windows(2).map(move |w| PathElement::new(vec![w[0].clone(), w[1].clone()], style))
+}
+
+/// The house look of a 2D chart's mesh: the fonts and a faint grid.
+pub fn house_mesh<'m, 'a, 'b, X: Ranged, Y: Ranged, DB: DrawingBackend>(
+    mesh: &'m mut MeshStyle<'a, 'b, X, Y, DB>,
+) -> &'m mut MeshStyle<'a, 'b, X, Y, DB> {
+    mesh.axis_desc_style(axis_font())
+        .label_style(label_font())
+        .light_line_style(WHITE.mix(0.0))
+        .bold_line_style(BLACK.mix(0.12))
 }

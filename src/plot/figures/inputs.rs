@@ -44,14 +44,8 @@ impl Figure for Inputs<'_> {
                 .build_cartesian_2d(x.clone(), y.clone())?;
             let (xt, yt) = (style::ticks(&x), style::ticks(&y));
             let mut mesh = chart.configure_mesh();
-            mesh.y_desc(format!("{motor} [N]"))
-                .x_label_formatter(&xt)
-                .y_label_formatter(&yt)
-                .axis_desc_style(style::axis_font())
-                .label_style(style::label_font())
-                .light_line_style(WHITE.mix(0.0))
-                .bold_line_style(BLACK.mix(0.12))
-                .y_labels(5);
+            style::house_mesh(&mut mesh);
+            mesh.y_desc(format!("{motor} [N]")).x_label_formatter(&xt).y_label_formatter(&yt).y_labels(5);
             if last {
                 mesh.x_desc("time [s]");
             }

@@ -231,16 +231,11 @@ impl Figure for TopView<'_> {
             .x_label_area_size(x_label)
             .y_label_area_size(y_label)
             .build_cartesian_2d(x, y)?;
-        chart
-            .configure_mesh()
+        style::house_mesh(&mut chart.configure_mesh())
             .x_desc("x [m]")
             .y_desc("y [m]")
             .x_label_formatter(&xt)
             .y_label_formatter(&yt)
-            .axis_desc_style(style::axis_font())
-            .label_style(style::label_font())
-            .light_line_style(WHITE.mix(0.0))
-            .bold_line_style(BLACK.mix(0.12))
             .draw()?;
         if let Some((lo, hi)) = input.run.scene.room {
             let outline =

@@ -58,16 +58,11 @@ impl Figure for Velocity<'_> {
             .x_label_area_size(55)
             .y_label_area_size(85)
             .build_cartesian_2d(x.clone(), y.clone())?;
-        chart
-            .configure_mesh()
+        style::house_mesh(&mut chart.configure_mesh())
             .x_desc("vx [m/s]")
             .y_desc(format!("{v} [m/s]"))
             .x_label_formatter(&xt)
             .y_label_formatter(&yt)
-            .axis_desc_style(style::axis_font())
-            .label_style(style::label_font())
-            .light_line_style(WHITE.mix(0.0))
-            .bold_line_style(BLACK.mix(0.12))
             .draw()?;
         let (rx, ry) = columns(&d.reference, v);
         for run in style::line_runs(rx, ry, &x, &y) {
