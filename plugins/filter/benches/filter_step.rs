@@ -53,6 +53,7 @@ fn run(label: &str, settings: FilterSettings) {
     let (mut step_us, mut qp_step_us, mut clarabel_us) = (Vec::new(), Vec::new(), Vec::new());
     let (mut qp_steps, mut qps, mut iters, mut fallbacks, mut shortcut) =
         (0usize, 0usize, 0u32, 0usize, 0usize);
+    let (mut as_steps, mut as_max) = (0u64, 0u32);
     let (mut rate_sq, mut last_u): (f64, Option<safeflight_vehicle::Input>) = (0.0, None);
     for s in 0..500 {
         let x_ref = reference(s as f64 * DT);
@@ -66,6 +67,8 @@ fn run(label: &str, settings: FilterSettings) {
             qp_steps += 1;
             qps += o.qp_solves;
             iters += o.iterations;
+            as_steps += u64::from(o.active_set_steps);
+            as_max = as_max.max(o.active_set_steps);
             qp_step_us.push(o.solve_time_us);
             if o.qp_time_us > 0.0 {
                 clarabel_us.push(o.qp_time_us);
@@ -83,7 +86,7 @@ fn run(label: &str, settings: FilterSettings) {
     let q = |v: &[f64], p: f64| if v.is_empty() { 0.0 } else { quantile(v, p) };
     println!(
         "{label:<34} QP {n}x({m}+{p}) build {build_ms:6.1} ms | step median {:7.1} p90 {:7.1} p99 {:7.1} max {:7.1} us | \
-         QP on {qp_steps}/500 steps, {:.2} QPs/step, {:.1} it/QP, QP-step median {:7.1} us, Clarabel median {:7.1} us | active-set shortcut {shortcut} | fallbacks {fallbacks} | chattering {:.1} N/s",
+         QP on {qp_steps}/500 steps, {:.2} QPs/step, {:.1} it/QP, QP-step median {:7.1} us, Clarabel median {:7.1} us | active set on {shortcut}, {:.1} steps/QP step (max {as_max}) | fallbacks {fallbacks} | chattering {:.1} N/s",
         q(&step_us, 0.5),
         q(&step_us, 0.9),
         q(&step_us, 0.99),
@@ -92,6 +95,7 @@ fn run(label: &str, settings: FilterSettings) {
         iters as f64 / qps.max(1) as f64,
         q(&qp_step_us, 0.5),
         q(&clarabel_us, 0.5),
+        as_steps as f64 / qp_steps.max(1) as f64,
         rate_sq.sqrt(),
     );
 }

@@ -1,34 +1,95 @@
-//! A warm-started active-set shortcut for the first-input QP, certified by its KKT conditions.
+//! The first-input QP by a warm-started dual active-set method (Goldfarb and Idnani 1983) with
+//! an updated Cholesky factor, certified by its KKT conditions.
 //!
 //! With the first-input cost, `P` is diagonal on the scaled inputs and zero on the states, so
 //! after eliminating the states (`δx(i) = sum_{j<i} A_{i-1}..A_{j+1} σB_j ũ(j)`) the QP is
-//! `min 1/2 ũ'Hũ + q'ũ  s.t.  c_k ũ <= b_k` with `H` diagonal. For a guessed active set `W`
-//! (the previous step's active constraints, shifted by one step) the equality-constrained
-//! problem has the closed form
+//! `min 1/2 ũ'Hũ + q'ũ  s.t.  c_k'ũ <= b_k` with `H` diagonal and positive. In the variable
+//! `v = H^{1/2} ũ` it reads `min 1/2 ||v - v_0||^2  s.t.  a_k'v <= b_k` with `a_k = H^{-1/2} c_k`
+//! and `v_0 = -H^{-1/2} q`: the projection of `v_0` onto a polyhedron.
 //!
-//! ```text
-//! ũ = ũ_0 - H^-1 C_W' λ,   (C_W H^-1 C_W') λ = C_W ũ_0 - b_W,   ũ_0 = -H^-1 q,
-//! ```
-//! an `|W| x |W|` system. If `λ >= 0` and every other row holds, the KKT conditions of the
-//! convex QP hold, so this *is* its unique optimum (the same point Clarabel converges to). If
-//! not, the most negative multiplier leaves or the most violated row joins `W` (a primal-dual
-//! active-set step), a few times at most; then the caller falls back to Clarabel. Rows of
-//! `C_W` come from one backward pass through the Jacobians each, `O(i * 12^2)`.
+//! # The method
+//! The dual method keeps a set `W` of active constraints, their multipliers `λ_W >= 0` and the
+//! point `v = v_0 - N λ_W` (`N = [a_k, k in W]`) that minimises the cost with `W` held as
+//! equalities, and adds the most violated constraint at a time; a constraint whose multiplier
+//! would turn negative on the way leaves `W`. Every step keeps dual feasibility and strictly
+//! increases the cost, so it terminates, at the QP's unique optimum (the point Clarabel
+//! converges to): on return, `v` satisfies every row to `tol`, `λ >= 0` and stationarity
+//! holds by construction.
+//!
+//! - **Warm start.** The previous step's active set, shifted by one step, is loaded first as
+//!   equalities (linearly dependent rows skipped); rows with negative multipliers leave one at
+//!   a time. What is left is a valid starting point of the dual method, usually only a few
+//!   steps from the optimum.
+//! - **Linear algebra.** `M = N'N = LL'` is kept factored: a row joins with one forward
+//!   substitution (its new row of `L` is a by-product of the step direction), a row leaves
+//!   with Givens rotations. One step costs `O(|W| n)` for `N'a_p` and `N r`, plus `O(|W|^2)` for
+//!   the triangular solves, with `n = 4T`. A state row at step `i` depends on `ũ(0..i)` only, so
+//!   products run over that prefix. All buffers live in the solver and are reused.
+//! - **Rows.** `c_k` comes from one backward pass through the Jacobians, `O(i * 12^2)`, computed
+//!   once when the row is first needed.
 
 use crate::predictor::{InputMatrix, StateMatrix};
 use crate::qp_layout::{QpLayout, Row};
-use nalgebra::{DMatrix, DVector, SVector};
+use nalgebra::SVector;
 use safeflight_vehicle::{N_INPUTS, N_STATES};
 
-/// An optimum found by the active-set shortcut.
+/// An optimum found by the active-set method.
 pub(crate) struct ActiveSetSolution {
     /// The full QP variable `[ũ, δx]`.
     pub z: Vec<f64>,
     /// Active rows and their multipliers.
     pub active: Vec<(usize, f64)>,
+    /// Active-set steps taken (rows added or removed).
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub steps: usize,
 }
 
-/// Row `k` of the condensed constraints, `c_k` over the scaled inputs.
+/// Why the method gave up (the caller then asks Clarabel).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum GiveUp {
+    /// The cost is not diagonal on the inputs (multi-step cost).
+    NotApplicable,
+    /// More steps than allowed.
+    StepLimit,
+    /// A violated row cannot be satisfied: the QP is infeasible (or numerically so).
+    Infeasible,
+}
+
+/// Reusable workspace of the dual active-set method for one QP size.
+pub(crate) struct DualActiveSet {
+    n: usize,
+    /// `H^{-1/2}` on the inputs.
+    h_isqrt: Vec<f64>,
+    v0: Vec<f64>,
+    v: Vec<f64>,
+    /// Active rows (indices into `layout.rows`), in the order of `L`.
+    active: Vec<usize>,
+    /// Scaled normals `a_k` of the active rows, `n` values each; nonzero only on `[0, len)`.
+    normals: Vec<f64>,
+    len: Vec<usize>,
+    lambda: Vec<f64>,
+    /// Lower-triangular Cholesky factor of `N'N`, row-major with stride `n`.
+    chol: Vec<f64>,
+    is_active: Vec<bool>,
+    /// Scratch: the candidate row, `N'a`, `L^-1 N'a`, `M^-1 N'a`, the primal direction.
+    row: Vec<f64>,
+    nta: Vec<f64>,
+    y: Vec<f64>,
+    r: Vec<f64>,
+    d: Vec<f64>,
+    /// Steps of the last call to [`DualActiveSet::solve`] (also when it gave up).
+    steps: usize,
+}
+
+/// Length of the nonzero prefix of row `k`'s condensed normal.
+fn prefix_len(layout: &QpLayout, k: usize) -> usize {
+    match layout.rows[k] {
+        Row::InputUpper { i, m } | Row::InputLower { i, m } => layout.u_col(i) + m + 1,
+        Row::StateUpper { i, .. } | Row::StateLower { i, .. } => layout.u_col(i),
+    }
+}
+
+/// Row `k` of the condensed constraints, `c_k` over the scaled inputs, on its prefix `out`.
 fn condensed_row(layout: &QpLayout, jac: &[(StateMatrix, InputMatrix)], k: usize, out: &mut [f64]) {
     out.iter_mut().for_each(|v| *v = 0.0);
     let (i, c, sign, input) = match layout.rows[k] {
@@ -47,245 +108,315 @@ fn condensed_row(layout: &QpLayout, jac: &[(StateMatrix, InputMatrix)], k: usize
         let (a, b) = &jac[j];
         let coeff = b.tr_mul(&w) * layout.sigma;
         let col = layout.u_col(j);
-        for m in 0..N_INPUTS {
-            out[col + m] = coeff[m];
-        }
+        out[col..col + N_INPUTS].copy_from_slice(coeff.as_slice());
         w = a.tr_mul(&w);
     }
 }
 
-/// Tries to solve the QP currently held in `layout` (Jacobians `jac`) from the active set
-/// `guess`. `None`: not applicable (cost not diagonal), degenerate, or no KKT point within
-/// `max_changes` active-set changes.
-pub(crate) fn solve(
-    layout: &QpLayout,
-    jac: &[(StateMatrix, InputMatrix)],
-    guess: &[usize],
-    max_changes: usize,
-    tol: f64,
-) -> Option<ActiveSetSolution> {
-    let h = layout.u_diag.as_ref()?;
-    let t = layout.t;
-    let n_u = N_INPUTS * t;
-    if layout.q[n_u..].iter().any(|v| *v != 0.0) {
-        return None;
-    }
-    let u0: Vec<f64> = (0..n_u).map(|j| -layout.q[j] / h[j]).collect();
-    let n_eq = layout.n_eq;
-    let mut active: Vec<usize> = guess.to_vec();
-    active.sort_unstable();
-    active.dedup();
-    // Condensed rows by row index, each computed once per call (the set changes by one row).
-    let mut rows: std::collections::HashMap<usize, Vec<f64>> = std::collections::HashMap::new();
-    let mut z = vec![0.0; layout.n_var];
-    for changes in 0..=max_changes {
-        let n_a = active.len();
-        let mut cmat = DMatrix::<f64>::zeros(n_a, n_u);
-        let mut rhs = DVector::<f64>::zeros(n_a);
-        for (r, &k) in active.iter().enumerate() {
-            let row = rows.entry(k).or_insert_with(|| {
-                let mut row = vec![0.0; n_u];
-                condensed_row(layout, jac, k, &mut row);
-                row
-            });
-            let mut cu0 = 0.0;
-            for j in 0..n_u {
-                cmat[(r, j)] = row[j];
-                cu0 += row[j] * u0[j];
-            }
-            rhs[r] = cu0 - layout.b[n_eq + k];
+/// `x'y` over the first `len` entries.
+fn dot(x: &[f64], y: &[f64], len: usize) -> f64 {
+    x[..len].iter().zip(&y[..len]).map(|(a, b)| a * b).sum()
+}
+
+impl DualActiveSet {
+    /// A workspace for QPs laid out like `layout`.
+    pub(crate) fn new(layout: &QpLayout) -> Self {
+        let n = N_INPUTS * layout.t;
+        let h_isqrt = match &layout.u_diag {
+            Some(h) => h.iter().map(|v| 1.0 / v.sqrt()).collect(),
+            None => vec![0.0; n],
+        };
+        Self {
+            n,
+            h_isqrt,
+            v0: vec![0.0; n],
+            v: vec![0.0; n],
+            active: Vec::new(),
+            normals: Vec::new(),
+            len: Vec::new(),
+            lambda: Vec::new(),
+            chol: Vec::new(),
+            is_active: vec![false; layout.rows.len()],
+            row: vec![0.0; n],
+            nta: Vec::new(),
+            y: Vec::new(),
+            r: Vec::new(),
+            d: vec![0.0; n],
+            steps: 0,
         }
-        let lambda = if n_a > 0 {
-            let mut s = DMatrix::<f64>::zeros(n_a, n_a);
-            for r1 in 0..n_a {
-                for r2 in 0..=r1 {
-                    let v: f64 = (0..n_u).map(|j| cmat[(r1, j)] * cmat[(r2, j)] / h[j]).sum();
-                    s[(r1, r2)] = v;
-                    s[(r2, r1)] = v;
+    }
+
+    /// Steps of the last call to [`DualActiveSet::solve`], whatever its result.
+    pub(crate) fn steps_taken(&self) -> u32 {
+        self.steps as u32
+    }
+
+    fn l(&self, r: usize, c: usize) -> f64 {
+        self.chol[r * self.n + c]
+    }
+
+    /// The scaled normal of row `k` into `self.row` (zero past its prefix); returns the prefix
+    /// length.
+    fn load_row(&mut self, layout: &QpLayout, jac: &[(StateMatrix, InputMatrix)], k: usize) -> usize {
+        let len = prefix_len(layout, k);
+        self.row[len..].iter_mut().for_each(|v| *v = 0.0);
+        condensed_row(layout, jac, k, &mut self.row[..len]);
+        for (v, s) in self.row[..len].iter_mut().zip(&self.h_isqrt) {
+            *v *= s;
+        }
+        len
+    }
+
+    /// `nta = N'a` and `y = L^-1 N'a` for `a = self.row` (prefix `len`).
+    fn project(&mut self, len: usize) {
+        let n_a = self.active.len();
+        self.nta.clear();
+        self.y.clear();
+        for j in 0..n_a {
+            let l = len.min(self.len[j]);
+            let nj = &self.normals[j * self.n..];
+            self.nta.push(dot(nj, &self.row, l));
+        }
+        for j in 0..n_a {
+            let mut s = self.nta[j];
+            for c in 0..j {
+                s -= self.l(j, c) * self.y[c];
+            }
+            self.y.push(s / self.l(j, j));
+        }
+    }
+
+    /// `r = L'^-1 y` (so `r = M^-1 N'a` after [`Self::project`]).
+    fn back_substitute(&mut self) {
+        let n_a = self.active.len();
+        self.r.clear();
+        self.r.extend_from_slice(&self.y);
+        for j in (0..n_a).rev() {
+            let mut s = self.r[j];
+            for c in j + 1..n_a {
+                s -= self.l(c, j) * self.r[c];
+            }
+            self.r[j] = s / self.l(j, j);
+        }
+    }
+
+    /// Appends `self.row` (row `k`, prefix `len`) to `W` with multiplier `lambda`; `self.y` must
+    /// hold `L^-1 N'a` and `diag2 = ||a||^2 - ||y||^2 > 0`.
+    fn push(&mut self, k: usize, len: usize, lambda: f64, diag2: f64) {
+        let n_a = self.active.len();
+        let n = self.n;
+        self.chol.resize((n_a + 1) * n, 0.0);
+        let base = n_a * n;
+        self.chol[base..base + n_a].copy_from_slice(&self.y);
+        self.chol[base + n_a] = diag2.sqrt();
+        self.normals.resize((n_a + 1) * n, 0.0);
+        self.normals[base..base + n].iter_mut().for_each(|v| *v = 0.0);
+        self.normals[base..base + len].copy_from_slice(&self.row[..len]);
+        self.len.push(len);
+        self.lambda.push(lambda);
+        self.active.push(k);
+        self.is_active[k] = true;
+    }
+
+    /// Removes the `j`-th active row, restoring `L` by Givens rotations.
+    fn remove(&mut self, j: usize) {
+        let n = self.n;
+        let n_a = self.active.len();
+        self.is_active[self.active[j]] = false;
+        self.active.remove(j);
+        self.len.remove(j);
+        self.lambda.remove(j);
+        self.normals.copy_within((j + 1) * n..n_a * n, j * n);
+        self.normals.truncate((n_a - 1) * n);
+        self.chol.copy_within((j + 1) * n..n_a * n, j * n);
+        self.chol.truncate((n_a - 1) * n);
+        // Rows j.. now have one entry right of the diagonal: rotate columns (c, c+1) to clear it.
+        for c in j..n_a - 1 {
+            let (a, b) = (self.l(c, c), self.l(c, c + 1));
+            let rho = a.hypot(b);
+            let (cs, sn) = if rho > 0.0 { (a / rho, b / rho) } else { (1.0, 0.0) };
+            for r in c..n_a - 1 {
+                let (p, q) = (self.chol[r * n + c], self.chol[r * n + c + 1]);
+                self.chol[r * n + c] = cs * p + sn * q;
+                self.chol[r * n + c + 1] = -sn * p + cs * q;
+            }
+            self.chol[c * n + c + 1] = 0.0;
+        }
+    }
+
+    fn clear(&mut self) {
+        for &k in &self.active {
+            self.is_active[k] = false;
+        }
+        self.active.clear();
+        self.normals.clear();
+        self.len.clear();
+        self.lambda.clear();
+        self.chol.clear();
+    }
+
+    /// `v = v_0 - N λ`.
+    fn update_point(&mut self) {
+        self.v.copy_from_slice(&self.v0);
+        for (j, lam) in self.lambda.iter().enumerate() {
+            let nj = &self.normals[j * self.n..j * self.n + self.len[j]];
+            for (v, a) in self.v.iter_mut().zip(nj) {
+                *v -= lam * a;
+            }
+        }
+    }
+
+    /// Loads `guess` as equalities and drops rows with negative multipliers until `λ >= 0`.
+    fn warm_start(&mut self, layout: &QpLayout, jac: &[(StateMatrix, InputMatrix)], guess: &[usize]) {
+        for &k in guess {
+            if k >= layout.rows.len() || self.is_active[k] {
+                continue;
+            }
+            let len = self.load_row(layout, jac, k);
+            self.project(len);
+            let norm2 = dot(&self.row, &self.row, len);
+            let diag2 = norm2 - self.y.iter().map(|v| v * v).sum::<f64>();
+            if diag2 > 1e-10 * norm2 {
+                self.push(k, len, 0.0, diag2);
+            }
+        }
+        let n_eq = layout.n_eq;
+        while !self.active.is_empty() {
+            // λ = M^-1 (N'v_0 - b_W)
+            self.y.clear();
+            for j in 0..self.active.len() {
+                let nj = &self.normals[j * self.n..];
+                let mut s = dot(nj, &self.v0, self.len[j]) - layout.b[n_eq + self.active[j]];
+                for c in 0..j {
+                    s -= self.l(j, c) * self.y[c];
+                }
+                self.y.push(s / self.l(j, j));
+            }
+            self.back_substitute();
+            let mut most_negative: Option<(usize, f64)> = None;
+            for (j, v) in self.r.iter().enumerate() {
+                if *v < most_negative.map_or(0.0, |m| m.1) {
+                    most_negative = Some((j, *v));
                 }
             }
-            s.cholesky()?.solve(&rhs)
-        } else {
-            DVector::zeros(0)
-        };
-        // ũ = ũ_0 - H^-1 C' λ, then the states by the dynamics.
-        let ct_l = cmat.transpose() * &lambda;
-        for j in 0..n_u {
-            z[j] = u0[j] - ct_l[j] / h[j];
-        }
-        fill_states(layout, jac, &mut z);
-        // Dual feasibility first, then primal.
-        let (mut worst_dual, mut worst_dual_at) = (-tol, None);
-        for (r, l) in lambda.iter().enumerate() {
-            if *l < worst_dual {
-                worst_dual = *l;
-                worst_dual_at = Some(r);
-            }
-        }
-        if let Some(r) = worst_dual_at {
-            if changes == max_changes {
-                return None;
-            }
-            active.remove(r);
-            continue;
-        }
-        match most_violated(layout, &z, &active, tol) {
-            None => {
-                let active = active.iter().copied().zip(lambda.iter().copied()).collect();
-                return Some(ActiveSetSolution { z, active });
-            }
-            Some((k, _)) => {
-                if changes == max_changes {
-                    return None;
-                }
-                active.push(k);
+            self.lambda.copy_from_slice(&self.r);
+            match most_negative.map(|m| m.0) {
+                Some(j) => self.remove(j),
+                None => break,
             }
         }
     }
-    None
-}
 
-/// The states `δx(1..=T)` of `z`'s inputs by the linearised dynamics, written into `z`.
-fn fill_states(layout: &QpLayout, jac: &[(StateMatrix, InputMatrix)], z: &mut [f64]) {
-    let mut dx = SVector::<f64, N_STATES>::zeros();
-    for (i, (a, b)) in jac.iter().enumerate().take(layout.t) {
-        let c = layout.u_col(i);
-        let du = SVector::<f64, N_INPUTS>::from_column_slice(&z[c..c + N_INPUTS]);
-        dx = a * dx + b * du * layout.sigma;
-        let xc = layout.x_col(i + 1);
-        z[xc..xc + N_STATES].copy_from_slice(dx.as_slice());
-    }
-}
-
-/// The inequality row outside `active` violated most by `z` (more than `tol`), and by how much.
-fn most_violated(layout: &QpLayout, z: &[f64], active: &[usize], tol: f64) -> Option<(usize, f64)> {
-    let n_eq = layout.n_eq;
-    let mut is_active = vec![false; layout.rows.len()];
-    for &k in active {
-        is_active[k] = true;
-    }
-    let mut best: Option<(usize, f64)> = None;
-    for (k, rw) in layout.rows.iter().enumerate() {
-        let value = match *rw {
-            Row::InputUpper { i, m } => z[layout.u_col(i) + m],
-            Row::InputLower { i, m } => -z[layout.u_col(i) + m],
-            Row::StateUpper { i, c } => z[layout.x_col(i) + c],
-            Row::StateLower { i, c } => -z[layout.x_col(i) + c],
-        };
-        let viol = value - layout.b[n_eq + k];
-        if viol > best.map_or(tol, |b| b.1) && !is_active[k] {
-            best = Some((k, viol));
+    /// Solves the QP held in `layout` (Jacobians `jac`), warm-started from the rows `guess`.
+    pub(crate) fn solve(
+        &mut self,
+        layout: &QpLayout,
+        jac: &[(StateMatrix, InputMatrix)],
+        guess: &[usize],
+        max_steps: usize,
+        tol: f64,
+    ) -> Result<ActiveSetSolution, GiveUp> {
+        let n = self.n;
+        if layout.u_diag.is_none() || layout.q[n..].iter().any(|v| *v != 0.0) {
+            return Err(GiveUp::NotApplicable);
         }
-    }
-    best
-}
-
-/// The dual active-set method of Goldfarb and Idnani (1983) on the condensed first-input QP:
-/// start at the unconstrained optimum `ũ_0 = -H^-1 q` (i.e. `u(0) = u_des`, tail = nominal) and
-/// add the most violated constraint at a time, keeping the multipliers dual feasible (dropping
-/// a constraint when its multiplier would turn negative). For a strictly convex QP (`H`
-/// diagonal and positive) it terminates at the optimum; `None` after `max_iter` steps, on a
-/// degenerate active set, or when it detects infeasibility (Clarabel then decides).
-pub(crate) fn dual_active_set(
-    layout: &QpLayout,
-    jac: &[(StateMatrix, InputMatrix)],
-    max_iter: usize,
-    tol: f64,
-) -> Option<ActiveSetSolution> {
-    let h = layout.u_diag.as_ref()?;
-    let n_u = N_INPUTS * layout.t;
-    if layout.q[n_u..].iter().any(|v| *v != 0.0) {
-        return None;
-    }
-    let ginv: Vec<f64> = h.iter().map(|v| 1.0 / v).collect();
-    let mut z = vec![0.0; layout.n_var];
-    for j in 0..n_u {
-        z[j] = -layout.q[j] * ginv[j];
-    }
-    // Active constraints as GI normals n = -c_k (constraint n'x >= -b_k), with multipliers.
-    let mut active: Vec<usize> = Vec::new();
-    let mut normals: Vec<DVector<f64>> = Vec::new();
-    let mut mult: Vec<f64> = Vec::new();
-    // Gram matrix N' G^-1 N of the active normals, kept up to date as they come and go.
-    let mut gram: Vec<Vec<f64>> = Vec::new();
-    let mut row = vec![0.0; n_u];
-    let mut steps = 0;
-    loop {
-        fill_states(layout, jac, &mut z);
-        let Some((p, viol)) = most_violated(layout, &z, &active, tol) else {
-            let active = active.into_iter().zip(mult).collect();
-            return Some(ActiveSetSolution { z, active });
-        };
-        condensed_row(layout, jac, p, &mut row);
-        let np = DVector::from_iterator(n_u, row.iter().map(|v| -v));
-        let mut slack = -viol;
-        let mut u_plus = 0.0;
+        for j in 0..n {
+            self.v0[j] = -layout.q[j] * self.h_isqrt[j];
+        }
+        self.clear();
+        self.warm_start(layout, jac, guess);
+        let mut z = vec![0.0; layout.n_var];
+        self.steps = 0;
         loop {
-            steps += 1;
-            if steps > max_iter {
-                return None;
-            }
-            let n_a = active.len();
-            let ginv_np = DVector::from_fn(n_u, |j, _| ginv[j] * np[j]);
-            let rhs = DVector::from_fn(n_a, |a1, _| normals[a1].dot(&ginv_np));
-            let (zdir, r) = if n_a == 0 {
-                (ginv_np.clone(), DVector::zeros(0))
-            } else {
-                let m = DMatrix::<f64>::from_fn(n_a, n_a, |a1, a2| gram[a1][a2]);
-                let r = m.cholesky()?.solve(&rhs);
-                let mut zdir = ginv_np.clone();
-                for (a1, nrm) in normals.iter().enumerate() {
-                    for j in 0..n_u {
-                        zdir[j] -= ginv[j] * nrm[j] * r[a1];
+            self.update_point();
+            self.fill_z(layout, jac, &mut z);
+            let Some((p, viol)) = self.most_violated(layout, &z, tol) else {
+                let active = self.active.iter().copied().zip(self.lambda.iter().copied()).collect();
+                return Ok(ActiveSetSolution { z, active, steps: self.steps });
+            };
+            let len_p = self.load_row(layout, jac, p);
+            let norm2 = dot(&self.row, &self.row, len_p);
+            let mut slack = viol;
+            let mut lambda_p = 0.0;
+            loop {
+                self.steps += 1;
+                if self.steps > max_steps {
+                    return Err(GiveUp::StepLimit);
+                }
+                self.project(len_p);
+                self.back_substitute();
+                // d = -(I - N M^-1 N') a_p, the direction that lowers a_p'v fastest within W.
+                for (d, a) in self.d.iter_mut().zip(&self.row) {
+                    *d = -a;
+                }
+                for (j, rj) in self.r.iter().enumerate() {
+                    let nj = &self.normals[j * n..j * n + self.len[j]];
+                    for (d, a) in self.d.iter_mut().zip(nj) {
+                        *d += rj * a;
                     }
                 }
-                (zdir, r)
-            };
-            let zn = zdir.dot(&np);
-            let mut t1 = f64::INFINITY;
-            let mut drop = None;
-            for (j, rj) in r.iter().enumerate() {
-                if *rj > 1e-14 && mult[j] / rj < t1 {
-                    t1 = mult[j] / rj;
-                    drop = Some(j);
+                let dd = self.d.iter().map(|v| v * v).sum::<f64>();
+                let (mut t1, mut block) = (f64::INFINITY, None);
+                for (j, rj) in self.r.iter().enumerate() {
+                    if *rj > 1e-14 && self.lambda[j] / rj < t1 {
+                        t1 = self.lambda[j] / rj;
+                        block = Some(j);
+                    }
                 }
-            }
-            let dependent = zn <= 1e-14 * np.norm_squared().max(1e-300);
-            let t2 = if dependent { f64::INFINITY } else { -slack / zn };
-            let t = t1.min(t2);
-            if !t.is_finite() {
-                return None;
-            }
-            if !dependent {
-                for j in 0..n_u {
-                    z[j] += t * zdir[j];
+                let dependent = dd <= 1e-12 * norm2;
+                let t2 = if dependent { f64::INFINITY } else { slack / dd };
+                let t = t1.min(t2);
+                if !t.is_finite() {
+                    return Err(GiveUp::Infeasible);
                 }
-                slack += t * zn;
-            }
-            for (j, rj) in r.iter().enumerate() {
-                mult[j] -= t * rj;
-            }
-            u_plus += t;
-            if t2 <= t1 {
-                for (a1, g) in gram.iter_mut().enumerate() {
-                    g.push(rhs[a1]);
+                if !dependent {
+                    slack -= t * dd;
                 }
-                let mut new_row: Vec<f64> = rhs.iter().copied().collect();
-                new_row.push(np.dot(&ginv_np));
-                gram.push(new_row);
-                active.push(p);
-                normals.push(np);
-                mult.push(u_plus);
-                break;
-            }
-            let l = drop.expect("t1 finite");
-            active.remove(l);
-            normals.remove(l);
-            mult.remove(l);
-            gram.remove(l);
-            for g in &mut gram {
-                g.remove(l);
+                for (lam, rj) in self.lambda.iter_mut().zip(&self.r) {
+                    *lam = (*lam - t * rj).max(0.0);
+                }
+                lambda_p += t;
+                if t2 <= t1 {
+                    let diag2 = norm2 - self.y.iter().map(|v| v * v).sum::<f64>();
+                    self.push(p, len_p, lambda_p, diag2.max(dd).max(1e-300));
+                    break;
+                }
+                self.remove(block.expect("t1 is finite"));
             }
         }
+    }
+
+    /// `z = [ũ, δx]` for the current `v`: `ũ = H^{-1/2} v`, states by the linearised dynamics.
+    fn fill_z(&self, layout: &QpLayout, jac: &[(StateMatrix, InputMatrix)], z: &mut [f64]) {
+        for j in 0..self.n {
+            z[j] = self.v[j] * self.h_isqrt[j];
+        }
+        let mut dx = SVector::<f64, N_STATES>::zeros();
+        for (i, (a, b)) in jac.iter().enumerate().take(layout.t) {
+            let c = layout.u_col(i);
+            let du = SVector::<f64, N_INPUTS>::from_column_slice(&z[c..c + N_INPUTS]);
+            dx = a * dx + b * du * layout.sigma;
+            let xc = layout.x_col(i + 1);
+            z[xc..xc + N_STATES].copy_from_slice(dx.as_slice());
+        }
+    }
+
+    /// The inequality row outside `W` violated most by `z` (more than `tol`), and by how much.
+    fn most_violated(&self, layout: &QpLayout, z: &[f64], tol: f64) -> Option<(usize, f64)> {
+        let n_eq = layout.n_eq;
+        let mut best: Option<(usize, f64)> = None;
+        for (k, rw) in layout.rows.iter().enumerate() {
+            let value = match *rw {
+                Row::InputUpper { i, m } => z[layout.u_col(i) + m],
+                Row::InputLower { i, m } => -z[layout.u_col(i) + m],
+                Row::StateUpper { i, c } => z[layout.x_col(i) + c],
+                Row::StateLower { i, c } => -z[layout.x_col(i) + c],
+            };
+            let viol = value - layout.b[n_eq + k];
+            if viol > best.map_or(tol, |b| b.1) && !self.is_active[k] {
+                best = Some((k, viol));
+            }
+        }
+        best
     }
 }

@@ -54,7 +54,7 @@
 //! the terminal tilt bound (0.01 rad, margin 1e-4) by 2e-4 to 6e-4 rad and the sequential QP
 //! only converged linearly towards it.
 
-use crate::active_set;
+use crate::active_set::DualActiveSet;
 use crate::backup::Plan;
 use crate::free_space::Aabb;
 use crate::lqr::{Gain, discrete_lqr_gain};
@@ -136,6 +136,9 @@ pub struct PredictiveFilter {
     nom_u: Vec<Input>,
     jac: Vec<(StateMatrix, InputMatrix)>,
     active_rows: Vec<Row>,
+    active_set: DualActiveSet,
+    /// Active-set steps of the current filter step.
+    active_set_steps: u32,
 }
 
 /// Generic states at which the Jacobians' structural pattern is sampled.
@@ -393,6 +396,8 @@ impl PredictiveFilter {
             qp_hi: filter_hi.clone(),
             x_lo: filter_lo,
             x_hi: filter_hi,
+            active_set: DualActiveSet::new(&layout),
+            active_set_steps: 0,
             layout,
             solver,
             plan: None,
@@ -581,6 +586,7 @@ impl PredictiveFilter {
     /// gives [`FilterStatus::NonFiniteInput`] and a fallback.
     pub fn step(&mut self, req: &FilterRequest<'_>) -> FilterOutcome {
         let started = Instant::now();
+        self.active_set_steps = 0;
         let x = req.state;
         let u_des = req.u_des;
         let finite = x.iter().all(|v| v.is_finite())
@@ -634,24 +640,14 @@ impl PredictiveFilter {
                 &self.u_hover,
                 req.reference,
             );
-            // The active-set shortcut first (exact when it returns), Clarabel otherwise.
+            // The dual active-set method first (exact when it returns), Clarabel otherwise.
             let guess: Vec<usize> = if solve == 1 { self.shifted_active_rows() } else { active_now.clone() };
             let shortcut = if self.settings.active_set_shortcut {
-                active_set::solve(
-                    &self.layout,
-                    &self.jac,
-                    &guess,
-                    self.settings.active_set_max_changes,
-                    1e-10,
-                )
-                .or_else(|| {
-                    active_set::dual_active_set(
-                        &self.layout,
-                        &self.jac,
-                        self.settings.active_set_max_iter * t.div_ceil(20),
-                        1e-10,
-                    )
-                })
+                // On `GiveUp` (step limit, infeasible, multi-step cost) Clarabel decides.
+                let budget = self.settings.active_set_max_iter * t.div_ceil(20);
+                let sol = self.active_set.solve(&self.layout, &self.jac, &guess, budget, 1e-10);
+                self.active_set_steps += self.active_set.steps_taken();
+                sol.ok()
             } else {
                 None
             };
@@ -794,6 +790,7 @@ impl PredictiveFilter {
             qp_solved,
             qp_solves,
             iterations,
+            active_set_steps: self.active_set_steps,
             solve_time_us: started.elapsed().as_secs_f64() * 1e6,
             qp_time_us: if qp_solved { self.solver.solution.solve_time * 1e6 } else { 0.0 },
             fallback,

@@ -104,6 +104,9 @@ pub struct FilterOutcome {
     pub qp_solves: usize,
     /// Clarabel iterations (0 without a QP).
     pub iterations: u32,
+    /// Steps of the dual active-set method after its warm start (rows added or removed), over
+    /// all QPs of this step.
+    pub active_set_steps: u32,
     /// Wall-clock time of the whole step [us]. Measured for reports only; never used in a
     /// decision.
     pub solve_time_us: f64,

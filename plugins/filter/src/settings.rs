@@ -128,9 +128,6 @@ pub struct FilterSettings {
     /// Before Clarabel, try the previous step's active set (shifted) on the first-input QP and
     /// accept the result only if it satisfies the QP's KKT conditions (see `active_set`).
     pub active_set_shortcut: bool,
-    /// Active-set changes the warm-started guess may make before the dual active-set method
-    /// (Goldfarb-Idnani, from the unconstrained optimum) takes over.
-    pub active_set_max_changes: usize,
     /// Steps the dual active-set method may take before handing over to Clarabel, per 20 steps
     /// of horizon (the limit is `active_set_max_iter * ceil(T / 20)`: the number of constraints
     /// that become active grows with T; at T = 80 the method needs up to ~100 steps).
@@ -179,7 +176,6 @@ impl Default for FilterSettings {
             clearance_m: 0.005,
             max_qp_solves: 3,
             active_set_shortcut: true,
-            active_set_max_changes: 3,
             active_set_max_iter: 100,
             solver_tol: 1e-7,
             solver_refinement: false,

@@ -138,3 +138,44 @@ fn clarabel_matches_an_independent_admm_solver_on_a_small_instance() {
         assert!((obj(&z) - obj(&z_admm)).abs() < 1e-6 * (1.0 + obj(&z).abs()));
     }
 }
+
+/// The dual active-set method returns Clarabel's optimum on the recorded problems, cold and
+/// warm-started from a wrong guess (every row of the terminal set).
+#[test]
+fn dual_active_set_matches_clarabel_on_recorded_problems() {
+    let mut f = filter(20);
+    for (x, u_des) in recorded() {
+        f.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x, free_region: &region() });
+        let clarabel = f.solver.solution.x.clone();
+        let terminal: Vec<usize> = (0..f.layout.n_ineq())
+            .filter(|&k| {
+                matches!(f.layout.rows[k], Row::StateUpper { i: 20, .. } | Row::StateLower { i: 20, .. })
+            })
+            .collect();
+        for guess in [Vec::new(), terminal] {
+            let mut solver = DualActiveSet::new(&f.layout);
+            let sol = solver.solve(&f.layout, &f.jac, &guess, 1000, 1e-10).expect("solved");
+            let diff = sol.z.iter().zip(&clarabel).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let first = (0..4).map(|m| (sol.z[m] - clarabel[m]).abs() * f.layout.sigma).fold(0.0, f64::max);
+            let (eq, ineq) = f.layout.violation(&sol.z);
+            let (_, clarabel_ineq) = f.layout.violation(&clarabel);
+            let cost = |z: &[f64]| {
+                (0..4).map(|m| 0.5 * z[m] * z[m] + f.layout.q[m] * z[m]).sum::<f64>()
+                    + (4..80).map(|j| 0.5 * f.settings.tail_proximal_weight * z[j] * z[j]).sum::<f64>()
+            };
+            println!(
+                "guess of {} rows: {} steps, {} active, |z - z_clarabel| {diff:.1e}, |u0 - u0_clarabel| {first:.1e} N, \
+                 eq {eq:.1e} ineq {ineq:.1e} (Clarabel {clarabel_ineq:.1e}), cost {:.12} (Clarabel {:.12})",
+                guess.len(),
+                sol.steps,
+                sol.active.len(),
+                cost(&sol.z),
+                cost(&clarabel),
+            );
+            assert!(sol.active.iter().all(|(_, l)| *l >= 0.0));
+            // Clarabel stops at its own tolerances (1e-8, gap and feasibility); the active-set
+            // point is exact to rounding (stationary by construction, feasible to 1e-10).
+            assert!(first < 1e-8 && diff < 1e-5 && eq < 1e-9 && ineq < 1e-9, "{first} {diff} {eq} {ineq}");
+        }
+    }
+}
