@@ -38,6 +38,35 @@ fn thrust_direction(phi: f64, theta: f64, psi: f64) -> (Vector3<f64>, Matrix3<f6
     (dir, Matrix3::from_columns(&[d_phi, d_theta, d_psi]))
 }
 
+/// `a * m` for a continuous state Jacobian `a` of [`QuadrotorModel::jacobians`], using its block
+/// structure: velocity rows depend on the angles only, Euler-rate rows on the angles and body
+/// rates, body-rate rows on the body rates. Five 3x3 blocks instead of the full 12x12 product;
+/// the same sums (only the structurally zero terms are left out).
+fn mul_state_jacobian<const C: usize>(a: &StateMatrix, m: &SMatrix<f64, N_STATES, C>) -> SMatrix<f64, N_STATES, C> {
+    debug_assert!(
+        (0..N_STATES).all(|r| (0..N_STATES).all(|c| a[(r, c)] == 0.0 || in_jacobian_blocks(r, c))),
+        "state Jacobian has entries outside its block structure"
+    );
+    let mut out = SMatrix::<f64, N_STATES, C>::zeros();
+    let block = |r: usize, c: usize| a.fixed_view::<3, 3>(r, c);
+    let rows = |c: usize| m.fixed_rows::<3>(c);
+    out.fixed_rows_mut::<3>(0).copy_from(&(block(0, 3) * rows(3)));
+    out.fixed_rows_mut::<3>(3).copy_from(&(block(3, 6) * rows(6)));
+    out.fixed_rows_mut::<3>(6).copy_from(&(block(6, 6) * rows(6) + block(6, 9) * rows(9)));
+    out.fixed_rows_mut::<3>(9).copy_from(&(block(9, 9) * rows(9)));
+    out
+}
+
+/// Whether `(r, c)` lies in one of the blocks [`mul_state_jacobian`] uses.
+fn in_jacobian_blocks(r: usize, c: usize) -> bool {
+    match r / 3 {
+        0 => (3..6).contains(&c),
+        1 => (6..9).contains(&c),
+        2 => (6..12).contains(&c),
+        _ => (9..12).contains(&c),
+    }
+}
+
 impl QuadrotorModel {
     /// Builds the model of a vehicle (the parameters should have been validated).
     pub fn new(params: VehicleParams) -> Self {
@@ -152,20 +181,20 @@ impl QuadrotorModel {
         let x2 = x + k1 * (dt / 2.0);
         let (a2, b2) = self.jacobians(&x2, u);
         let k2 = self.derivative(&x2, u);
-        let k2x = a2 * (eye + k1x * (dt / 2.0));
-        let k2u = a2 * k1u * (dt / 2.0) + b2;
+        let k2x = a2 + mul_state_jacobian(&a2, &k1x) * (dt / 2.0);
+        let k2u = mul_state_jacobian(&a2, &k1u) * (dt / 2.0) + b2;
 
         let x3 = x + k2 * (dt / 2.0);
         let (a3, b3) = self.jacobians(&x3, u);
         let k3 = self.derivative(&x3, u);
-        let k3x = a3 * (eye + k2x * (dt / 2.0));
-        let k3u = a3 * k2u * (dt / 2.0) + b3;
+        let k3x = a3 + mul_state_jacobian(&a3, &k2x) * (dt / 2.0);
+        let k3u = mul_state_jacobian(&a3, &k2u) * (dt / 2.0) + b3;
 
         let x4 = x + k3 * dt;
         let (a4, b4) = self.jacobians(&x4, u);
         let k4 = self.derivative(&x4, u);
-        let k4x = a4 * (eye + k3x * dt);
-        let k4u = a4 * k3u * dt + b4;
+        let k4x = a4 + mul_state_jacobian(&a4, &k3x) * dt;
+        let k4u = mul_state_jacobian(&a4, &k3u) * dt + b4;
 
         let next = x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
         let ad = eye + (k1x + k2x * 2.0 + k3x * 2.0 + k4x) * (dt / 6.0);

@@ -103,3 +103,14 @@ fn rk4_converges_with_fourth_order() {
     let e2 = (run(40) - reference).norm();
     assert!(e1 / e2 > 12.0, "halving dt should cut the error ~16x: {e1} / {e2}");
 }
+
+#[test]
+fn structured_jacobian_product_equals_the_dense_one() {
+    let m = model();
+    for (x, u) in probe_points() {
+        let (a, b) = m.jacobians(&x, &u);
+        let dense = StateMatrix::from_fn(|r, c| (r * 7 + c * 3) as f64 * 0.1 - 2.0);
+        assert!((super::mul_state_jacobian(&a, &dense) - a * dense).amax() <= 1e-12 * (a * dense).amax());
+        assert!((super::mul_state_jacobian(&a, &b) - a * b).amax() <= 1e-12 * (a * b).amax().max(1.0));
+    }
+}
