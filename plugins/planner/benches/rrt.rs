@@ -8,22 +8,9 @@ use nalgebra::Vector3;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use safeflight_planner::{
-    BoxObstacle, Budget, PlannerSettings, PlanningWorld, Room, StartState, Trajectory, TrajectorySettings,
-    plan, plan_warm,
+    Budget, PAPER_MAZE_GOAL, PAPER_MAZE_START, PlannerSettings, StartState, Trajectory, TrajectorySettings,
+    paper_maze, plan, plan_warm,
 };
-
-fn paper_maze(margin: f64) -> PlanningWorld {
-    PlanningWorld::new(
-        Room { min: [-0.3, -0.3, -0.1], max: [1.3, 1.5, 1.0] },
-        vec![
-            BoxObstacle::new("wall_a", [0.25, 0.40, 0.45], [0.55, 0.025, 0.55]),
-            BoxObstacle::new("wall_b", [0.75, 0.85, 0.45], [0.55, 0.025, 0.55]),
-        ],
-        0.07,
-        margin,
-    )
-    .expect("world")
-}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -31,8 +18,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    let world = paper_maze(0.0);
-    let (start, goal) = (Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 1.2, 0.5));
+    let world = paper_maze(0.0).expect("world");
+    let (start, goal) = (Vector3::from(PAPER_MAZE_START), Vector3::from(PAPER_MAZE_GOAL));
 
     // Time to first solution: stop right after it (iteration budget large enough).
     let mut first = Vec::new();
@@ -79,7 +66,7 @@ fn main() {
     // The replanning loop of the simulation (margin 0.02, v_max 0.5 m/s, a_max 0.29 m/s^2):
     // a 1500-iteration plan, its trajectory, then warm replans of 300 iterations from points
     // along the flight.
-    let maze = paper_maze(0.02);
+    let maze = paper_maze(0.02).expect("world");
     let limits = TrajectorySettings::new(0.5, 0.29);
     let (mut t_plan, mut t_traj, mut ratio, mut t_warm) = (vec![], vec![], vec![], vec![]);
     for seed in 0..9 {

@@ -13,17 +13,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
-    let world = PlanningWorld::new(
-        Room { min: [-0.3, -0.3, -0.1], max: [1.3, 1.5, 1.0] },
-        vec![
-            BoxObstacle::new("wall_a", [0.25, 0.40, 0.45], [0.55, 0.025, 0.55]),
-            BoxObstacle::new("wall_b", [0.75, 0.85, 0.45], [0.55, 0.025, 0.55]),
-        ],
-        0.07,
-        0.02,
-    )
-    .expect("world");
-    let (start, goal) = (Vector3::zeros(), Vector3::new(1.0, 1.2, 0.5));
+    let world = paper_maze(0.02).expect("world");
+    let (start, goal) = (Vector3::from(PAPER_MAZE_START), Vector3::from(PAPER_MAZE_GOAL));
     let limits = TrajectorySettings::new(0.5, 0.29);
     for iters in [300u64, 500, 1500, 3000] {
         let (mut tp, mut tt, mut cost, mut ratio, mut npts, mut short, mut checks) =

@@ -10,6 +10,7 @@
 //! - [`Trajectory`]: a smooth (C^2) timed reference through the path (quintic Hermite pieces
 //!   on a speed profile, closed form), within speed and acceleration limits, swept
 //!   collision-free.
+//! - [`paper_maze`]: the maze of the paper, a ready-made world to try the planner on.
 //!
 //! Units: metres, seconds, radians; world frame, z up.
 //!
@@ -39,6 +40,7 @@
 
 mod error;
 mod kdtree;
+mod paper_maze;
 mod rrt_star;
 mod sampling;
 mod shortcut;
@@ -50,6 +52,7 @@ mod world;
 mod test;
 
 pub use error::{InvalidReason, PlanError, TrajectoryError, WorldError};
+pub use paper_maze::{PAPER_MAZE_GOAL, PAPER_MAZE_SHORTEST_M, PAPER_MAZE_START, paper_maze};
 pub use rrt_star::{Budget, Plan, PlanOutcome, PlannerSettings, plan, plan_warm};
 pub use stats::PlannerStats;
 pub use trajectory::{RefSample, StartState, Trajectory, TrajectorySettings};

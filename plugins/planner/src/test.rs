@@ -13,22 +13,13 @@ fn v(x: f64, y: f64, z: f64) -> Vector3<f64> {
     Vector3::new(x, y, z)
 }
 
-/// The maze of the paper: two walls spanning the full height, offset left and right.
-pub(crate) fn paper_maze(margin: f64) -> PlanningWorld {
-    PlanningWorld::new(
-        Room { min: [-0.3, -0.3, -0.1], max: [1.3, 1.5, 1.0] },
-        vec![
-            BoxObstacle::new("wall_a", [0.25, 0.40, 0.45], [0.55, 0.025, 0.55]),
-            BoxObstacle::new("wall_b", [0.75, 0.85, 0.45], [0.55, 0.025, 0.55]),
-        ],
-        0.07,
-        margin,
-    )
-    .unwrap()
+/// The public fixture [`crate::paper_maze`], for a valid margin [m].
+fn paper_maze(margin: f64) -> PlanningWorld {
+    crate::paper_maze(margin).unwrap()
 }
 
-const MAZE_START: [f64; 3] = [0.0, 0.0, 0.0];
-const MAZE_GOAL: [f64; 3] = [1.0, 1.2, 0.5];
+const MAZE_START: [f64; 3] = crate::PAPER_MAZE_START;
+const MAZE_GOAL: [f64; 3] = crate::PAPER_MAZE_GOAL;
 
 /// A wall across the room with a 0.18 m wide, full-height slot (0.04 m of play for the
 /// 0.07 m sphere).
@@ -197,6 +188,13 @@ fn paper_maze_path() {
     assert!(p.cost > 2.90 && p.cost < 3.05, "cost {}", p.cost);
     assert!(p.stats.first_solution_iteration.is_some());
     assert!(p.stats.collision_checks > 0 && p.stats.tree_size > 100);
+}
+
+#[test]
+fn paper_maze_rejects_a_bad_margin() {
+    for margin in [-0.01, f64::NAN] {
+        assert!(matches!(crate::paper_maze(margin), Err(crate::WorldError::InvalidRobot { .. })));
+    }
 }
 
 #[test]
