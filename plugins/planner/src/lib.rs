@@ -63,5 +63,5 @@ pub use world::{BoxObstacle, PlanningWorld, Room};
 /// Every edge of the input must pass [`PlanningWorld::is_segment_valid`].
 pub fn shorten_path(world: &PlanningWorld, path: &[nalgebra::Vector3<f64>]) -> Vec<nalgebra::Vector3<f64>> {
     let p: Vec<_> = path.iter().map(world::to_glam).collect();
-    shortcut::shorten(world, &p, 8).into_iter().map(world::to_na).collect()
+    shortcut::shorten(world, &p, 8, &mut 0).into_iter().map(world::to_na).collect()
 }

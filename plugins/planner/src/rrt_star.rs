@@ -223,18 +223,26 @@ pub fn plan_warm<R: Rng + ?Sized>(
     plan_seeded(world, start, goal, settings, previous_path, rng)
 }
 
-/// The collision-free seed of [`plan_warm`] (before shortening), if any.
+/// The planner's edge check, counted in `checks` (for [`PlannerStats::segment_checks`]).
+fn edge_free(world: &PlanningWorld, a: Vector, b: Vector, checks: &mut u64) -> bool {
+    *checks += 1;
+    world.segment_valid(a, b)
+}
+
+/// The collision-free seed of [`plan_warm`] (before shortening), if any; adds its segment
+/// checks to `checks`.
 fn warm_seed(
     world: &PlanningWorld,
     start: Vector,
     goal: Vector,
     previous: &[Vector3<f64>],
+    checks: &mut u64,
 ) -> Option<Vec<Vector>> {
     let prev: Vec<Vector> = previous.iter().map(to_glam).collect();
     let nearest = (0..prev.len())
         .min_by(|&a, &b| (prev[a] - start).length_squared().total_cmp(&(prev[b] - start).length_squared()))?;
     let mut from = nearest;
-    if from + 1 < prev.len() && world.segment_valid(start, prev[from + 1]) {
+    if from + 1 < prev.len() && edge_free(world, start, prev[from + 1], checks) {
         from += 1;
     }
     let mut seed = vec![start];
@@ -242,7 +250,7 @@ fn warm_seed(
     if seed.last().is_none_or(|p| (*p - goal).length() > 1e-12) {
         seed.push(goal);
     }
-    seed.windows(2).all(|e| world.segment_valid(e[0], e[1])).then_some(seed)
+    seed.windows(2).all(|e| edge_free(world, e[0], e[1], checks)).then_some(seed)
 }
 
 fn plan_seeded<R: Rng + ?Sized>(
@@ -268,12 +276,13 @@ fn plan_seeded<R: Rng + ?Sized>(
     tree.add(start, NO_PARENT, 0.0);
 
     let mut stats = PlannerStats::default();
+    let mut segment_checks: u64 = 0;
     let mut goal_nodes: Vec<u32> = Vec::new();
     let mut best_tree: Option<(u32, f64)> = None;
     let mut last_shortened_cost = f64::INFINITY;
     let mut best_path: Option<(Vec<Vector>, f64)> = None;
-    if let Some(seed) = warm_seed(world, start, goal, previous_path) {
-        let p = if settings.shorten { shorten(world, &seed, 8) } else { seed };
+    if let Some(seed) = warm_seed(world, start, goal, previous_path, &mut segment_checks) {
+        let p = if settings.shorten { shorten(world, &seed, 8, &mut segment_checks) } else { seed };
         let len = path_length(&p);
         // Tree paths much longer than the incumbent are not worth shortening.
         last_shortened_cost = len * WARM_SHORTEN_SLACK;
@@ -285,14 +294,14 @@ fn plan_seeded<R: Rng + ?Sized>(
     let mut stack: Vec<u32> = Vec::new();
     let mut iterations: u64 = 0;
 
-    let try_goal = |tree: &Tree, id: u32, goal_nodes: &mut Vec<u32>| {
+    let try_goal = |tree: &Tree, id: u32, goal_nodes: &mut Vec<u32>, checks: &mut u64| {
         let p = tree.nodes[id as usize].pos;
-        if (p - goal).length() <= settings.goal_radius && world.segment_valid(p, goal) {
+        if (p - goal).length() <= settings.goal_radius && edge_free(world, p, goal, checks) {
             goal_nodes.push(id);
         }
     };
     // A start inside the goal ball is a solution already.
-    try_goal(&tree, 0, &mut goal_nodes);
+    try_goal(&tree, 0, &mut goal_nodes, &mut segment_checks);
 
     loop {
         let done = match settings.budget {
@@ -343,8 +352,9 @@ fn plan_seeded<R: Rng + ?Sized>(
                 candidates.push((tree.nodes[near as usize].cost + (near_pos - new).length(), near));
             }
             candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            let Some(chosen) =
-                candidates.iter().position(|&(_, q)| world.segment_valid(tree.nodes[q as usize].pos, new))
+            let Some(chosen) = candidates
+                .iter()
+                .position(|&(_, q)| edge_free(world, tree.nodes[q as usize].pos, new, &mut segment_checks))
             else {
                 break 'sample;
             };
@@ -355,11 +365,11 @@ fn plan_seeded<R: Rng + ?Sized>(
             for &(_, q) in candidates.iter().skip(chosen + 1).chain(&candidates[..chosen]) {
                 let qpos = tree.nodes[q as usize].pos;
                 let via = new_cost + (qpos - new).length();
-                if via < tree.nodes[q as usize].cost && world.segment_valid(new, qpos) {
+                if via < tree.nodes[q as usize].cost && edge_free(world, new, qpos, &mut segment_checks) {
                     tree.reparent(q, id, via, &mut stack);
                 }
             }
-            try_goal(&tree, id, &mut goal_nodes);
+            try_goal(&tree, id, &mut goal_nodes, &mut segment_checks);
         }
         // Best solution in the tree (costs move when rewiring) and anytime shortening.
         best_tree = goal_nodes
@@ -376,7 +386,7 @@ fn plan_seeded<R: Rng + ?Sized>(
                 let raw = tree.path_to(g, goal);
                 let p = if settings.shorten {
                     stats.shortenings += 1;
-                    shorten(world, &raw, 8)
+                    shorten(world, &raw, 8, &mut segment_checks)
                 } else {
                     raw
                 };
@@ -392,6 +402,7 @@ fn plan_seeded<R: Rng + ?Sized>(
     stats.tree_size = tree.nodes.len();
     stats.tree_cost = best_tree.map_or(f64::INFINITY, |(_, c)| c);
     stats.collision_checks = world.collision_checks() - checks0;
+    stats.segment_checks = segment_checks;
     stats.planning_time = t0.elapsed();
     match best_path {
         Some((p, len)) => {

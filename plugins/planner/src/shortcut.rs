@@ -24,7 +24,9 @@ use crate::world::PlanningWorld;
 /// blocked by waypoints that touch an obstacle exactly.
 pub(crate) const SHORTEN_CLEARANCE: f64 = 1e-3;
 
-fn free(world: &PlanningWorld, a: Vector, b: Vector) -> bool {
+/// The shortener's segment check, counted in `checks`.
+fn free(world: &PlanningWorld, a: Vector, b: Vector, checks: &mut u64) -> bool {
+    *checks += 1;
     world.segment_valid_radius(a, b, world.inflation() + SHORTEN_CLEARANCE)
 }
 
@@ -33,8 +35,8 @@ pub(crate) fn path_length(path: &[Vector]) -> f64 {
     path.windows(2).map(|w| (w[1] - w[0]).length()).sum()
 }
 
-/// Greedy vertex reduction (step 1 of the module docs).
-pub(crate) fn reduce_vertices(world: &PlanningWorld, path: &[Vector]) -> Vec<Vector> {
+/// Greedy vertex reduction (step 1 of the module docs); adds its segment checks to `checks`.
+pub(crate) fn reduce_vertices(world: &PlanningWorld, path: &[Vector], checks: &mut u64) -> Vec<Vector> {
     let n = path.len();
     if n <= 2 {
         return path.to_vec();
@@ -44,7 +46,7 @@ pub(crate) fn reduce_vertices(world: &PlanningWorld, path: &[Vector]) -> Vec<Vec
     let mut i = 0;
     while i < n - 1 {
         let mut j = n - 1;
-        while j > i + 1 && !free(world, path[i], path[j]) {
+        while j > i + 1 && !free(world, path[i], path[j], checks) {
             j -= 1;
         }
         out.push(path[j]);
@@ -53,7 +55,7 @@ pub(crate) fn reduce_vertices(world: &PlanningWorld, path: &[Vector]) -> Vec<Vec
     out
 }
 
-fn relax_sweep(world: &PlanningWorld, path: &mut [Vector]) {
+fn relax_sweep(world: &PlanningWorld, path: &mut [Vector], checks: &mut u64) {
     for i in 1..path.len().saturating_sub(1) {
         let (a, v, b) = (path[i - 1], path[i], path[i + 1]);
         let ab = b - a;
@@ -62,7 +64,7 @@ fn relax_sweep(world: &PlanningWorld, path: &mut [Vector]) {
         let mut t = 1.0;
         for _ in 0..4 {
             let cand = v + (m - v) * t;
-            if free(world, a, cand) && free(world, cand, b) {
+            if free(world, a, cand, checks) && free(world, cand, b, checks) {
                 path[i] = cand;
                 break;
             }
@@ -85,16 +87,22 @@ fn subdivide(path: &[Vector], min_edge: f64) -> Vec<Vector> {
     out
 }
 
-/// Shortens a valid polyline (see the module docs). `rounds` subdivision/relaxation rounds.
-pub(crate) fn shorten(world: &PlanningWorld, path: &[Vector], rounds: usize) -> Vec<Vector> {
-    let mut best = reduce_vertices(world, path);
+/// Shortens a valid polyline (see the module docs). `rounds` subdivision/relaxation rounds;
+/// the segment checks are added to `checks`.
+pub(crate) fn shorten(
+    world: &PlanningWorld,
+    path: &[Vector],
+    rounds: usize,
+    checks: &mut u64,
+) -> Vec<Vector> {
+    let mut best = reduce_vertices(world, path, checks);
     let mut best_len = path_length(&best);
     for _ in 0..rounds {
         let mut p = subdivide(&best, 0.01);
         for _ in 0..3 {
-            relax_sweep(world, &mut p);
+            relax_sweep(world, &mut p, checks);
         }
-        let p = reduce_vertices(world, &p);
+        let p = reduce_vertices(world, &p, checks);
         let len = path_length(&p);
         if len < best_len {
             let gain = best_len - len;

@@ -10,8 +10,14 @@ pub struct PlannerStats {
     pub iterations: u64,
     /// Nodes in the tree at the end (start included).
     pub tree_size: usize,
-    /// Point + segment collision checks run by the planner and the path shortener.
+    /// Point + segment collision checks run by the planner and the path shortener (the change
+    /// of [`crate::PlanningWorld::collision_checks`] during the call, so it includes checks
+    /// made on the same world by other threads meanwhile).
     pub collision_checks: u64,
+    /// Segment (edge, swept-sphere) checks run by this call alone: choose-parent, rewiring,
+    /// goal connections, the warm-start seed and the path shortener. Counted locally, never
+    /// shared: the number to divide by [`PlannerStats::planning_time`] for a check rate.
+    pub segment_checks: u64,
     /// Iteration at which the tree first reached the goal ball.
     pub first_solution_iteration: Option<u64>,
     /// Wall time from the start of planning to the first solution (before shortening).

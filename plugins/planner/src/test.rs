@@ -188,6 +188,14 @@ fn paper_maze_path() {
     assert!(p.cost > 2.90 && p.cost < 3.05, "cost {}", p.cost);
     assert!(p.stats.first_solution_iteration.is_some());
     assert!(p.stats.collision_checks > 0 && p.stats.tree_size > 100);
+    check_counts(&p.stats);
+}
+
+/// The local segment count agrees with the world's counter (single thread): all that the
+/// latter adds are the point checks, at most one an iteration plus the start and the goal.
+fn check_counts(stats: &crate::PlannerStats) {
+    let points = stats.collision_checks - stats.segment_checks;
+    assert!(stats.segment_checks > 0 && (2..=stats.iterations + 2).contains(&points), "{stats:?}");
 }
 
 #[test]
@@ -248,6 +256,7 @@ fn same_seed_same_path() {
     assert_eq!(a.path, b.path);
     assert_eq!(a.cost.to_bits(), b.cost.to_bits());
     assert_eq!(a.stats.collision_checks, b.stats.collision_checks);
+    assert_eq!(a.stats.segment_checks, b.stats.segment_checks);
     let c = run(&w, [0.2, 0.2, 0.3], [2.6, 2.6, 1.2], 2000, 43);
     assert_ne!(a.path, c.path);
 }
@@ -459,6 +468,7 @@ fn warm_start_never_worse_than_previous_path() {
             check_plan(&w, &p, at.into(), MAZE_GOAL);
             assert!(p.cost <= bound + 1e-9, "seed {seed} step {k}: {} > {bound}", p.cost);
             assert_eq!(p.stats.first_solution_iteration, Some(0));
+            check_counts(&p.stats);
             prev = p.path;
         }
     }

@@ -277,7 +277,8 @@ fn sparse_waypoints(world: &PlanningWorld, w: &[Vector3<f64>]) -> Vec<Vector3<f6
             q[i + 1] = orig[i + 1];
         }
     }
-    reduce_vertices(world, &q).into_iter().map(to_na).collect()
+    // The trajectory keeps no check statistics.
+    reduce_vertices(world, &q, &mut 0).into_iter().map(to_na).collect()
 }
 
 /// Backward / forward speed passes (module docs, step 3). `v0` is the fixed start speed.
