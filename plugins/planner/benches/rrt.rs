@@ -1,6 +1,11 @@
-//! Planner benchmark on the paper maze (plain `std::time`, medians of several runs).
+//! Planner benchmark on the paper maze (plain `std::time`, medians and worst over seeds).
 //!
 //! `cargo bench -p safeflight_planner --bench rrt`
+//!
+//! One line per measure, `name median=.. worst=.. seeds=N | context`, so that
+//! `grep '^cost_after_' ...` or `awk` picks a measure out of the output. Units are in the name.
+//! "Worst" is the largest time or cost, or the lowest rate. Wall-clock budgets
+//! ([`Budget::Time`]) make the costs and rates depend on machine load.
 
 use std::time::{Duration, Instant};
 
@@ -8,8 +13,8 @@ use nalgebra::Vector3;
 use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use safeflight_planner::{
-    Budget, PAPER_MAZE_GOAL, PAPER_MAZE_START, PlannerSettings, StartState, Trajectory, TrajectorySettings,
-    paper_maze, plan, plan_warm,
+    Budget, PAPER_MAZE_GOAL, PAPER_MAZE_SHORTEST_M, PAPER_MAZE_START, PlannerSettings, StartState,
+    Trajectory, TrajectorySettings, paper_maze, plan, plan_warm,
 };
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -17,11 +22,29 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// Which end of the distribution is the worst.
+#[derive(Clone, Copy)]
+enum Worst {
+    Highest,
+    Lowest,
+}
+
+/// Prints one measure: `name median=.. worst=.. <over>=<n> | note`, `decimals` after the point.
+fn report(name: &str, values: &[f64], worst: Worst, decimals: usize, over: &str, note: &str) {
+    let w = match worst {
+        Worst::Highest => values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        Worst::Lowest => values.iter().copied().fold(f64::INFINITY, f64::min),
+    };
+    let m = median(values.to_vec());
+    println!("{name:<32} median={m:<10.decimals$} worst={w:<10.decimals$} {over}={} | {note}", values.len());
+}
+
 fn main() {
     let world = paper_maze(0.0).expect("world");
     let (start, goal) = (Vector3::from(PAPER_MAZE_START), Vector3::from(PAPER_MAZE_GOAL));
 
-    // Time to first solution: stop right after it (iteration budget large enough).
+    // Time to first solution, taken when it happens (the iteration budget is large enough for
+    // every seed; the rest of the run does not change it).
     let mut first = Vec::new();
     let mut first_iters = Vec::new();
     for seed in 0..31 {
@@ -34,13 +57,19 @@ fn main() {
         first.push(p.stats.time_to_first_solution.expect("first").as_secs_f64() * 1e3);
         first_iters.push(p.stats.first_solution_iteration.expect("first") as f64);
     }
-    println!(
-        "first solution: median {:.3} ms, median iteration {} (31 seeds)",
-        median(first),
-        median(first_iters)
+    report(
+        "first_solution_ms",
+        &first,
+        Worst::Highest,
+        3,
+        "seeds",
+        &format!("at iteration {} median", median(first_iters)),
     );
 
-    for budget_ms in [50u64, 200, 1000] {
+    // Anytime behaviour under wall-clock budgets; the 200 ms runs also give the rate of
+    // segment (edge) checks, counted by the planner itself (`PlannerStats::segment_checks`).
+    let mut rates = (Vec::new(), Vec::new());
+    for budget_ms in [10u64, 50, 200, 1000] {
         let mut costs = Vec::new();
         let mut tree_costs = Vec::new();
         let mut iters = Vec::new();
@@ -51,17 +80,36 @@ fn main() {
             costs.push(p.cost);
             tree_costs.push(p.stats.tree_cost);
             iters.push(p.stats.iterations as f64);
+            if budget_ms == 200 {
+                let secs = p.stats.planning_time.as_secs_f64();
+                rates.0.push(p.stats.segment_checks as f64 / secs);
+                rates.1.push(p.stats.collision_checks as f64 / secs);
+            }
         }
-        let worst = costs.iter().copied().fold(0.0, f64::max);
-        println!(
-            "after {budget_ms} ms: cost median {:.4} m (worst {:.4}; shortest 2.930), \
-             tree cost median {:.4}, {} iterations (9 seeds)",
-            median(costs),
-            worst,
-            median(tree_costs),
-            median(iters)
+        report(
+            &format!("cost_after_{budget_ms}ms_m"),
+            &costs,
+            Worst::Highest,
+            4,
+            "seeds",
+            &format!(
+                "shortest {PAPER_MAZE_SHORTEST_M:.3}; tree cost {:.4} median; {} iterations median",
+                median(tree_costs),
+                median(iters)
+            ),
         );
     }
+    report(
+        "segment_checks_per_s",
+        &rates.0,
+        Worst::Lowest,
+        0,
+        "seeds",
+        &format!(
+            "edge checks of planner + shortener, 200 ms runs; point + segment {:.0}/s median",
+            median(rates.1)
+        ),
+    );
 
     // The replanning loop of the simulation (margin 0.02, v_max 0.5 m/s, a_max 0.29 m/s^2):
     // a 1500-iteration plan, its trajectory, then warm replans of 300 iterations from points
@@ -89,20 +137,41 @@ fn main() {
             prev = q.path;
         }
     }
-    println!(
-        "maze margin 0.02: plan 1500 iterations median {:.2} ms; trajectory median {:.3} ms, \
-         duration / (L/v_max + v_max/a_max) median {:.2} (worst {:.2}) (9 seeds)",
-        median(t_plan),
-        median(t_traj),
-        median(ratio.clone()),
-        ratio.iter().copied().fold(0.0, f64::max)
+    report(
+        "replan_loop_plan_1500_iter_ms",
+        &t_plan,
+        Worst::Highest,
+        2,
+        "seeds",
+        "maze margin 0.02, cold plan",
     );
-    println!(
-        "warm replan (300 iterations, 7 points along the flight x 9 seeds): median {:.2} ms",
-        median(t_warm)
+    report(
+        "replan_loop_trajectory_ms",
+        &t_traj,
+        Worst::Highest,
+        3,
+        "seeds",
+        "v_max 0.5 m/s, a_max 0.29 m/s^2",
+    );
+    report(
+        "replan_loop_duration_ratio",
+        &ratio,
+        Worst::Highest,
+        2,
+        "seeds",
+        "duration / (L/v_max + v_max/a_max)",
+    );
+    report(
+        "replan_loop_warm_300_iter_ms",
+        &t_warm,
+        Worst::Highest,
+        2,
+        "replans",
+        "7 points along the flight x 9 seeds",
     );
 
-    // Capsule edge check: random 0.5 m segments in the free box.
+    // Capsule edge check: random segments from the free box, each coordinate moving by up to
+    // 0.5 m (up to 0.87 m long).
     let (lo, hi) = world.free_box();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let segs: Vec<_> = (0..10_000)
@@ -123,5 +192,5 @@ fn main() {
         per.push(t.elapsed().as_secs_f64() * 1e9 / segs.len() as f64);
         std::hint::black_box(free);
     }
-    println!("capsule edge check: median {:.0} ns per segment (10 000 segments, 7 runs)", median(per));
+    report("capsule_check_ns", &per, Worst::Highest, 0, "runs", "per random segment, 10 000 a run");
 }
