@@ -13,22 +13,13 @@ fn v(x: f64, y: f64, z: f64) -> Vector3<f64> {
     Vector3::new(x, y, z)
 }
 
-/// The maze of the paper: two walls spanning the full height, offset left and right.
-pub(crate) fn paper_maze(margin: f64) -> PlanningWorld {
-    PlanningWorld::new(
-        Room { min: [-0.3, -0.3, -0.1], max: [1.3, 1.5, 1.0] },
-        vec![
-            BoxObstacle::new("wall_a", [0.25, 0.40, 0.45], [0.55, 0.025, 0.55]),
-            BoxObstacle::new("wall_b", [0.75, 0.85, 0.45], [0.55, 0.025, 0.55]),
-        ],
-        0.07,
-        margin,
-    )
-    .unwrap()
+/// The public fixture [`crate::paper_maze`], for a valid margin [m].
+fn paper_maze(margin: f64) -> PlanningWorld {
+    crate::paper_maze(margin).unwrap()
 }
 
-const MAZE_START: [f64; 3] = [0.0, 0.0, 0.0];
-const MAZE_GOAL: [f64; 3] = [1.0, 1.2, 0.5];
+const MAZE_START: [f64; 3] = crate::PAPER_MAZE_START;
+const MAZE_GOAL: [f64; 3] = crate::PAPER_MAZE_GOAL;
 
 /// A wall across the room with a 0.18 m wide, full-height slot (0.04 m of play for the
 /// 0.07 m sphere).
@@ -197,6 +188,21 @@ fn paper_maze_path() {
     assert!(p.cost > 2.90 && p.cost < 3.05, "cost {}", p.cost);
     assert!(p.stats.first_solution_iteration.is_some());
     assert!(p.stats.collision_checks > 0 && p.stats.tree_size > 100);
+    check_counts(&p.stats);
+}
+
+/// The local segment count agrees with the world's counter (single thread): all that the
+/// latter adds are the point checks, at most one an iteration plus the start and the goal.
+fn check_counts(stats: &crate::PlannerStats) {
+    let points = stats.collision_checks - stats.segment_checks;
+    assert!(stats.segment_checks > 0 && (2..=stats.iterations + 2).contains(&points), "{stats:?}");
+}
+
+#[test]
+fn paper_maze_rejects_a_bad_margin() {
+    for margin in [-0.01, f64::NAN] {
+        assert!(matches!(crate::paper_maze(margin), Err(crate::WorldError::InvalidRobot { .. })));
+    }
 }
 
 #[test]
@@ -250,6 +256,7 @@ fn same_seed_same_path() {
     assert_eq!(a.path, b.path);
     assert_eq!(a.cost.to_bits(), b.cost.to_bits());
     assert_eq!(a.stats.collision_checks, b.stats.collision_checks);
+    assert_eq!(a.stats.segment_checks, b.stats.segment_checks);
     let c = run(&w, [0.2, 0.2, 0.3], [2.6, 2.6, 1.2], 2000, 43);
     assert_ne!(a.path, c.path);
 }
@@ -461,6 +468,7 @@ fn warm_start_never_worse_than_previous_path() {
             check_plan(&w, &p, at.into(), MAZE_GOAL);
             assert!(p.cost <= bound + 1e-9, "seed {seed} step {k}: {} > {bound}", p.cost);
             assert_eq!(p.stats.first_solution_iteration, Some(0));
+            check_counts(&p.stats);
             prev = p.path;
         }
     }
