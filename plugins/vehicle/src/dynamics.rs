@@ -26,16 +26,39 @@ pub struct QuadrotorModel {
     inertia: Vector3<f64>,
 }
 
-/// Direction of the thrust `R e3` and its partial derivatives by roll, pitch and yaw.
-fn thrust_direction(phi: f64, theta: f64, psi: f64) -> (Vector3<f64>, Matrix3<f64>) {
-    let (sf, cf) = phi.sin_cos();
-    let (st, ct) = theta.sin_cos();
-    let (sp, cp) = psi.sin_cos();
-    let dir = Vector3::new(cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf);
-    let d_phi = Vector3::new(-cp * st * sf + sp * cf, -sp * st * sf - cp * cf, -ct * sf);
-    let d_theta = Vector3::new(cp * ct * cf, sp * ct * cf, -st * cf);
-    let d_psi = Vector3::new(-sp * st * cf + cp * sf, cp * st * cf + sp * sf, 0.0);
-    (dir, Matrix3::from_columns(&[d_phi, d_theta, d_psi]))
+/// Sines and cosines of the Euler angles of a state, computed once per model evaluation.
+#[derive(Clone, Copy)]
+struct Trig {
+    sf: f64,
+    cf: f64,
+    st: f64,
+    ct: f64,
+    sp: f64,
+    cp: f64,
+}
+
+impl Trig {
+    fn of(x: &State) -> Self {
+        let (sf, cf) = x[6].sin_cos();
+        let (st, ct) = x[7].sin_cos();
+        let (sp, cp) = x[8].sin_cos();
+        Self { sf, cf, st, ct, sp, cp }
+    }
+
+    /// Direction of the thrust `R e3`.
+    fn thrust_direction(&self) -> Vector3<f64> {
+        let Trig { sf, cf, st, ct, sp, cp } = *self;
+        Vector3::new(cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf)
+    }
+
+    /// Partial derivatives of `R e3` by roll, pitch and yaw (columns).
+    fn thrust_direction_jacobian(&self) -> Matrix3<f64> {
+        let Trig { sf, cf, st, ct, sp, cp } = *self;
+        let d_phi = Vector3::new(-cp * st * sf + sp * cf, -sp * st * sf - cp * cf, -ct * sf);
+        let d_theta = Vector3::new(cp * ct * cf, sp * ct * cf, -st * cf);
+        let d_psi = Vector3::new(-sp * st * cf + cp * sf, cp * st * cf + sp * sf, 0.0);
+        Matrix3::from_columns(&[d_phi, d_theta, d_psi])
+    }
 }
 
 /// `a * m` for a continuous state Jacobian `a` of [`QuadrotorModel::jacobians`], using its block
@@ -87,15 +110,16 @@ impl QuadrotorModel {
 
     /// Time derivative `x' = f(x, u)`.
     pub fn derivative(&self, x: &State, u: &Input) -> State {
+        self.derivative_with(x, u, &Trig::of(x))
+    }
+
+    fn derivative_with(&self, x: &State, u: &Input, trig: &Trig) -> State {
         let m = self.params.mass_kg;
         let g = self.params.gravity_mps2;
-        let (phi, theta, psi) = (x[6], x[7], x[8]);
         let omega = Vector3::new(x[9], x[10], x[11]);
         let (thrust, tau) = self.mixer.wrench(u);
-        let (dir, _) = thrust_direction(phi, theta, psi);
-        let acc = dir * (thrust / m) - Vector3::new(0.0, 0.0, g);
-        let (sf, cf) = phi.sin_cos();
-        let (st, ct) = theta.sin_cos();
+        let acc = trig.thrust_direction() * (thrust / m) - Vector3::new(0.0, 0.0, g);
+        let Trig { sf, cf, st, ct, .. } = *trig;
         let tt = st / ct;
         let (p, q, r) = (omega.x, omega.y, omega.z);
         let euler_rates =
@@ -112,13 +136,15 @@ impl QuadrotorModel {
 
     /// Analytic Jacobians `(df/dx, df/du)` of [`Self::derivative`] at `(x, u)`.
     pub fn jacobians(&self, x: &State, u: &Input) -> (StateMatrix, InputMatrix) {
+        self.jacobians_with(x, u, &Trig::of(x))
+    }
+
+    fn jacobians_with(&self, x: &State, u: &Input, trig: &Trig) -> (StateMatrix, InputMatrix) {
         let m = self.params.mass_kg;
-        let (phi, theta, psi) = (x[6], x[7], x[8]);
         let (p, q, r) = (x[9], x[10], x[11]);
         let (thrust, _) = self.mixer.wrench(u);
-        let (dir, d_dir) = thrust_direction(phi, theta, psi);
-        let (sf, cf) = phi.sin_cos();
-        let (st, ct) = theta.sin_cos();
+        let (dir, d_dir) = (trig.thrust_direction(), trig.thrust_direction_jacobian());
+        let Trig { sf, cf, st, ct, .. } = *trig;
         let tt = st / ct;
         let sec2 = 1.0 / (ct * ct);
 
@@ -174,25 +200,27 @@ impl QuadrotorModel {
         dt: f64,
     ) -> (State, StateMatrix, InputMatrix) {
         let eye = StateMatrix::identity();
-        let (a1, b1) = self.jacobians(x, u);
-        let k1 = self.derivative(x, u);
+        // Derivative and Jacobians of one stage, sharing the trigonometry.
+        let stage = |x: &State| {
+            let trig = Trig::of(x);
+            let (a, b) = self.jacobians_with(x, u, &trig);
+            (self.derivative_with(x, u, &trig), a, b)
+        };
+        let (k1, a1, b1) = stage(x);
         let (k1x, k1u) = (a1, b1);
 
         let x2 = x + k1 * (dt / 2.0);
-        let (a2, b2) = self.jacobians(&x2, u);
-        let k2 = self.derivative(&x2, u);
+        let (k2, a2, b2) = stage(&x2);
         let k2x = a2 + mul_state_jacobian(&a2, &k1x) * (dt / 2.0);
         let k2u = mul_state_jacobian(&a2, &k1u) * (dt / 2.0) + b2;
 
         let x3 = x + k2 * (dt / 2.0);
-        let (a3, b3) = self.jacobians(&x3, u);
-        let k3 = self.derivative(&x3, u);
+        let (k3, a3, b3) = stage(&x3);
         let k3x = a3 + mul_state_jacobian(&a3, &k2x) * (dt / 2.0);
         let k3u = mul_state_jacobian(&a3, &k2u) * (dt / 2.0) + b3;
 
         let x4 = x + k3 * dt;
-        let (a4, b4) = self.jacobians(&x4, u);
-        let k4 = self.derivative(&x4, u);
+        let (k4, a4, b4) = stage(&x4);
         let k4x = a4 + mul_state_jacobian(&a4, &k3x) * dt;
         let k4u = mul_state_jacobian(&a4, &k3u) * dt + b4;
 
