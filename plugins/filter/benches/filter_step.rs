@@ -1,4 +1,8 @@
-//! Filter step time on the 10 s step-tracking run (the paper's LQR, nominal RK4 plant).
+//! Filter step time on two 10 s closed-loop runs (the paper's LQR, nominal RK4 plant):
+//! - *active constraint*: step tracking (1.4 m steps and a 0.4 rad yaw step): the bare LQR
+//!   leaves the angle bounds, so almost every step solves a QP with active rows;
+//! - *safe u_des*: a slow 5 cm circle around hover: `u_des` is always safe, so the filter only
+//!   certifies it (its rollout check), or, with the pre-check off, solves a QP with no active row.
 //!
 //! `cargo bench -p safeflight_filter --bench filter_step` (release). Plain `std::time`; prints
 //! median / p90 / p99 / max of the whole `PredictiveFilter::step` and where the time goes.
@@ -13,7 +17,22 @@ use std::time::Instant;
 
 const DT: f64 = 0.02;
 
-fn reference(t: f64) -> State {
+/// Which closed-loop run.
+#[derive(Clone, Copy, PartialEq)]
+enum Motion {
+    StepTracking,
+    GentleCircle,
+}
+
+fn reference(motion: Motion, t: f64) -> State {
+    if motion == Motion::GentleCircle {
+        let mut x = State::zeros();
+        let w = 2.0 * std::f64::consts::PI / 10.0;
+        x[0] = 0.05 * (w * t).cos() - 0.05;
+        x[1] = 0.05 * (w * t).sin();
+        x[2] = 1.0;
+        return x;
+    }
     let mut x = State::zeros();
     let (p, yaw) = if t < 1.0 {
         ([0.0, 0.0, 1.0], 0.0)
@@ -35,7 +54,7 @@ fn quantile(v: &[f64], p: f64) -> f64 {
     v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
 }
 
-fn run(label: &str, settings: FilterSettings) {
+fn run(label: &str, motion: Motion, settings: FilterSettings) {
     // `FILTER_BENCH_ONLY="LTV, T=80"` runs only the case with that label (profiling).
     if std::env::var("FILTER_BENCH_ONLY").is_ok_and(|only| label != only) {
         return;
@@ -56,7 +75,7 @@ fn run(label: &str, settings: FilterSettings) {
     let (mut as_steps, mut as_max) = (0u64, 0u32);
     let (mut rate_sq, mut last_u): (f64, Option<safeflight_vehicle::Input>) = (0.0, None);
     for s in 0..500 {
-        let x_ref = reference(s as f64 * DT);
+        let x_ref = reference(motion, s as f64 * DT);
         let mut e = x - x_ref;
         e[8] = wrap_angle(e[8]);
         let u_des = model.clamp_input(&(model.hover_input() - k * e));
@@ -85,7 +104,7 @@ fn run(label: &str, settings: FilterSettings) {
     let (n, m, p) = filter.qp_size();
     let q = |v: &[f64], p: f64| if v.is_empty() { 0.0 } else { quantile(v, p) };
     println!(
-        "{label:<34} QP {n}x({m}+{p}) build {build_ms:6.1} ms | step median {:7.1} p90 {:7.1} p99 {:7.1} max {:7.1} us | \
+        "{label:<40} QP {n}x({m}+{p}) build {build_ms:6.1} ms | step median {:7.1} p90 {:7.1} p99 {:7.1} max {:7.1} us | \
          QP on {qp_steps}/500 steps, {:.2} QPs/step, {:.1} it/QP, QP-step median {:7.1} us, Clarabel median {:7.1} us | active set on {shortcut}, {:.1} steps/QP step (max {as_max}) | fallbacks {fallbacks} | chattering {:.1} N/s",
         q(&step_us, 0.5),
         q(&step_us, 0.9),
@@ -101,24 +120,43 @@ fn run(label: &str, settings: FilterSettings) {
 }
 
 fn main() {
+    use Motion::{GentleCircle, StepTracking};
     for t in [10, 20, 40, 80] {
-        run(&format!("LTV, T={t}"), FilterSettings { horizon: t, ..Default::default() });
+        run(&format!("LTV, T={t}"), StepTracking, FilterSettings { horizon: t, ..Default::default() });
+    }
+    for t in [10, 20, 40, 80] {
+        run(&format!("safe u_des, T={t}"), GentleCircle, FilterSettings { horizon: t, ..Default::default() });
+    }
+    for t in [10, 20, 40, 80] {
+        run(
+            &format!("safe u_des, QP (no pre-check), T={t}"),
+            GentleCircle,
+            FilterSettings { horizon: t, certify_desired_first: false, ..Default::default() },
+        );
     }
     run(
         "LTV, T=20, Clarabel refinement on",
+        StepTracking,
         FilterSettings { solver_refinement: true, ..Default::default() },
     );
     run(
-        "LTV, T=20, no active-set shortcut",
+        "LTV, T=20, no active-set method",
+        StepTracking,
         FilterSettings { active_set_shortcut: false, ..Default::default() },
     );
     run(
         "LTV, T=20, no u_des pre-check",
+        StepTracking,
         FilterSettings { certify_desired_first: false, ..Default::default() },
     );
     run(
         "LTV, T=20, multi-step cost M=10",
+        StepTracking,
         FilterSettings { cost: CostKind::MultiStep { steps: 10, decay: 0.85 }, ..Default::default() },
     );
-    run("hover model, T=20", FilterSettings { linearisation: Linearisation::Hover, ..Default::default() });
+    run(
+        "hover model, T=20",
+        StepTracking,
+        FilterSettings { linearisation: Linearisation::Hover, ..Default::default() },
+    );
 }
