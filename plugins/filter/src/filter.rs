@@ -22,10 +22,11 @@
 //!    prediction model (the nonlinear model itself for the LTV kind) and check every tightened
 //!    constraint and S_T. If it passes, `u_safe = u_des` exactly, no QP, and that rollout becomes
 //!    the new plan.
-//! 2. Otherwise linearise along the nominal and write `A`, `q`, `b` in place. Solve: first the
-//!    previous active set shifted by one step, then the Goldfarb-Idnani dual active-set method
-//!    (both exact when they return: their KKT conditions are checked, see `active_set`), then
-//!    Clarabel. Accept a solution only if it is `Solved`/`AlmostSolved`/KKT-verified **and**
+//! 2. Otherwise linearise along the nominal and write `A`, `q`, `b` in place. Solve with the
+//!    Goldfarb-Idnani dual active-set method, warm-started from the previous step's active set
+//!    shifted by one step (exact when it returns: its KKT conditions hold by construction and are
+//!    checked, see `active_set`), and with Clarabel when it gives up (step budget, multi-step
+//!    cost). Accept a solution only if it is `Solved`/`AlmostSolved`/KKT-verified **and**
 //!    satisfies the QP's constraints to `accept_tol` (checked here, independently of the solver).
 //! 3. Roll the plan (inputs with feedback towards its states) out on the prediction model and
 //!    check C, U and S_T with the linearisation margins as the only slack. If that fails,
@@ -39,20 +40,23 @@
 //! Measured on the 10 s step-tracking run (2-core machine shared with builds; medians of three
 //! runs of `cargo bench -p safeflight_filter --bench filter_step`, which prints the breakdown):
 //!
-//! | T  | step median | p99     | QPs per QP step | fallbacks |
-//! |----|-------------|---------|-----------------|-----------|
-//! | 10 | 0.10-0.17 ms| 0.4-0.6 | 1.16            | 0         |
-//! | 20 | 0.17-0.27 ms| 1.9-2.5 | 1.30            | 0         |
-//! | 40 | 0.5-0.8 ms  | 4.6-6.3 | 1.53            | 0         |
-//! | 80 | 1.3-1.7 ms  | 4.3-4.6 | 1.71            | 1         |
+//! | T  | step median | p99       | QPs per QP step | active-set steps per QP step | fallbacks |
+//! |----|-------------|-----------|-----------------|------------------------------|-----------|
+//! | 10 | 0.07 ms     | 0.2 ms    | 1.16            | 4.9                          | 0         |
+//! | 20 | 0.15 ms     | 0.6 ms    | 1.30            | 10.1                         | 0         |
+//! | 40 | 0.36 ms     | 1.3 ms    | 1.51            | 14.8                         | 0         |
+//! | 80 | 0.70 ms     | 4.9 ms    | 1.71            | 21.1                         | 1         |
 //!
-//! Almost every QP is solved by the dual active-set method (Clarabel alone, no shortcut: 3 ms
-//! median at T = 20, 15-20 ms at T = 80). Its cost is `O(steps * (T * 12^2 + n_active * 4T))`
-//! with 30-40 steps on average and up to ~100 at T = 80: that, not the factorisation, is the
-//! p90/p99 tail and the super-linear growth with T. Before the back-off of step 3, T = 80 needed
-//! 2.33 QPs per QP step and fell back on 225 of 500 steps: the first re-linearised plan missed
-//! the terminal tilt bound (0.01 rad, margin 1e-4) by 2e-4 to 6e-4 rad and the sequential QP
-//! only converged linearly towards it.
+//! Every QP but one (at T = 80) is solved by the dual active-set method; Clarabel alone takes
+//! 2.3-3 ms median at T = 20 and 15-20 ms at T = 80. About 40 % of the time is the prediction
+//! (RK4 rollouts with exact Jacobians, once per QP), 45 % the active-set method (one backward
+//! pass per row it touches, `O(T * 12^2)`, and `O(|W| * 4T)` per step). The growth with T is
+//! slightly faster than linear (x10 from T = 10 to 80) because both the rows' cost and the
+//! number of steps grow with T. Before the warm-started method with an updated factor (a primal
+//! guess, then a cold dual method refactoring `N'N` at every step) the p99 at T = 20 was
+//! 1.9-2.5 ms. Before the back-off of step 3, T = 80 needed 2.33 QPs per QP step and fell back
+//! on 225 of 500 steps: the first re-linearised plan missed the terminal tilt bound (0.01 rad,
+//! margin 1e-4) by 2e-4 to 6e-4 rad and the sequential QP only converged linearly towards it.
 
 use crate::active_set::DualActiveSet;
 use crate::backup::Plan;

@@ -35,11 +35,13 @@
 //!
 //! # Solving
 //! At `T = 20` the QP has 320 variables, 240 equality and 412 inequality rows. Each step tries,
-//! in order: `u_des` itself (a rollout check, no QP); the previous active set shifted by one
-//! step; the Goldfarb-Idnani dual active-set method; Clarabel (sparse interior point, pattern
-//! and symbolic factorisation built once, numbers updated in place). The active-set answers are
-//! accepted only when they satisfy the QP's KKT conditions, so they are Clarabel's answer (tested
-//! to 1e-8 N); every accepted plan is then rolled out on the prediction model and checked.
+//! in order: `u_des` itself (a rollout check, no QP); the Goldfarb-Idnani dual active-set method
+//! on the condensed QP, warm-started from the previous active set shifted by one step, with an
+//! updated Cholesky factor; Clarabel (sparse interior point, pattern and symbolic factorisation
+//! built once, numbers updated in place) when that method gives up. The active-set answer is
+//! the QP's exact optimum (stationary by construction, multipliers non-negative, every row
+//! satisfied to 1e-10; tested against Clarabel to 1e-8 N); every accepted plan is then rolled out
+//! on the prediction model and checked.
 //!
 //! # In an app
 //! The ECS side (the `SafetyFilter` and `FilterStats` components, the `filter_controls` system and

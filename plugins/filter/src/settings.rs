@@ -125,8 +125,8 @@ pub struct FilterSettings {
     /// angle error; if not, the dynamics are re-linearised around that rollout and the QP is
     /// solved again (sequential QP), up to this many times, then the backup is applied.
     pub max_qp_solves: usize,
-    /// Before Clarabel, try the previous step's active set (shifted) on the first-input QP and
-    /// accept the result only if it satisfies the QP's KKT conditions (see `active_set`).
+    /// Before Clarabel, solve the first-input QP by the dual active-set method, warm-started
+    /// from the previous step's active set (shifted); exact when it returns (see `active_set`).
     pub active_set_shortcut: bool,
     /// Steps the dual active-set method may take before handing over to Clarabel, per 20 steps
     /// of horizon (the limit is `active_set_max_iter * ceil(T / 20)`: the number of constraints
