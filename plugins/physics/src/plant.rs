@@ -50,6 +50,8 @@ struct DroneBody {
     model: Arc<QuadrotorModel>,
     command: Input,
     disturbance: Option<DisturbanceStream>,
+    /// This control step's disturbance sample: force [N] world frame, torque [N m] body frame.
+    sample: (Vector3<f64>, Vector3<f64>),
     touching: Vec<u32>,
     frozen: bool,
 }
@@ -151,6 +153,7 @@ impl Plant {
             model,
             command,
             disturbance,
+            sample: (Vector3::zeros(), Vector3::zeros()),
             touching: Vec::new(),
             frozen: false,
         });
@@ -205,17 +208,20 @@ impl Plant {
     pub fn step(&mut self, dt: f64) -> Vec<ContactStart> {
         let n = self.settings.substeps.max(1);
         self.world.integration_parameters.dt = dt / n as f64;
-        let samples: Vec<(Vector3<f64>, Vector3<f64>)> = self
-            .drones
-            .iter_mut()
-            .map(|d| d.disturbance.as_mut().map_or((Vector3::zeros(), Vector3::zeros()), |s| s.sample()))
-            .collect();
+        // One sample per drone and control step, drawn in drone order (kept in the drone: no
+        // allocation per step).
+        for d in &mut self.drones {
+            if let Some(stream) = d.disturbance.as_mut() {
+                d.sample = stream.sample();
+            }
+        }
         let mut started = Vec::new();
         for substep in 0..n {
-            for (d, (force_dist, torque_dist)) in self.drones.iter().zip(&samples) {
+            for d in &self.drones {
                 if d.frozen {
                     continue;
                 }
+                let (force_dist, torque_dist) = &d.sample;
                 let body = &mut self.world.bodies[d.body];
                 let rotation = quat_from_glam(*body.rotation());
                 let (thrust, torque) = d.model.mixer.wrench(&d.command);

@@ -71,14 +71,12 @@ pub fn actuate_plant(
     mut journal: ResMut<Journal>,
     mut drones: Query<(&Drone, &mut PlantBody, &AppliedControl, &mut Collisions, Option<&MissionStatus>)>,
 ) {
-    let mut ids = Vec::with_capacity(drones.iter().len());
-    for (drone, mut body, u, _, status) in &mut drones {
+    for (_, mut body, u, _, status) in &mut drones {
         if !body.frozen && status.is_some_and(|s| matches!(s.phase, MissionPhase::Stopped(_))) {
             plant.plant.freeze(body.id);
             body.frozen = true;
         }
         plant.plant.set_command(body.id, &u.0);
-        ids.push((body.id, drone.index));
     }
     let contacts = plant.plant.step(clock.dt_s);
     if contacts.is_empty() {
