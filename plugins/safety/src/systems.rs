@@ -30,8 +30,36 @@ impl Default for FilterThreads {
     }
 }
 
-/// One drone's filter problem of this step.
-struct Job {
+/// What [`filter_controls`] keeps between steps: the obstacles as boxes sorted by name (rebuilt
+/// only when an obstacle was added, changed or removed, not once a step) and reused buffers.
+#[derive(Default)]
+pub struct FilterBuffers {
+    obstacles: Vec<Aabb>,
+    jobs: Vec<Job>,
+    points: Vec<Vector3<f64>>,
+}
+
+impl FilterBuffers {
+    /// Brings the obstacle boxes up to date with `obstacles`.
+    fn update_obstacles(&mut self, obstacles: &Query<Ref<Obstacle>>) {
+        if obstacles.iter().len() == self.obstacles.len() && !obstacles.iter().any(|o| o.is_changed()) {
+            return;
+        }
+        let mut named: Vec<(&str, Aabb)> = obstacles
+            .iter()
+            .map(|o| {
+                let o = o.into_inner();
+                (o.name.as_str(), Aabb::from_center_half_extents(&o.center, &o.half_extents))
+            })
+            .collect();
+        named.sort_by(|a, b| a.0.cmp(b.0));
+        self.obstacles.clear();
+        self.obstacles.extend(named.into_iter().map(|(_, b)| b));
+    }
+}
+
+/// One drone's filter problem of this step (the buffer of them is kept between steps).
+pub struct Job {
     x: State,
     u_des: Input,
     x_ref: State,
@@ -53,7 +81,8 @@ pub fn filter_controls(
     room: Option<Res<Room>>,
     threads: Option<Res<FilterThreads>>,
     mut journal: Option<ResMut<Journal>>,
-    obstacles: Query<&Obstacle>,
+    obstacles: Query<Ref<Obstacle>>,
+    mut buffers: Local<FilterBuffers>,
     mut drones: Query<(
         &Drone,
         &MeasuredState,
@@ -69,21 +98,17 @@ pub fn filter_controls(
         Some(r) => Aabb::new(r.min, r.max),
         None => Aabb::new(Vector3::repeat(-1e3), Vector3::repeat(1e3)),
     };
-    let mut obstacle_boxes: Vec<(String, Aabb)> = obstacles
-        .iter()
-        .map(|o| (o.name.clone(), Aabb::from_center_half_extents(&o.center, &o.half_extents)))
-        .collect();
-    obstacle_boxes.sort_by(|a, b| a.0.cmp(&b.0));
-    let obstacle_boxes: Vec<Aabb> = obstacle_boxes.into_iter().map(|(_, b)| b).collect();
+    buffers.update_obstacles(&obstacles);
+    let FilterBuffers { obstacles: obstacle_boxes, jobs, points } = &mut *buffers;
     let mut items: Vec<_> = drones.iter_mut().collect();
     items.sort_by_key(|item| item.0.index);
     let (step, time_s) = (clock.step, clock.time_s());
 
     // 1. Each drone's problem: its state, command, reference and free box.
-    let mut jobs = Vec::with_capacity(items.len());
+    jobs.clear();
     for (drone, measured, desired, reference, filter, ..) in &items {
         let x = measured.0;
-        let (room_c, obstacles_c) = filter.0.centre_region(&room_box, &obstacle_boxes);
+        let (room_c, obstacles_c) = filter.0.centre_region(&room_box, obstacle_boxes);
         let mut targets = filter.0.plan_positions();
         let x_ref = reference.map(|r| r.to_state()).unwrap_or(x);
         targets.push(x_ref.position());
@@ -128,7 +153,7 @@ pub fn filter_controls(
     };
     let n_threads = threads.map_or(1, |t| t.0).clamp(1, jobs.len().max(1));
     let outcomes: Vec<FilterOutcome> = if n_threads == 1 {
-        solve(&mut filters, &jobs)
+        solve(&mut filters, jobs)
     } else {
         let group = jobs.len().div_ceil(n_threads);
         std::thread::scope(|scope| {
@@ -175,8 +200,9 @@ pub fn filter_controls(
                     ("fallback", f64::from(out.fallback.map_or(0, |f| f.code()))),
                 ],
             );
-            let points: Vec<Vector3<f64>> = out.predicted.iter().map(|s| s.position()).collect();
-            tel.set_path("predicted_plan", step, &points, [1.0, 0.4, 0.0, 1.0]);
+            points.clear();
+            points.extend(out.predicted.iter().map(|s| s.position()));
+            tel.set_path("predicted_plan", step, points, [1.0, 0.4, 0.0, 1.0]);
         }
     }
 }
