@@ -6,7 +6,7 @@
 use crate::app::RunOptions;
 use crate::scenario::LoadedScenario;
 use crate::simulation::Simulation;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// Distribution of one timing [us].
@@ -203,7 +203,11 @@ pub fn grid_scenario(n: usize, duration_s: f64) -> String {
     )
 }
 
-/// Peak resident memory of this process since the last reset [bytes] (Linux `VmHWM`).
+/// Peak resident memory of this process so far [bytes] (Linux `VmHWM`; `None` elsewhere).
+///
+/// The kernel keeps one high-water mark per process and it cannot be reset here (writing `5` to
+/// `/proc/self/clear_refs` is refused on some kernels), so [`scaling`] runs each case in its own
+/// process and reads this at the end of it.
 pub fn peak_rss_bytes() -> Option<u64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
@@ -211,13 +215,8 @@ pub fn peak_rss_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
-/// Resets the peak-memory counter (Linux: `5` into `/proc/self/clear_refs`).
-fn reset_peak_rss() {
-    let _ = std::fs::write("/proc/self/clear_refs", "5");
-}
-
 /// Per-step cost of many drones in one world.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ScalingPoint {
     /// Drones.
     pub drones: usize,
@@ -229,38 +228,105 @@ pub struct ScalingPoint {
     pub per_drone_us: f64,
     /// Real-time factor from the median step.
     pub real_time_factor: f64,
-    /// Peak resident memory of the process up to the end of this run, not counting the log (none
-    /// is written) [MB]; single-thread runs only.
+    /// Peak resident memory of the process that ran this case alone, not counting the log (none
+    /// is written) [MB]; `None` where the system does not report it.
     pub peak_rss_mb: Option<f64>,
 }
 
+/// Why [`scaling`] could not measure a case.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// The program could not find or start itself.
+    #[error("cannot start the bench case {drones} drone(s), {threads} thread(s): {source}")]
+    Spawn {
+        /// Drones of the case.
+        drones: usize,
+        /// Threads of the case.
+        threads: usize,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The case's process failed.
+    #[error("bench case {drones} drone(s), {threads} thread(s) failed ({status}): {stderr}")]
+    Case {
+        /// Drones of the case.
+        drones: usize,
+        /// Threads of the case.
+        threads: usize,
+        /// Its exit status.
+        status: std::process::ExitStatus,
+        /// What it printed on stderr.
+        stderr: String,
+    },
+    /// The case's process printed something else than a [`ScalingPoint`].
+    #[error("bench case {drones} drone(s), {threads} thread(s): unreadable result: {source}")]
+    Output {
+        /// Drones of the case.
+        drones: usize,
+        /// Threads of the case.
+        threads: usize,
+        /// The cause.
+        source: serde_json::Error,
+    },
+}
+
+/// The hidden sub-command that runs one case of [`scaling`] and prints its [`ScalingPoint`] as
+/// JSON (`safeflight bench-case --drones N --threads T`).
+pub const SCALING_CASE_COMMAND: &str = "bench-case";
+
+/// Times `grid_scenario(n)` (2 s of flight, no log) with the filters on `threads` threads, in
+/// this process; the peak memory is this process's, so it is the case's own only in a process
+/// that ran nothing else (as [`scaling`] arranges).
+pub fn scaling_case(n: usize, threads: usize) -> ScalingPoint {
+    let text = grid_scenario(n, 2.0);
+    let loaded = LoadedScenario::from_text(&text, "bench:grid", None).expect("grid scenario is valid");
+    let t = time_steps_on(&loaded, 1, u64::MAX, false, Some(threads));
+    ScalingPoint {
+        drones: n,
+        threads,
+        step_median_us: t.median_us,
+        per_drone_us: t.median_us / n as f64,
+        real_time_factor: 1e6 / loaded.scenario.control_rate_hz / t.median_us,
+        peak_rss_mb: peak_rss_bytes().map(|b| b as f64 / 1e6),
+    }
+}
+
 /// Times `grid_scenario(n)` for each `n` (2 s of flight each, no log), with the filters on one
-/// thread and on `threads`.
-pub fn scaling(counts: &[usize], threads: usize) -> Vec<ScalingPoint> {
+/// thread and on `threads`. Each case runs in a fresh process (this program, re-run with the
+/// hidden [`SCALING_CASE_COMMAND`]), one after the other, so that every row reports its own
+/// peak memory and no case inherits another's heap.
+pub fn scaling(counts: &[usize], threads: usize) -> Result<Vec<ScalingPoint>, BenchError> {
     let mut runs: Vec<(usize, usize)> = counts.iter().map(|&n| (n, 1)).collect();
     if threads > 1 {
         runs.extend(counts.iter().filter(|&&n| n > 1).map(|&n| (n, threads)));
     }
-    runs.into_iter()
-        .map(|(n, threads)| {
-            let text = grid_scenario(n, 2.0);
-            let loaded =
-                LoadedScenario::from_text(&text, "bench:grid", None).expect("grid scenario is valid");
-            reset_peak_rss();
-            let t = time_steps_on(&loaded, 1, u64::MAX, false, Some(threads));
-            // The process's peak so far; the single-thread runs come first, in increasing size,
-            // so each of them reports its own peak (where the kernel ignores the reset too).
-            let peak_rss_mb = if threads == 1 { peak_rss_bytes().map(|b| b as f64 / 1e6) } else { None };
-            ScalingPoint {
-                drones: n,
-                threads,
-                step_median_us: t.median_us,
-                per_drone_us: t.median_us / n as f64,
-                real_time_factor: 1e6 / loaded.scenario.control_rate_hz / t.median_us,
-                peak_rss_mb,
-            }
+    runs.into_iter().map(|(n, threads)| scaling_case_in_child(n, threads)).collect()
+}
+
+fn scaling_case_in_child(drones: usize, threads: usize) -> Result<ScalingPoint, BenchError> {
+    let output = std::env::current_exe()
+        .and_then(|exe| {
+            std::process::Command::new(exe)
+                .args([
+                    SCALING_CASE_COMMAND,
+                    "--drones",
+                    &drones.to_string(),
+                    "--threads",
+                    &threads.to_string(),
+                ])
+                .stdin(std::process::Stdio::null())
+                .output()
         })
-        .collect()
+        .map_err(|source| BenchError::Spawn { drones, threads, source })?;
+    if !output.status.success() {
+        return Err(BenchError::Case {
+            drones,
+            threads,
+            status: output.status,
+            stderr: String::from_utf8_lossy(&output.stderr).trim().to_owned(),
+        });
+    }
+    serde_json::from_slice(&output.stdout).map_err(|source| BenchError::Output { drones, threads, source })
 }
 
 /// The scaling table as text.

@@ -92,6 +92,17 @@ pub enum Command {
         #[arg(long)]
         scaling: bool,
     },
+    /// One case of `bench --scaling`, run in its own process so that its peak memory is its
+    /// own; prints the result as JSON (used by `bench --scaling`, not meant to be typed).
+    #[command(name = crate::bench::SCALING_CASE_COMMAND, hide = true)]
+    BenchCase {
+        /// Drones in the grid.
+        #[arg(long)]
+        drones: usize,
+        /// Threads for the filters.
+        #[arg(long)]
+        threads: usize,
+    },
 }
 
 /// Arguments of `run`.
@@ -133,7 +144,17 @@ pub fn main_with(cli: Cli) -> ExitCode {
         Command::Bench { repetitions, json, scaling } => {
             let report = crate::bench::run_suite(repetitions.max(1));
             let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            let points = if scaling { crate::bench::scaling(&[1, 4, 16, 64], cores) } else { Vec::new() };
+            let points = if scaling {
+                match crate::bench::scaling(&[1, 4, 16, 64], cores) {
+                    Ok(points) => points,
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::from(EXIT_FAILURE);
+                    }
+                }
+            } else {
+                Vec::new()
+            };
             if json {
                 let v = serde_json::json!({ "suite": report, "scaling": points });
                 emit(&(serde_json::to_string_pretty(&v).expect("serialises") + "\n"));
@@ -143,6 +164,15 @@ pub fn main_with(cli: Cli) -> ExitCode {
                     emit(&crate::bench::scaling_text(&points));
                 }
             }
+            ExitCode::SUCCESS
+        }
+        Command::BenchCase { drones, threads } => {
+            if drones == 0 || threads == 0 {
+                eprintln!("error: --drones and --threads must be >= 1");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+            let point = crate::bench::scaling_case(drones, threads);
+            emit(&(serde_json::to_string(&point).expect("serialises") + "\n"));
             ExitCode::SUCCESS
         }
         Command::Compare { scenario, out, seed } => compare(scenario.as_deref(), &out, seed),

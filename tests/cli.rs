@@ -133,3 +133,19 @@ fn plot_refuses_a_file_that_is_not_a_safeflight_log() {
     let err = String::from_utf8(out.stderr).unwrap();
     assert!(err.starts_with("error: ") && err.contains("x.mcap"), "{err}");
 }
+
+#[test]
+fn a_scaling_case_runs_in_its_own_process_and_reports_its_own_peak_memory() {
+    let out = safeflight().args(["bench-case", "--drones", "1", "--threads", "1"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let point: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!((point["drones"].as_u64(), point["threads"].as_u64()), (Some(1), Some(1)));
+    assert!(point["step_median_us"].as_f64().is_some_and(|t| t > 0.0), "{point}");
+    if std::path::Path::new("/proc/self/status").exists() {
+        // Linux: the process's own high-water mark, a few MB at least.
+        assert!(point["peak_rss_mb"].as_f64().is_some_and(|m| m > 1.0), "{point}");
+    }
+    // Hidden from the help: a user has no reason to type it.
+    let help = safeflight().arg("--help").output().unwrap();
+    assert!(!String::from_utf8_lossy(&help.stdout).contains("bench-case"));
+}
