@@ -22,10 +22,13 @@
 //!    acceleration `1.5 |v_b - v_a| / T`, position exactly on the edge. Pieces touching a
 //!    moving waypoint curve away from the edge. The curve is C^2: position, velocity and
 //!    acceleration are continuous, so the LQR tracker sees no steps.
-//! 5. *Limits*: every piece is checked on a `check_dt` grid (peak `|v|`, peak per-axis `|a_j|`);
-//!    a piece over the limit by the ratio `q = max(v / v_max, sqrt(a / a_max))` lowers the
-//!    speed caps of its edge's waypoints by `1.05 q` (speed scaling: velocities scale by `1/q`,
-//!    accelerations by `1/q^2`, the shape stays), and the profile is rebuilt. A piece leaving
+//! 5. *Limits*: every piece's peaks are computed over the whole piece, not sampled: the peak
+//!    per-axis `|a_j|` exactly (a cubic per axis: its ends and the roots of the jerk), the peak
+//!    `|v|` as a certified upper bound within `1e-6 v_max^2` of `max |v|^2` (Bernstein bounds of
+//!    the degree-8 `|v|^2` with branch and bound). A piece over the limit by the ratio
+//!    `q = max(v / v_max, sqrt(a / a_max)) > 0.995` lowers the speed caps of its edge's
+//!    waypoints by `1.02 q` (speed scaling: velocities scale by `1/q`, accelerations by
+//!    `1/q^2`, the shape stays), and the profile is rebuilt. A piece leaving
 //!    a moving start (whose speed is fixed) is stretched in time instead.
 //!
 //! Closed form per piece, linear in the number of waypoints: no global linear system.
@@ -35,7 +38,7 @@
 //! collision-free: one exact capsule check. A curved piece is swept with capsules between
 //! samples every `h <= 0.05 s`, of radius `robot_radius + safety_margin + sqrt(3) a h^2 / 8`
 //! (the chord-to-curve distance bound for the per-axis acceleration `a` over a step `h`, `a`
-//! being 1.1 x the peak on the limit grid), so the sweep is conservative. Where a piece
+//! being 1.1 x the exact peak), so the sweep is conservative. Where a piece
 //! collides, the edge's midpoint is inserted as a waypoint (edges longer than 5 cm, up to half of
 //! `max_insertions`), otherwise the edge's waypoints become stops (which makes the pieces
 //! next to them straight); after `max_insertions` repairs the build fails with
@@ -57,7 +60,8 @@ pub struct TrajectorySettings {
     pub a_max: f64,
     /// Constant yaw reference [rad] (default 0: the nose does not follow the path).
     pub yaw: f64,
-    /// Grid step for the limit checks and the collision sweep [s] (default 0.005).
+    /// Shortest step of the collision sweep of curved pieces [s] (default 0.005; the sweep
+    /// step is `max(0.05, check_dt)`). The limits are checked exactly, not on a grid.
     pub check_dt: f64,
     /// Maximum number of waypoints inserted to repair collisions (default 32).
     pub max_insertions: usize,
@@ -139,25 +143,13 @@ impl Poly {
         let row = deriv_row(tau, order);
         Vector3::from_fn(|a, _| (0..6).map(|k| row[k] * self.c[a][k]).sum())
     }
-
-    /// Position, velocity and acceleration at `tau` (Horner).
-    fn eval3(&self, tau: f64) -> [Vector3<f64>; 3] {
-        let mut out = [Vector3::zeros(); 3];
-        for (a, c) in self.c.iter().enumerate() {
-            out[0][a] = c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * c[5]))));
-            out[1][a] =
-                c[1] + tau * (2.0 * c[2] + tau * (3.0 * c[3] + tau * (4.0 * c[4] + tau * 5.0 * c[5])));
-            out[2][a] = 2.0 * c[2] + tau * (6.0 * c[3] + tau * (12.0 * c[4] + tau * 20.0 * c[5]));
-        }
-        out
-    }
 }
 
 /// A timed, smooth reference through a path (see the module docs).
 ///
 /// ## Performance note
-/// Building is linear in the number of waypoints and in the duration over `check_dt`: about
-/// a millisecond for the 3 m paper-maze path in release (no linear system is solved).
+/// Building is linear in the number of waypoints (no linear system is solved, no grid is
+/// sampled for the limits): tens of microseconds for the 3 m paper-maze path in release.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trajectory {
     polys: Vec<Poly>,
@@ -209,7 +201,7 @@ struct Piece {
     straight: bool,
     /// Part of an edge split into ramps / cruise.
     ramp: bool,
-    /// Peak per-axis acceleration on the limit grid [m/s^2].
+    /// Peak per-axis acceleration over the piece [m/s^2] (exact).
     a_peak: f64,
 }
 
@@ -308,16 +300,133 @@ fn edge_acc(d: Vector3<f64>, s: &TrajectorySettings) -> f64 {
 }
 
 /// Limit ratio `max(v_peak / v_max, sqrt(a_peak / a_max))` of a polynomial, and its peak
-/// per-axis acceleration.
+/// per-axis acceleration [m/s^2] (both peaks over the whole piece, see [`Poly::peak_acc`] and
+/// [`Poly::peak_speed_sq`]).
 fn ratio(p: &Poly, s: &TrajectorySettings) -> (f64, f64) {
-    let n = ((p.dur / s.check_dt).ceil() as usize).max(8);
-    let (mut vp, mut ap) = (0.0f64, 0.0f64);
-    for k in 0..=n {
-        let [_, v, a] = p.eval3(p.dur * k as f64 / n as f64);
-        vp = vp.max(v.norm_squared());
-        ap = ap.max(a.amax());
-    }
+    let ap = p.peak_acc();
+    let vp = p.peak_speed_sq(SPEED_TOL * s.v_max * s.v_max);
     ((vp.sqrt() / s.v_max).max((ap / s.a_max).sqrt()), ap)
+}
+
+/// Absolute tolerance of the certified peak speed, relative to `v_max^2`.
+const SPEED_TOL: f64 = 1e-6;
+/// Deepest bisection of the peak-speed search (intervals of `dur / 2^24`).
+const SPEED_DEPTH: u32 = 24;
+
+/// Bernstein coefficients of a degree-8 polynomial on `[0, 1]` from its power coefficients.
+fn bernstein8(a: &[f64; 9]) -> [f64; 9] {
+    const BINOM: [[f64; 9]; 9] = {
+        let mut c = [[0.0; 9]; 9];
+        let mut n = 0;
+        while n < 9 {
+            c[n][0] = 1.0;
+            let mut k = 1;
+            while k <= n {
+                c[n][k] = c[n - 1][k - 1] + if k < n { c[n - 1][k] } else { 0.0 };
+                k += 1;
+            }
+            n += 1;
+        }
+        c
+    };
+    std::array::from_fn(|i| (0..=i).map(|k| BINOM[i][k] / BINOM[8][k] * a[k]).sum())
+}
+
+/// De Casteljau split of Bernstein coefficients at the middle: (left, right) halves.
+fn split8(b: &[f64; 9]) -> ([f64; 9], [f64; 9]) {
+    let mut w = *b;
+    let (mut l, mut r) = ([0.0; 9], [0.0; 9]);
+    for j in 0..9 {
+        l[j] = w[0];
+        r[8 - j] = w[8 - j];
+        for i in 0..8 - j {
+            w[i] = 0.5 * (w[i] + w[i + 1]);
+        }
+    }
+    (l, r)
+}
+
+impl Poly {
+    /// Peak per-axis acceleration `max_j max_tau |a_j(tau)|` [m/s^2], exact: per axis the
+    /// acceleration is a cubic, whose extrema are at the ends and at the real roots of the
+    /// jerk (a quadratic) inside the piece.
+    fn peak_acc(&self) -> f64 {
+        let mut peak = 0.0f64;
+        for c in &self.c {
+            let acc = |t: f64| 2.0 * c[2] + t * (6.0 * c[3] + t * (12.0 * c[4] + t * 20.0 * c[5]));
+            peak = peak.max(acc(0.0).abs()).max(acc(self.dur).abs());
+            // Jerk: qa t^2 + qb t + qc.
+            let (qa, qb, qc) = (60.0 * c[5], 24.0 * c[4], 6.0 * c[3]);
+            let mut roots = [f64::NAN; 2];
+            if qa.abs() <= 1e-12 * (qb.abs() + qc.abs()) {
+                if qb != 0.0 {
+                    roots[0] = -qc / qb;
+                }
+            } else {
+                let disc = qb * qb - 4.0 * qa * qc;
+                if disc >= 0.0 {
+                    // Stable form: no cancellation between -qb and the root of disc.
+                    let h = -0.5 * (qb + qb.signum() * disc.sqrt());
+                    roots[0] = h / qa;
+                    if h != 0.0 {
+                        roots[1] = qc / h;
+                    }
+                }
+            }
+            for t in roots {
+                if t > 0.0 && t < self.dur {
+                    peak = peak.max(acc(t).abs());
+                }
+            }
+        }
+        peak
+    }
+
+    /// Certified upper bound on the peak squared speed `max_tau |v(tau)|^2` [m^2/s^2], at most
+    /// `tol` above it: `|v|^2` is a degree-8 polynomial; its Bernstein coefficients on an
+    /// interval bound it there (and equal it at the ends), so a branch and bound by midpoint
+    /// subdivision discards every interval whose bound is within `tol` of the best value seen.
+    fn peak_speed_sq(&self, tol: f64) -> f64 {
+        // Velocity per axis in x = tau / dur: sum_m (m + 1) c_{m+1} dur^m x^m.
+        let mut pw = [0.0; 9];
+        for c in &self.c {
+            let mut d = 1.0;
+            let mut b = [0.0; 5];
+            for (m, bm) in b.iter_mut().enumerate() {
+                *bm = (m + 1) as f64 * c[m + 1] * d;
+                d *= self.dur;
+            }
+            for (m, bm) in b.iter().enumerate() {
+                for (l, bl) in b.iter().enumerate() {
+                    pw[m + l] += bm * bl;
+                }
+            }
+        }
+        let root = bernstein8(&pw);
+        let mut lo = root[0].max(root[8]);
+        let mut hi = f64::NEG_INFINITY;
+        let mut stack = [([0.0; 9], 0u32); SPEED_DEPTH as usize + 2];
+        stack[0] = (root, 0);
+        let mut n = 1;
+        while n > 0 {
+            n -= 1;
+            let (b, depth) = stack[n];
+            let ub = b.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if ub <= lo + tol {
+                continue;
+            }
+            if depth == SPEED_DEPTH {
+                hi = hi.max(ub);
+                continue;
+            }
+            let (l, r) = split8(&b);
+            lo = lo.max(l[8]);
+            stack[n] = (r, depth + 1);
+            stack[n + 1] = (l, depth + 1);
+            n += 2;
+        }
+        (lo + tol).max(hi)
+    }
 }
 
 impl Trajectory {
@@ -591,5 +700,57 @@ impl Trajectory {
         let p = &self.polys[i];
         let tau = (t - p.t0).clamp(0.0, p.dur);
         RefSample { pos: p.eval(tau, 0), vel: p.eval(tau, 1), acc: p.eval(tau, 2), yaw: self.yaw }
+    }
+}
+
+#[cfg(test)]
+mod peak_tests {
+    use super::*;
+
+    /// Pieces with curved, overshooting and degenerate shapes.
+    fn fixtures() -> Vec<Poly> {
+        let v = Vector3::new;
+        let z = Vector3::zeros();
+        vec![
+            Poly::hermite(0.0, 1.3, [z, v(0.4, 0.1, -0.2), v(0.8, 0.2, 0.4)], [v(0.3, 0.2, 0.1), z, z]),
+            Poly::hermite(
+                0.0,
+                2.5,
+                [z, v(0.44, 0.11, 0.14), v(0.25, 0.04, 0.08)],
+                [v(0.52, 0.13, 0.17), z, z],
+            ),
+            Poly::hermite(
+                0.0,
+                0.7,
+                [z, v(0.3, 0.0, 0.0), z],
+                [v(0.5, 0.4, 0.0), v(0.0, 0.3, 0.0), v(-0.2, 0.1, 0.0)],
+            ),
+            Poly::hermite(0.0, 0.9, [z, v(0.3, 0.0, 0.0), z], [v(0.27, 0.0, 0.0), v(0.3, 0.0, 0.0), z]),
+            Poly::hermite(0.0, 0.02, [z, z, z], [z, z, z]),
+            Poly::hermite(0.0, 40.0, [z, v(0.1, -0.3, 0.2), v(0.5, 0.0, -0.3)], [v(0.1, 0.0, 0.0), z, z]),
+        ]
+    }
+
+    /// Dense-grid peaks: (max |v|^2, max per-axis |a|).
+    fn sampled(p: &Poly) -> (f64, f64) {
+        let n = 200_000;
+        (0..=n).fold((0.0f64, 0.0f64), |(v, a), k| {
+            let tau = p.dur * k as f64 / n as f64;
+            let (vel, acc) = (p.eval(tau, 1), p.eval(tau, 2));
+            (v.max(vel.norm_squared()), a.max(acc.amax()))
+        })
+    }
+
+    #[test]
+    fn exact_peaks_bound_and_match_dense_sampling() {
+        for (i, p) in fixtures().iter().enumerate() {
+            let (v_grid, a_grid) = sampled(p);
+            let a = p.peak_acc();
+            let tol = 1e-6;
+            let v = p.peak_speed_sq(tol);
+            // Upper bounds of the true peaks, close to the dense grid's lower bounds.
+            assert!(a >= a_grid - 1e-12 && a <= a_grid * (1.0 + 1e-6) + 1e-12, "piece {i}: {a} vs {a_grid}");
+            assert!(v >= v_grid - 1e-12 && v <= v_grid + 2.0 * tol, "piece {i}: {v} vs {v_grid}");
+        }
     }
 }
