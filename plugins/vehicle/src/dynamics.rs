@@ -65,7 +65,10 @@ impl Trig {
 /// structure: velocity rows depend on the angles only, Euler-rate rows on the angles and body
 /// rates, body-rate rows on the body rates. Five 3x3 blocks instead of the full 12x12 product;
 /// the same sums (only the structurally zero terms are left out).
-fn mul_state_jacobian<const C: usize>(a: &StateMatrix, m: &SMatrix<f64, N_STATES, C>) -> SMatrix<f64, N_STATES, C> {
+fn mul_state_jacobian<const C: usize>(
+    a: &StateMatrix,
+    m: &SMatrix<f64, N_STATES, C>,
+) -> SMatrix<f64, N_STATES, C> {
     debug_assert!(
         (0..N_STATES).all(|r| (0..N_STATES).all(|c| a[(r, c)] == 0.0 || in_jacobian_blocks(r, c))),
         "state Jacobian has entries outside its block structure"
