@@ -64,7 +64,8 @@ pub(crate) struct DualActiveSet {
     v: Vec<f64>,
     /// Active rows (indices into `layout.rows`), in the order of `L`.
     active: Vec<usize>,
-    /// Scaled normals `a_k` of the active rows, `n` values each; nonzero only on `[0, len)`.
+    /// Scaled normals `a_k` of the active rows, `n` values each, of which only `[0, len)` is
+    /// meaningful (the rest is zero and never read).
     normals: Vec<f64>,
     len: Vec<usize>,
     lambda: Vec<f64>,
@@ -210,7 +211,6 @@ impl DualActiveSet {
         self.chol[base..base + n_a].copy_from_slice(&self.y);
         self.chol[base + n_a] = diag2.sqrt();
         self.normals.resize((n_a + 1) * n, 0.0);
-        self.normals[base..base + n].iter_mut().for_each(|v| *v = 0.0);
         self.normals[base..base + len].copy_from_slice(&self.row[..len]);
         self.len.push(len);
         self.lambda.push(lambda);
@@ -226,9 +226,15 @@ impl DualActiveSet {
         self.active.remove(j);
         self.len.remove(j);
         self.lambda.remove(j);
-        self.normals.copy_within((j + 1) * n..n_a * n, j * n);
+        // Only the nonzero prefix of a normal is ever read.
+        for r in j..n_a - 1 {
+            self.normals.copy_within((r + 1) * n..(r + 1) * n + self.len[r], r * n);
+        }
         self.normals.truncate((n_a - 1) * n);
-        self.chol.copy_within((j + 1) * n..n_a * n, j * n);
+        // Row r of L holds r + 1 entries (one more after the shift, until rotated away).
+        for r in j..n_a - 1 {
+            self.chol.copy_within((r + 1) * n..(r + 1) * n + r + 2, r * n);
+        }
         self.chol.truncate((n_a - 1) * n);
         // Rows j.. now have one entry right of the diagonal: rotate columns (c, c+1) to clear it.
         for c in j..n_a - 1 {

@@ -61,25 +61,49 @@ impl Trig {
     }
 }
 
-/// `a * m` for a continuous state Jacobian `a` of [`QuadrotorModel::jacobians`], using its block
-/// structure: velocity rows depend on the angles only, Euler-rate rows on the angles and body
-/// rates, body-rate rows on the body rates. Five 3x3 blocks instead of the full 12x12 product;
-/// the same sums (only the structurally zero terms are left out).
-fn mul_state_jacobian<const C: usize>(
+/// The `(row, column)` offsets of the 3x3 blocks of a continuous state Jacobian of
+/// [`QuadrotorModel::jacobians`] that may be nonzero: velocity rows depend on the angles only,
+/// Euler-rate rows on the angles and body rates, body-rate rows on the body rates (position rows
+/// on the velocity).
+const JACOBIAN_BLOCKS: [(usize, usize); 5] = [(0, 3), (3, 6), (6, 6), (6, 9), (9, 9)];
+
+/// `out + h * a * m` for a continuous state Jacobian `a` of [`QuadrotorModel::jacobians`], from
+/// its five 3x3 blocks instead of the full 12x12 product (only structurally zero terms are left
+/// out), written into `out` in place.
+fn jacobian_mul_add<const C: usize>(
     a: &StateMatrix,
     m: &SMatrix<f64, N_STATES, C>,
-) -> SMatrix<f64, N_STATES, C> {
+    h: f64,
+    out: &mut SMatrix<f64, N_STATES, C>,
+) {
     debug_assert!(
         (0..N_STATES).all(|r| (0..N_STATES).all(|c| a[(r, c)] == 0.0 || in_jacobian_blocks(r, c))),
         "state Jacobian has entries outside its block structure"
     );
+    for c in 0..C {
+        for &(r0, k0) in &JACOBIAN_BLOCKS {
+            let (m0, m1, m2) = (m[(k0, c)], m[(k0 + 1, c)], m[(k0 + 2, c)]);
+            for r in r0..r0 + 3 {
+                out[(r, c)] += h * (a[(r, k0)] * m0 + a[(r, k0 + 1)] * m1 + a[(r, k0 + 2)] * m2);
+            }
+        }
+    }
+}
+
+/// `acc += w * m`, in place.
+fn add_scaled<const C: usize>(acc: &mut SMatrix<f64, N_STATES, C>, m: &SMatrix<f64, N_STATES, C>, w: f64) {
+    for (a, v) in acc.as_mut_slice().iter_mut().zip(m.as_slice()) {
+        *a += w * v;
+    }
+}
+
+#[cfg(test)]
+fn mul_state_jacobian<const C: usize>(
+    a: &StateMatrix,
+    m: &SMatrix<f64, N_STATES, C>,
+) -> SMatrix<f64, N_STATES, C> {
     let mut out = SMatrix::<f64, N_STATES, C>::zeros();
-    let block = |r: usize, c: usize| a.fixed_view::<3, 3>(r, c);
-    let rows = |c: usize| m.fixed_rows::<3>(c);
-    out.fixed_rows_mut::<3>(0).copy_from(&(block(0, 3) * rows(3)));
-    out.fixed_rows_mut::<3>(3).copy_from(&(block(3, 6) * rows(6)));
-    out.fixed_rows_mut::<3>(6).copy_from(&(block(6, 6) * rows(6) + block(6, 9) * rows(9)));
-    out.fixed_rows_mut::<3>(9).copy_from(&(block(9, 9) * rows(9)));
+    jacobian_mul_add(a, m, 1.0, &mut out);
     out
 }
 
@@ -139,10 +163,13 @@ impl QuadrotorModel {
 
     /// Analytic Jacobians `(df/dx, df/du)` of [`Self::derivative`] at `(x, u)`.
     pub fn jacobians(&self, x: &State, u: &Input) -> (StateMatrix, InputMatrix) {
-        self.jacobians_with(x, u, &Trig::of(x))
+        let (mut a, mut b) = (StateMatrix::zeros(), InputMatrix::zeros());
+        self.jacobians_into(x, u, &Trig::of(x), &mut a, &mut b);
+        (a, b)
     }
 
-    fn jacobians_with(&self, x: &State, u: &Input, trig: &Trig) -> (StateMatrix, InputMatrix) {
+    /// [`Self::jacobians`] written into `a` and `b`, which must be zero on entry.
+    fn jacobians_into(&self, x: &State, u: &Input, trig: &Trig, a: &mut StateMatrix, b: &mut InputMatrix) {
         let m = self.params.mass_kg;
         let (p, q, r) = (x[9], x[10], x[11]);
         let (thrust, _) = self.mixer.wrench(u);
@@ -151,7 +178,6 @@ impl QuadrotorModel {
         let tt = st / ct;
         let sec2 = 1.0 / (ct * ct);
 
-        let mut a = StateMatrix::zeros();
         a.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
         a.fixed_view_mut::<3, 3>(3, 6).copy_from(&(d_dir * (thrust / m)));
         // Euler rates by angles.
@@ -175,13 +201,11 @@ impl QuadrotorModel {
         let gyro = omega.cross_matrix() * j - (j * omega).cross_matrix();
         a.fixed_view_mut::<3, 3>(9, 9).copy_from(&(-j_inv * gyro));
 
-        let mut b = InputMatrix::zeros();
         let torque_rows = self.mixer.forward.fixed_view::<3, 4>(1, 0);
         for col in 0..N_INPUTS {
             b.fixed_view_mut::<3, 1>(3, col).copy_from(&(dir / m));
         }
         b.fixed_view_mut::<3, 4>(9, 0).copy_from(&(j_inv * torque_rows));
-        (a, b)
     }
 
     /// One classical Runge-Kutta step of length `dt` [s] with `u` held constant.
@@ -202,35 +226,53 @@ impl QuadrotorModel {
         u: &Input,
         dt: f64,
     ) -> (State, StateMatrix, InputMatrix) {
-        let eye = StateMatrix::identity();
         // Derivative and Jacobians of one stage, sharing the trigonometry.
-        let stage = |x: &State| {
+        let stage = |x: &State, a: &mut StateMatrix, b: &mut InputMatrix| {
             let trig = Trig::of(x);
-            let (a, b) = self.jacobians_with(x, u, &trig);
-            (self.derivative_with(x, u, &trig), a, b)
+            self.jacobians_into(x, u, &trig, a, b);
+            self.derivative_with(x, u, &trig)
         };
-        let (k1, a1, b1) = stage(x);
-        let (k1x, k1u) = (a1, b1);
+        // Stage sensitivities k_ix = dk_i/dx, k_iu = dk_i/du by the chain rule:
+        // k_ix = A_i (I + c_i k_(i-1)x), k_iu = A_i c_i k_(i-1)u + B_i; the weighted sums
+        // accumulate as the stages go.
+        let (mut k1x, mut k1u) = (StateMatrix::zeros(), InputMatrix::zeros());
+        let k1 = stage(x, &mut k1x, &mut k1u);
+        let (mut sum_x, mut sum_u) = (k1x, k1u);
 
         let x2 = x + k1 * (dt / 2.0);
-        let (k2, a2, b2) = stage(&x2);
-        let k2x = a2 + mul_state_jacobian(&a2, &k1x) * (dt / 2.0);
-        let k2u = mul_state_jacobian(&a2, &k1u) * (dt / 2.0) + b2;
+        let (mut k2x, mut k2u) = (StateMatrix::zeros(), InputMatrix::zeros());
+        let k2 = stage(&x2, &mut k2x, &mut k2u);
+        let a2 = k2x;
+        jacobian_mul_add(&a2, &k1x, dt / 2.0, &mut k2x);
+        jacobian_mul_add(&a2, &k1u, dt / 2.0, &mut k2u);
+        add_scaled(&mut sum_x, &k2x, 2.0);
+        add_scaled(&mut sum_u, &k2u, 2.0);
 
         let x3 = x + k2 * (dt / 2.0);
-        let (k3, a3, b3) = stage(&x3);
-        let k3x = a3 + mul_state_jacobian(&a3, &k2x) * (dt / 2.0);
-        let k3u = mul_state_jacobian(&a3, &k2u) * (dt / 2.0) + b3;
+        let (mut k3x, mut k3u) = (StateMatrix::zeros(), InputMatrix::zeros());
+        let k3 = stage(&x3, &mut k3x, &mut k3u);
+        let a3 = k3x;
+        jacobian_mul_add(&a3, &k2x, dt / 2.0, &mut k3x);
+        jacobian_mul_add(&a3, &k2u, dt / 2.0, &mut k3u);
+        add_scaled(&mut sum_x, &k3x, 2.0);
+        add_scaled(&mut sum_u, &k3u, 2.0);
 
         let x4 = x + k3 * dt;
-        let (k4, a4, b4) = stage(&x4);
-        let k4x = a4 + mul_state_jacobian(&a4, &k3x) * dt;
-        let k4u = mul_state_jacobian(&a4, &k3u) * dt + b4;
+        let (mut k4x, mut k4u) = (StateMatrix::zeros(), InputMatrix::zeros());
+        let k4 = stage(&x4, &mut k4x, &mut k4u);
+        let a4 = k4x;
+        jacobian_mul_add(&a4, &k3x, dt, &mut k4x);
+        jacobian_mul_add(&a4, &k3u, dt, &mut k4u);
+        sum_x += &k4x;
+        sum_u += &k4u;
 
         let next = x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
-        let ad = eye + (k1x + k2x * 2.0 + k3x * 2.0 + k4x) * (dt / 6.0);
-        let bd = (k1u + k2u * 2.0 + k3u * 2.0 + k4u) * (dt / 6.0);
-        (next, ad, bd)
+        sum_x *= dt / 6.0;
+        for i in 0..N_STATES {
+            sum_x[(i, i)] += 1.0;
+        }
+        sum_u *= dt / 6.0;
+        (next, sum_x, sum_u)
     }
 
     /// Discrete Jacobians of one RK4 step of length `dt` at hover (position and yaw zero, hover
