@@ -7,7 +7,7 @@
 //!
 //! An edge of the planner's tree is a swept sphere (a capsule): with a handful of obstacles
 //! its test is a linear scan of the boxes, an AABB overlap pre-filter, then the exact
-//! segment-box distance in closed form (`segment_box_distance_sq`); with many obstacles the
+//! segment-box distance in closed form (`segment_box_closer_than`); with many obstacles the
 //! inflated box AABBs live in a parry [`Bvh`] that collects the candidates. Exact: no
 //! sampling resolution. The room is convex, so a segment whose end points are inside
 //! the shrunk room is entirely inside it.
@@ -88,13 +88,23 @@ impl Clone for PlanningWorld {
 /// Up to this many obstacles, segment checks scan the boxes linearly instead of the BVH.
 const LINEAR_SCAN_MAX: usize = 16;
 
-/// Exact squared distance [m^2] between the segment `a b` and the box `[lo, hi]`.
+/// Whether the exact squared distance [m^2] between the segment `a b` and the box `[lo, hi]` is
+/// below `r2`.
 ///
 /// `f(t) = sum_j dist_j(a_j + t (b_j - a_j))^2`, `dist_j(x) = max(lo_j - x, 0, x - hi_j)`, is
 /// convex and piecewise quadratic in `t in [0, 1]`, with breakpoints where a coordinate
 /// crosses a face plane. On each piece the active faces are fixed and the minimiser is in
-/// closed form; the minimum over the (at most seven) pieces is the exact distance.
-pub(crate) fn segment_box_distance_sq(a: Vector, b: Vector, lo: Vector, hi: Vector) -> f64 {
+/// closed form; the minimum over the (at most seven) pieces is the exact distance. The answer
+/// is returned as soon as one candidate is below `r2` (the ends first).
+pub(crate) fn segment_box_closer_than(a: Vector, b: Vector, lo: Vector, hi: Vector, r2: f64) -> bool {
+    let f = |t: f64| {
+        let p = a + (b - a) * t;
+        let e = (lo - p).max(p - hi).max(Vector::ZERO);
+        e.length_squared()
+    };
+    if f(0.0) < r2 || f(1.0) < r2 {
+        return true;
+    }
     let d = b - a;
     let mut ts = [0.0f64; 8];
     let mut n = 0;
@@ -114,12 +124,6 @@ pub(crate) fn segment_box_distance_sq(a: Vector, b: Vector, lo: Vector, hi: Vect
     ts[n] = 1.0;
     n += 1;
     ts[..n].sort_unstable_by(f64::total_cmp);
-    let f = |t: f64| {
-        let p = a + d * t;
-        let e = (lo - p).max(p - hi).max(Vector::ZERO);
-        e.length_squared()
-    };
-    let mut best = f(0.0).min(f(1.0));
     for k in 0..n - 1 {
         let (t0, t1) = (ts[k], ts[k + 1]);
         if t1 <= t0 {
@@ -139,9 +143,11 @@ pub(crate) fn segment_box_distance_sq(a: Vector, b: Vector, lo: Vector, hi: Vect
             den += d[j] * d[j];
         }
         let t = if den > 0.0 { (num / den).clamp(t0, t1) } else { t0 };
-        best = best.min(f(t));
+        if f(t) < r2 {
+            return true;
+        }
     }
-    best
+    false
 }
 
 pub(crate) fn to_glam(v: &Vector3<f64>) -> Vector {
@@ -353,7 +359,7 @@ impl PlanningWorld {
             let (blo, bhi) = self.boxes[i];
             qlo.cmple(bhi).all()
                 && qhi.cmpge(blo).all()
-                && segment_box_distance_sq(a, b, blo, bhi) < radius * radius
+                && segment_box_closer_than(a, b, blo, bhi, radius * radius)
         };
         if self.boxes.len() <= LINEAR_SCAN_MAX {
             return !(0..self.boxes.len()).any(hit);
