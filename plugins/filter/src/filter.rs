@@ -519,10 +519,39 @@ impl PredictiveFilter {
         dropped
     }
 
-    /// Whether the current rollout satisfies every tightened constraint and S_T; with `slack`,
-    /// the state bounds are widened by the linearisation margins (verifying a QP plan against C
-    /// itself rather than against the QP's tightened C).
-    fn rollout_is_safe(&self, slack: bool) -> bool {
+    /// Rolls the prediction model out from `x` with `u_des` first, then the backup with feedback
+    /// (as [`Self::rollout`]), stopping at the first input or state outside the tightened
+    /// constraints: whether the whole rollout is safe (then `nom_x`/`nom_u` hold it).
+    fn desired_rollout_is_safe(&mut self, x: &State, u_des: &Input) -> bool {
+        let plan = self.plan.take().expect("plan exists during a step");
+        self.nom_x[0] = *x;
+        let mut safe = true;
+        for i in 0..self.settings.horizon {
+            let xi = self.nom_x[i];
+            let u = if i == 0 {
+                *u_des
+            } else {
+                plan.input(i, &xi, &self.k, &self.u_hover).sup(&self.u_lo[i]).inf(&self.u_hi[i])
+            };
+            self.nom_u[i] = u;
+            let next = self.predictor.step(&xi, &u);
+            self.nom_x[i + 1] = next;
+            let input_ok = (0..4).all(|m| u[m] >= self.u_lo[i][m] && u[m] <= self.u_hi[i][m]);
+            let state_ok =
+                (0..N_STATES).all(|c| next[c] >= self.x_lo[i + 1][c] && next[c] <= self.x_hi[i + 1][c]);
+            if !(input_ok && state_ok) {
+                safe = false;
+                break;
+            }
+        }
+        self.plan = Some(plan);
+        safe
+    }
+
+    /// Whether the current rollout satisfies every tightened constraint and S_T, the state bounds
+    /// widened by the linearisation margins (verifying a QP plan against C itself rather than
+    /// against the QP's tightened C).
+    fn rollout_is_safe_with_margins(&self) -> bool {
         let t = self.settings.horizon;
         let inputs_ok = (0..t).all(|i| {
             let u = &self.nom_u[i];
@@ -532,7 +561,7 @@ impl PredictiveFilter {
             && (1..=t).all(|i| {
                 let x = &self.nom_x[i];
                 (0..N_STATES).all(|c| {
-                    let w = if slack { self.margins[c] } else { 0.0 };
+                    let w = self.margins[c];
                     x[c] >= self.x_lo[i][c] - w && x[c] <= self.x_hi[i][c] + w
                 })
             })
@@ -617,12 +646,9 @@ impl PredictiveFilter {
     fn certify_or_solve(&mut self, req: &FilterRequest<'_>, started: Instant) -> FilterOutcome {
         let x = req.state;
         let u_des = req.u_des;
-        if self.settings.certify_desired_first {
-            self.rollout(None, x, Some(u_des), false);
-            if self.rollout_is_safe(false) {
-                self.accept_nominal_as_plan();
-                return self.outcome(*u_des, u_des, FilterStatus::DesiredCertified, 0, 0, None, started);
-            }
+        if self.settings.certify_desired_first && self.desired_rollout_is_safe(x, u_des) {
+            self.accept_nominal_as_plan();
+            return self.outcome(*u_des, u_des, FilterStatus::DesiredCertified, 0, 0, None, started);
         }
         self.qp_lo.copy_from_slice(&self.x_lo);
         self.qp_hi.copy_from_slice(&self.x_hi);
@@ -714,7 +740,7 @@ impl PredictiveFilter {
             // Verify on the prediction model itself (a plain rollout); if that fails, the same
             // rollout with Jacobians is the next nominal (sequential QP).
             self.rollout(Some(&qp_plan), x, None, false);
-            let verified = self.rollout_is_safe(true);
+            let verified = self.rollout_is_safe_with_margins();
             if !verified && solve < self.settings.max_qp_solves {
                 self.back_off(&qp_plan);
                 dropped = self.rollout(Some(&qp_plan), x, None, true);
