@@ -3,24 +3,15 @@
 
 use nalgebra::Vector3;
 use safeflight_planner::{
-    BoxObstacle, PlanningWorld, Room, StartState, Trajectory, TrajectoryError, TrajectorySettings,
+    PAPER_MAZE_GOAL, PlanningWorld, StartState, Trajectory, TrajectoryError, TrajectorySettings, paper_maze,
 };
 
-/// The paper maze with the simulation's margin (0.02 m) and the bench's robot radius.
+/// The paper maze with the simulation's margin (0.02 m).
 fn maze() -> PlanningWorld {
-    PlanningWorld::new(
-        Room { min: [-0.3, -0.3, -0.1], max: [1.3, 1.5, 1.0] },
-        vec![
-            BoxObstacle::new("wall_a", [0.25, 0.40, 0.45], [0.55, 0.025, 0.55]),
-            BoxObstacle::new("wall_b", [0.75, 0.85, 0.45], [0.55, 0.025, 0.55]),
-        ],
-        0.07,
-        0.02,
-    )
-    .expect("world")
+    paper_maze(0.02).expect("world")
 }
 
-const GOAL: [f64; 3] = [1.0, 1.2, 0.5];
+const GOAL: [f64; 3] = PAPER_MAZE_GOAL;
 
 /// The paper-maze limits: 0.5 m/s, 1 m/s^2 per axis.
 fn limits() -> TrajectorySettings {

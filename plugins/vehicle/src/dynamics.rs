@@ -235,44 +235,27 @@ impl QuadrotorModel {
         // Stage sensitivities k_ix = dk_i/dx, k_iu = dk_i/du by the chain rule:
         // k_ix = A_i (I + c_i k_(i-1)x), k_iu = A_i c_i k_(i-1)u + B_i; the weighted sums
         // accumulate as the stages go.
-        let (mut k1x, mut k1u) = (StateMatrix::zeros(), InputMatrix::zeros());
-        let k1 = stage(x, &mut k1x, &mut k1u);
-        let (mut sum_x, mut sum_u) = (k1x, k1u);
-
-        let x2 = x + k1 * (dt / 2.0);
-        let (mut k2x, mut k2u) = (StateMatrix::zeros(), InputMatrix::zeros());
-        let k2 = stage(&x2, &mut k2x, &mut k2u);
-        let a2 = k2x;
-        jacobian_mul_add(&a2, &k1x, dt / 2.0, &mut k2x);
-        jacobian_mul_add(&a2, &k1u, dt / 2.0, &mut k2u);
-        add_scaled(&mut sum_x, &k2x, 2.0);
-        add_scaled(&mut sum_u, &k2u, 2.0);
-
-        let x3 = x + k2 * (dt / 2.0);
-        let (mut k3x, mut k3u) = (StateMatrix::zeros(), InputMatrix::zeros());
-        let k3 = stage(&x3, &mut k3x, &mut k3u);
-        let a3 = k3x;
-        jacobian_mul_add(&a3, &k2x, dt / 2.0, &mut k3x);
-        jacobian_mul_add(&a3, &k2u, dt / 2.0, &mut k3u);
-        add_scaled(&mut sum_x, &k3x, 2.0);
-        add_scaled(&mut sum_u, &k3u, 2.0);
-
-        let x4 = x + k3 * dt;
-        let (mut k4x, mut k4u) = (StateMatrix::zeros(), InputMatrix::zeros());
-        let k4 = stage(&x4, &mut k4x, &mut k4u);
-        let a4 = k4x;
-        jacobian_mul_add(&a4, &k3x, dt, &mut k4x);
-        jacobian_mul_add(&a4, &k3u, dt, &mut k4u);
-        sum_x += &k4x;
-        sum_u += &k4u;
-
-        let next = x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
+        let (mut kx, mut ku) = (StateMatrix::zeros(), InputMatrix::zeros());
+        let mut k = stage(x, &mut kx, &mut ku);
+        let (mut sum, mut sum_x, mut sum_u) = (k, kx, ku);
+        // Stages 2-4: offset along the previous stage, weight in the RK4 sum.
+        for (offset, weight) in [(dt / 2.0, 2.0), (dt / 2.0, 2.0), (dt, 1.0)] {
+            let (mut next_x, mut next_u) = (StateMatrix::zeros(), InputMatrix::zeros());
+            let next_k = stage(&(x + k * offset), &mut next_x, &mut next_u);
+            let a = next_x;
+            jacobian_mul_add(&a, &kx, offset, &mut next_x);
+            jacobian_mul_add(&a, &ku, offset, &mut next_u);
+            add_scaled(&mut sum_x, &next_x, weight);
+            add_scaled(&mut sum_u, &next_u, weight);
+            sum += next_k * weight;
+            (k, kx, ku) = (next_k, next_x, next_u);
+        }
         sum_x *= dt / 6.0;
         for i in 0..N_STATES {
             sum_x[(i, i)] += 1.0;
         }
         sum_u *= dt / 6.0;
-        (next, sum_x, sum_u)
+        (x + sum * (dt / 6.0), sum_x, sum_u)
     }
 
     /// Discrete Jacobians of one RK4 step of length `dt` at hover (position and yaw zero, hover
