@@ -196,6 +196,8 @@ pub fn filter_controls(
                     ("intervention_n", out.intervention_n),
                     ("status", f64::from(out.status.code())),
                     ("iterations", f64::from(out.iterations)),
+                    ("qp_solves", out.qp_solves as f64),
+                    ("active_set_steps", f64::from(out.active_set_steps)),
                     ("wall_solve_us", out.solve_time_us),
                     ("fallback", f64::from(out.fallback.map_or(0, |f| f.code()))),
                 ],
@@ -272,7 +274,9 @@ mod test {
         let field = |name: &str| rec.fields.iter().find(|(n, _)| *n == name).unwrap().1;
         assert!(field("intervention_n") > 1e-3);
         assert_eq!(field("status"), f64::from(FilterStatus::SolvedByActiveSet.code()));
-        assert_eq!(field("iterations"), 0.0, "the active-set shortcut needs no Clarabel iteration");
+        assert_eq!(field("iterations"), 0.0, "the active-set method needs no Clarabel iteration");
+        assert!(field("qp_solves") >= 1.0);
+        assert!(field("active_set_steps") >= 1.0, "a cold start adds at least the violated row");
         assert!(field("wall_solve_us") > 0.0);
         assert_eq!(field("fallback"), 0.0);
         let (_, path) = tel.paths.iter().find(|(n, _)| *n == "predicted_plan").unwrap();
