@@ -39,9 +39,6 @@ pub(crate) struct ActiveSetSolution {
     pub z: Vec<f64>,
     /// Active rows and their multipliers.
     pub active: Vec<(usize, f64)>,
-    /// Active-set steps taken (rows added or removed).
-    #[cfg_attr(not(test), allow(dead_code))]
-    pub steps: usize,
 }
 
 /// Why the method gave up (the caller then asks Clarabel).
@@ -338,7 +335,7 @@ impl DualActiveSet {
             self.fill_z(layout, jac, &mut z);
             let Some((p, viol)) = self.most_violated(layout, &z, tol) else {
                 let active = self.active.iter().copied().zip(self.lambda.iter().copied()).collect();
-                return Ok(ActiveSetSolution { z, active, steps: self.steps });
+                return Ok(ActiveSetSolution { z, active });
             };
             let len_p = self.load_row(layout, jac, p);
             let norm2 = dot(&self.row, &self.row, len_p);

@@ -167,7 +167,7 @@ fn dual_active_set_matches_clarabel_on_recorded_problems() {
                 "guess of {} rows: {} steps, {} active, |z - z_clarabel| {diff:.1e}, |u0 - u0_clarabel| {first:.1e} N, \
                  eq {eq:.1e} ineq {ineq:.1e} (Clarabel {clarabel_ineq:.1e}), cost {:.12} (Clarabel {:.12})",
                 guess.len(),
-                sol.steps,
+                solver.steps_taken(),
                 sol.active.len(),
                 cost(&sol.z),
                 cost(&clarabel),
