@@ -28,7 +28,7 @@ use rand::{Rng, RngExt};
 use crate::error::PlanError;
 use crate::kdtree::NodeIndex;
 use crate::sampling::{InformedSet, uniform_in_box};
-use crate::shortcut::{path_length, shorten};
+use crate::shortcut::{path_length, reduce_vertices, shorten, shorten_reduced};
 use crate::stats::PlannerStats;
 use crate::world::{PlanningWorld, to_glam, to_na};
 
@@ -281,6 +281,8 @@ fn plan_seeded<R: Rng + ?Sized>(
     let mut best_tree: Option<(u32, f64)> = None;
     let mut last_shortened_cost = f64::INFINITY;
     let mut best_path: Option<(Vec<Vector>, f64)> = None;
+    // The last tree path shortened, after vertex reduction.
+    let mut last_reduced: Vec<Vector> = Vec::new();
     if let Some(seed) = warm_seed(world, start, goal, previous_path, &mut segment_checks) {
         let p = if settings.shorten { shorten(world, &seed, 8, &mut segment_checks) } else { seed };
         let len = path_length(&p);
@@ -385,14 +387,21 @@ fn plan_seeded<R: Rng + ?Sized>(
                 last_shortened_cost = c;
                 let raw = tree.path_to(g, goal);
                 let p = if settings.shorten {
-                    stats.shortenings += 1;
-                    shorten(world, &raw, 8, &mut segment_checks)
+                    let reduced = reduce_vertices(world, &raw, &mut segment_checks);
+                    // The same reduced path shortens to the same result, a candidate already.
+                    (reduced != last_reduced).then(|| {
+                        stats.shortenings += 1;
+                        last_reduced.clone_from(&reduced);
+                        shorten_reduced(world, reduced, 8, &mut segment_checks)
+                    })
                 } else {
-                    raw
+                    Some(raw)
                 };
-                let len = path_length(&p);
-                if best_path.as_ref().is_none_or(|(_, l)| len < *l) {
-                    best_path = Some((p, len));
+                if let Some(p) = p {
+                    let len = path_length(&p);
+                    if best_path.as_ref().is_none_or(|(_, l)| len < *l) {
+                        best_path = Some((p, len));
+                    }
                 }
             }
         }

@@ -95,7 +95,17 @@ pub(crate) fn shorten(
     rounds: usize,
     checks: &mut u64,
 ) -> Vec<Vector> {
-    let mut best = reduce_vertices(world, path, checks);
+    shorten_reduced(world, reduce_vertices(world, path, checks), rounds, checks)
+}
+
+/// [`shorten`] of a path that [`reduce_vertices`] returned: the subdivision/relaxation rounds.
+pub(crate) fn shorten_reduced(
+    world: &PlanningWorld,
+    reduced: Vec<Vector>,
+    rounds: usize,
+    checks: &mut u64,
+) -> Vec<Vector> {
+    let mut best = reduced;
     let mut best_len = path_length(&best);
     for _ in 0..rounds {
         let mut p = subdivide(&best, 0.01);
