@@ -4,8 +4,7 @@
 //! Output: a collision-free polyline with the same end points that is never longer.
 //!
 //! 1. *Vertex reduction*: from vertex `i`, jump to the farthest `j > i` whose straight segment
-//!    is valid (scanning `j` down from the end); this removes every vertex that can be removed
-//!    greedily.
+//!    is valid (found by a galloping search, `farthest_visible`).
 //! 2. *Subdivision + relaxation*: each edge gets its midpoint, then every interior vertex `v`
 //!    between `a` and `b` moves towards its projection `m` on the chord `ab`:
 //!    `v' = v + t (m - v)` for the largest `t` in {1, 1/2, 1/4, 1/8} with both new edges valid.
@@ -45,14 +44,42 @@ pub(crate) fn reduce_vertices(world: &PlanningWorld, path: &[Vector], checks: &m
     out.push(path[0]);
     let mut i = 0;
     while i < n - 1 {
-        let mut j = n - 1;
-        while j > i + 1 && !free(world, path[i], path[j], checks) {
-            j -= 1;
-        }
-        out.push(path[j]);
-        i = j;
+        i = farthest_visible(world, path, i, checks);
+        out.push(path[i]);
     }
     out
+}
+
+/// A vertex `j > i` of `path` that `path[i]` sees (free segment), as far along as a galloping
+/// search finds: `i + 1`, then `i + 2, i + 4, ...` while free, then bisection between the last
+/// free and the first blocked one. O(log n) checks per call where a full scan needs O(n); it
+/// finds the farthest visible vertex whenever visibility from `path[i]` ends at one vertex (as
+/// around convex obstacles), and a nearer one otherwise, which the next rounds can still remove.
+fn farthest_visible(world: &PlanningWorld, path: &[Vector], i: usize, checks: &mut u64) -> usize {
+    let last = path.len() - 1;
+    if free(world, path[i], path[last], checks) {
+        return last;
+    }
+    // `lo` is visible (or the next vertex, always kept), `hi` is blocked.
+    let (mut lo, mut hi) = (i + 1, last);
+    let mut step = 1;
+    while lo + step < hi {
+        if !free(world, path[i], path[lo + step], checks) {
+            hi = lo + step;
+            break;
+        }
+        lo += step;
+        step *= 2;
+    }
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        if free(world, path[i], path[mid], checks) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
 }
 
 fn relax_sweep(world: &PlanningWorld, path: &mut [Vector], checks: &mut u64) {
@@ -126,4 +153,46 @@ pub(crate) fn shorten_reduced(
         }
     }
     best
+}
+
+#[cfg(test)]
+mod test {
+    use super::*;
+
+    /// The greedy reduction by a full scan from the end (the definition).
+    fn reduce_by_scan(world: &PlanningWorld, path: &[Vector], checks: &mut u64) -> Vec<Vector> {
+        let n = path.len();
+        let mut out = vec![path[0]];
+        let mut i = 0;
+        while i < n - 1 {
+            let mut j = n - 1;
+            while j > i + 1 && !free(world, path[i], path[j], checks) {
+                j -= 1;
+            }
+            out.push(path[j]);
+            i = j;
+        }
+        out
+    }
+
+    #[test]
+    fn galloping_reduction_matches_the_full_scan_around_the_maze_walls() {
+        use rand::SeedableRng;
+        let world = crate::paper_maze(0.02).unwrap();
+        let start = nalgebra::Vector3::from(crate::PAPER_MAZE_START);
+        let goal = nalgebra::Vector3::from(crate::PAPER_MAZE_GOAL);
+        for seed in 1..=4 {
+            let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(seed);
+            let settings = crate::PlannerSettings::default().with_budget(crate::Budget::Iterations(300));
+            let plan = crate::plan(&world, start, goal, &settings, &mut rng).unwrap();
+            // A dense path that bends around both wall edges.
+            let path = subdivide(
+                &subdivide(&plan.path.iter().map(crate::world::to_glam).collect::<Vec<_>>(), 0.01),
+                0.01,
+            );
+            let (mut fast, mut scan) = (0, 0);
+            assert_eq!(reduce_vertices(&world, &path, &mut fast), reduce_by_scan(&world, &path, &mut scan));
+            assert!(fast * 2 < scan, "seed {seed}: {fast} checks against {scan} for {} points", path.len());
+        }
+    }
 }
