@@ -44,11 +44,11 @@ impl NodeIndex {
         self.tree.query(&p.to_array()).nearest_one::<SquaredEuclidean<f64>>().execute().item
     }
 
-    /// The `k` nearest node indices to `p`, nearest first.
+    /// The `k` nearest node indices to `p`, in no particular order.
     pub(crate) fn k_nearest(&mut self, p: Vector, k: usize) -> &[u32] {
         self.scratch.clear();
         if let Some(k) = NonZeroUsize::new(k) {
-            let found = self.tree.query(&p.to_array()).nearest_n::<SquaredEuclidean<f64>>(k).execute();
+            let found = self.tree.query(&p.to_array()).nearest_n::<SquaredEuclidean<f64>>(k).unsorted().execute();
             self.scratch.extend(found.iter().map(|r| r.item));
         }
         &self.scratch
