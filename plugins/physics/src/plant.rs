@@ -75,6 +75,9 @@ impl Plant {
     pub fn new(settings: PlantSettings) -> Self {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -settings.gravity_mps2);
+        // rapier's benchmark counters are on by default; nothing reads them, and keeping them
+        // costs a walk over every solver color bucket per step (the simulation is unchanged).
+        world.physics_pipeline.counters.disable();
         Self { world, settings, names: Vec::new(), drones: Vec::new(), touching_now: Vec::new() }
     }
 
