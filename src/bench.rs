@@ -88,31 +88,62 @@ pub struct MissionTiming {
     pub wall_time_s: f64,
     /// Simulated over wall time.
     pub real_time_factor: f64,
+    /// Median CPU time of the step loop's thread [s] (`None` where Linux's
+    /// `/proc/thread-self/schedstat` is missing): wall time minus the time the thread waited
+    /// for a core, so the load of other processes changes it much less.
+    pub cpu_time_s: Option<f64>,
+    /// Simulated over CPU time.
+    pub cpu_real_time_factor: Option<f64>,
 }
 
-/// Runs a whole scenario `repetitions` times (no log) and reports the median wall time.
+/// CPU time [s] the calling thread has run, from `/proc/thread-self/schedstat` (nanoseconds).
+pub fn thread_cpu_time_s() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: u64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns as f64 * 1e-9)
+}
+
+/// The median of `values` (sorted in place; not empty).
+fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values[values.len() / 2]
+}
+
+/// Runs a whole scenario `repetitions` times (no log, the filters on this thread) and reports
+/// the median wall and CPU times.
 pub fn time_mission(loaded: &LoadedScenario, repetitions: usize, no_filter: bool) -> MissionTiming {
-    let mut walls = Vec::new();
+    let (mut walls, mut cpus) = (Vec::new(), Vec::new());
     let mut sim_time_s = 0.0;
     for _ in 0..repetitions {
-        let options = RunOptions { no_filter, ..Default::default() };
+        let options = RunOptions { no_filter, threads: Some(1), ..Default::default() };
         let mut sim = Simulation::new(loaded.clone(), &options).expect("bench scenario builds");
+        let cpu0 = thread_cpu_time_s();
         let s = sim.run(
             &std::sync::atomic::AtomicBool::new(false),
             std::time::Duration::from_secs(3600),
             &mut |_| {},
         );
+        if let (Some(a), Some(b)) = (cpu0, thread_cpu_time_s()) {
+            cpus.push(b - a);
+        }
         sim_time_s = s.sim_time_s;
         walls.push(s.wall_time_s);
     }
-    walls.sort_by(f64::total_cmp);
-    let wall = walls[walls.len() / 2];
+    let wall = median(&mut walls);
+    let cpu = (cpus.len() == walls.len()).then(|| median(&mut cpus));
     let name = format!(
         "{} mission ({})",
         loaded.scenario.name,
         if no_filter { "bare LQR" } else { "as configured" }
     );
-    MissionTiming { name, sim_time_s, wall_time_s: wall, real_time_factor: sim_time_s / wall }
+    MissionTiming {
+        name,
+        sim_time_s,
+        wall_time_s: wall,
+        real_time_factor: sim_time_s / wall,
+        cpu_time_s: cpu,
+        cpu_real_time_factor: cpu.map(|c| sim_time_s / c),
+    }
 }
 
 /// The results of `safeflight bench`.
@@ -173,9 +204,13 @@ pub fn to_text(r: &BenchReport) -> String {
     );
     for m in &r.missions {
         out += &format!(
-            "  {:<52} {:>8.2} s simulated in {:.3} s wall: {:.0}x real time\n",
+            "  {:<52} {:>8.2} s simulated in {:.3} s wall: {:.0}x real time",
             m.name, m.sim_time_s, m.wall_time_s, m.real_time_factor
         );
+        if let (Some(c), Some(f)) = (m.cpu_time_s, m.cpu_real_time_factor) {
+            out += &format!(" ({c:.3} s CPU: {f:.0}x)");
+        }
+        out += "\n";
     }
     out
 }

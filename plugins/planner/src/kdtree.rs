@@ -48,7 +48,8 @@ impl NodeIndex {
     pub(crate) fn k_nearest(&mut self, p: Vector, k: usize) -> &[u32] {
         self.scratch.clear();
         if let Some(k) = NonZeroUsize::new(k) {
-            let found = self.tree.query(&p.to_array()).nearest_n::<SquaredEuclidean<f64>>(k).unsorted().execute();
+            let found =
+                self.tree.query(&p.to_array()).nearest_n::<SquaredEuclidean<f64>>(k).unsorted().execute();
             self.scratch.extend(found.iter().map(|r| r.item));
         }
         &self.scratch
