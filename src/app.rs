@@ -7,8 +7,8 @@ use nalgebra::Vector3;
 use rand::SeedableRng;
 use safeflight_control::{Lqr, LqrControlPlugin, LqrController};
 use safeflight_core::{
-    AppliedControl, Collisions, DesiredControl, Drone, InitialState, MeasuredState, MissionStatus, Obstacle,
-    Reference, Room, SimCorePlugin, Telemetry, Vehicle,
+    AppliedControl, Collisions, DesiredControl, Drone, DroneThreads, InitialState, MeasuredState,
+    MissionStatus, Obstacle, Reference, Room, SimCorePlugin, Telemetry, Vehicle,
 };
 use safeflight_filter::{
     CostKind, DisturbanceBounds, FilterSettings, Linearisation, PredictiveFilter, StateBounds,
@@ -20,7 +20,7 @@ use safeflight_mission::{
 use safeflight_physics::{DisturbanceSettings, PhysicsPlugin, PlantSettings};
 use safeflight_planner::{Budget, PlannerSettings, PlanningWorld, TrajectorySettings};
 use safeflight_replan::{PlannedFlight, PlannerLog, ReplanPlugin, ReplanSettings};
-use safeflight_safety::{FilterStats, FilterThreads, SafetyFilter, SafetyFilterPlugin};
+use safeflight_safety::{FilterStats, SafetyFilter, SafetyFilterPlugin};
 use safeflight_vehicle::{QuadrotorModel, State};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -117,10 +117,10 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
     });
     app.add_plugins((LqrControlPlugin, MissionPlugin));
     let filtered = s.filter.enabled && !options.no_filter;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    app.insert_resource(DroneThreads(options.threads.unwrap_or(cores).max(1)));
     if filtered {
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        app.add_plugins(SafetyFilterPlugin)
-            .insert_resource(FilterThreads(options.threads.unwrap_or(cores).max(1)));
+        app.add_plugins(SafetyFilterPlugin);
     }
     let planned = s.drones.iter().any(|d| matches!(d.mission, MissionSpec::PlanTo(_)));
     if planned {

@@ -18,6 +18,8 @@ pub struct Timing {
     pub samples: usize,
     /// Median [us].
     pub median_us: f64,
+    /// Mean [us] (with the rare long samples, such as the steps that replan).
+    pub mean_us: f64,
     /// 90th percentile [us].
     pub p90_us: f64,
     /// 99th percentile [us].
@@ -35,6 +37,7 @@ impl Timing {
             name: name.to_owned(),
             samples: samples.len(),
             median_us: q(0.5),
+            mean_us: samples.iter().sum::<f64>() / samples.len().max(1) as f64,
             p90_us: q(0.9),
             p99_us: q(0.99),
             max_us: *samples.last().unwrap_or(&0.0),
@@ -255,10 +258,13 @@ pub fn peak_rss_bytes() -> Option<u64> {
 pub struct ScalingPoint {
     /// Drones.
     pub drones: usize,
-    /// Threads for the filters.
+    /// Threads for the drones' filters and plans.
     pub threads: usize,
     /// Median wall time of a step [us].
     pub step_median_us: f64,
+    /// Mean wall time of a step [us]: with the steps that replan, whose plans run in parallel
+    /// too.
+    pub step_mean_us: f64,
     /// Median step time per drone [us].
     pub per_drone_us: f64,
     /// Real-time factor from the median step.
@@ -320,6 +326,7 @@ pub fn scaling_case(n: usize, threads: usize) -> ScalingPoint {
         drones: n,
         threads,
         step_median_us: t.median_us,
+        step_mean_us: t.mean_us,
         per_drone_us: t.median_us / n as f64,
         real_time_factor: 1e6 / loaded.scenario.control_rate_hz / t.median_us,
         peak_rss_mb: peak_rss_bytes().map(|b| b as f64 / 1e6),
@@ -366,13 +373,15 @@ fn scaling_case_in_child(drones: usize, threads: usize) -> Result<ScalingPoint, 
 
 /// The scaling table as text.
 pub fn scaling_text(points: &[ScalingPoint]) -> String {
-    let mut out = String::from("  drones  threads   step median   per drone   real time   peak RSS\n");
+    let mut out =
+        String::from("  drones  threads   step median   step mean   per drone   real time   peak RSS\n");
     for p in points {
         out += &format!(
-            "  {:>6} {:>8} {:>10.0} us {:>9.0} us {:>10.1}x {:>8} MB\n",
+            "  {:>6} {:>8} {:>10.0} us {:>9.0} us {:>9.0} us {:>10.1}x {:>8} MB\n",
             p.drones,
             p.threads,
             p.step_median_us,
+            p.step_mean_us,
             p.per_drone_us,
             p.real_time_factor,
             p.peak_rss_mb.map_or("-".into(), |m| format!("{m:.0}"))

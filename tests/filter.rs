@@ -92,7 +92,7 @@ fn filtered_runs_are_deterministic() {
 }
 
 #[test]
-fn filtering_drones_on_two_threads_gives_bit_identical_runs() {
+fn planning_and_filtering_drones_on_two_threads_gives_bit_identical_runs() {
     let dir = common::TempDir::new("threads");
     let text = safeflight::bench::grid_scenario(4, 1.0);
     let mut logs = Vec::new();

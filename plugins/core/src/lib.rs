@@ -12,6 +12,7 @@ mod journal;
 mod plugin;
 mod schedule;
 mod telemetry;
+mod threads;
 
 pub use clock::{RunState, SimClock};
 pub use components::{
@@ -22,6 +23,7 @@ pub use journal::{Journal, JournalEntry, Severity};
 pub use plugin::SimCorePlugin;
 pub use schedule::{SimStep, SimSystems};
 pub use telemetry::{Telemetry, TelemetryPath, TelemetryRecord};
+pub use threads::{DroneThreads, map_in_groups};
 
 /// Everything a plugin or a test usually needs.
 pub mod prelude {

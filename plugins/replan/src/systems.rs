@@ -2,8 +2,10 @@
 
 use crate::{PlannedFlight, ReplanSettings};
 use bevy_ecs::prelude::*;
-use safeflight_core::{Drone, Journal, MeasuredState, Reference, Severity, SimClock, Telemetry};
-use safeflight_planner::{StartState, Trajectory, plan_warm};
+use safeflight_core::{
+    Drone, DroneThreads, Journal, MeasuredState, Reference, Severity, SimClock, Telemetry, map_in_groups,
+};
+use safeflight_planner::{Plan, StartState, Trajectory, plan_warm};
 use std::time::Instant;
 
 /// Colour of the planned path in the scene.
@@ -17,95 +19,161 @@ const PATH_RGBA: [f64; 4] = [0.1, 0.4, 1.0, 1.0];
 /// one in position, velocity and acceleration, and it is warm-started with the path being
 /// flown (`plan_warm`), so it never returns a longer path than that one. A replan caused by a lost plan starts at the drone's measured
 /// position and velocity. A failed replan keeps the previous trajectory and is journaled.
+///
+/// Each drone plans in its own world with its own RNG, so with [`DroneThreads`] > 1 the drones
+/// that are due plan in parallel; the results are applied in query order, so a run is
+/// identical whatever the thread count.
 pub fn replan_paths(
     settings: Res<ReplanSettings>,
     clock: Res<SimClock>,
+    threads: Option<Res<DroneThreads>>,
     mut journal: ResMut<Journal>,
     mut drones: Query<(&Drone, &MeasuredState, &Reference, &mut PlannedFlight, &mut Telemetry)>,
 ) {
-    let t = clock.time_s();
-    for (drone, x, reference, mut flight, mut telemetry) in &mut drones {
-        let flight = &mut *flight;
-        let here = x.0.fixed_rows::<3>(0).into_owned();
-        let lost = flight.trajectory.is_none()
-            || (here - reference.position).norm() > settings.max_tracking_error_m
-            || !flight.world.is_segment_valid(here, reference.position);
-        let due = clock.step.is_multiple_of(settings.replan_every_steps.max(1));
-        let arrived = (reference.position - flight.goal).norm() < 1e-9 && reference.velocity.norm() < 1e-9;
-        // A drone that left its plan replans at once; otherwise every T steps, until it arrives.
-        if !lost && (!due || arrived) {
-            continue;
-        }
-        let start = if lost && flight.trajectory.is_some() {
-            let v = x.0.fixed_rows::<3>(3).into_owned();
-            let v = v * (flight.limits.v_max / v.norm().max(flight.limits.v_max));
-            StartState::moving(here, v)
-        } else if flight.trajectory.is_none() {
-            StartState::at_rest(here)
-        } else {
-            StartState { pos: reference.position, vel: reference.velocity, acc: reference.acceleration }
-        };
-        let started = Instant::now();
+    let mut items: Vec<_> = drones.iter_mut().collect();
+    let starts: Vec<Option<(StartState, bool)>> = items
+        .iter()
+        .map(|(_, x, reference, flight, _)| replan_start(&settings, clock.step, x, reference, flight))
+        .collect();
+    if starts.iter().all(Option::is_none) {
+        return;
+    }
+    let mut jobs: Vec<(&mut PlannedFlight, StartState, bool)> = items
+        .iter_mut()
+        .zip(&starts)
+        .filter_map(|(item, start)| start.map(|(s, lost)| (&mut *item.3, s, lost)))
+        .collect();
+    let results = map_in_groups(&mut jobs, threads.map_or(1, |t| t.0), |(flight, start, lost)| {
         flight.log.attempt_steps.push(clock.step);
-        // Warm start: the path being flown seeds the search (it bounds the informed sampling
-        // and is returned if nothing shorter is found). A drone that left its plan starts cold.
-        let (previous, budget): (&[_], _) = if lost || flight.path.is_empty() {
-            (&[], &settings.planner)
-        } else {
-            (&flight.path, &settings.warm_planner)
-        };
-        let outcome = plan_warm(&flight.world, start.pos, flight.goal, budget, previous, &mut flight.rng);
-        let result = outcome.map_err(|e| e.to_string()).and_then(|p| {
-            Trajectory::new(&flight.world, &p.path, &start, &flight.limits)
-                .map(|tr| (p, tr))
-                .map_err(|e| e.to_string())
-        });
-        let ms = started.elapsed().as_secs_f64() * 1e3;
-        flight.log.plan_ms.push(ms);
-        match result {
-            Ok((found, trajectory)) => {
-                flight.log.replans += 1;
-                let better = flight.trajectory.is_none()
-                    || lost
-                    || found.cost < flight.remaining_length(&start.pos) * (1.0 - settings.min_improvement);
-                telemetry.set_record(
-                    "planner",
-                    clock.step,
-                    &[
-                        ("found", 1.0),
-                        ("cost_m", found.cost),
-                        ("iterations", found.stats.iterations as f64),
-                        ("tree_size", found.stats.tree_size as f64),
-                        ("collision_checks", found.stats.collision_checks as f64),
-                        ("wall_plan_ms", ms),
-                        ("trajectory_s", trajectory.duration()),
-                        ("adopted", f64::from(u8::from(better))),
-                    ],
-                );
-                if better {
-                    flight.log.adopted += 1;
-                    flight.log.last_cost_m = found.cost;
-                    telemetry.set_path("planned_path", clock.step, &found.path, PATH_RGBA);
-                    flight.path = found.path;
-                    flight.trajectory = Some((trajectory, t));
-                }
+        plan_flight(&settings, flight, start, *lost)
+    });
+    drop(jobs);
+    let due =
+        items.iter_mut().zip(&starts).filter_map(|(item, start)| start.map(|(s, lost)| (item, s, lost)));
+    for (((drone, _, _, flight, telemetry), start, lost), (result, ms)) in due.zip(results) {
+        apply_plan(&settings, &clock, &mut journal, drone, flight, telemetry, &start, lost, result, ms);
+    }
+}
+
+/// Where `flight` replans from now, and whether because its plan was lost; `None` when no
+/// replan is due.
+fn replan_start(
+    settings: &ReplanSettings,
+    step: u64,
+    measured: &MeasuredState,
+    reference: &Reference,
+    flight: &PlannedFlight,
+) -> Option<(StartState, bool)> {
+    let x = &measured.0;
+    let here = x.fixed_rows::<3>(0).into_owned();
+    let lost = flight.trajectory.is_none()
+        || (here - reference.position).norm() > settings.max_tracking_error_m
+        || !flight.world.is_segment_valid(here, reference.position);
+    let due = step.is_multiple_of(settings.replan_every_steps.max(1));
+    let arrived = (reference.position - flight.goal).norm() < 1e-9 && reference.velocity.norm() < 1e-9;
+    // A drone that left its plan replans at once; otherwise every T steps, until it arrives.
+    if !lost && (!due || arrived) {
+        return None;
+    }
+    let start = if lost && flight.trajectory.is_some() {
+        let v = x.fixed_rows::<3>(3).into_owned();
+        let v = v * (flight.limits.v_max / v.norm().max(flight.limits.v_max));
+        StartState::moving(here, v)
+    } else if flight.trajectory.is_none() {
+        StartState::at_rest(here)
+    } else {
+        StartState { pos: reference.position, vel: reference.velocity, acc: reference.acceleration }
+    };
+    Some((start, lost))
+}
+
+/// A replan's result (the path and its trajectory, or why there is none) and its wall time [ms].
+type PlanResult = (Result<(Plan, Trajectory), String>, f64);
+
+/// Plans `flight` from `start` (pure but for the flight's RNG and log).
+fn plan_flight(
+    settings: &ReplanSettings,
+    flight: &mut PlannedFlight,
+    start: &StartState,
+    lost: bool,
+) -> PlanResult {
+    let started = Instant::now();
+    // Warm start: the path being flown seeds the search (it bounds the informed sampling
+    // and is returned if nothing shorter is found). A drone that left its plan starts cold.
+    let (previous, budget): (&[_], _) = if lost || flight.path.is_empty() {
+        (&[], &settings.planner)
+    } else {
+        (&flight.path, &settings.warm_planner)
+    };
+    let outcome = plan_warm(&flight.world, start.pos, flight.goal, budget, previous, &mut flight.rng);
+    let result = outcome.map_err(|e| e.to_string()).and_then(|p| {
+        Trajectory::new(&flight.world, &p.path, start, &flight.limits)
+            .map(|tr| (p, tr))
+            .map_err(|e| e.to_string())
+    });
+    let ms = started.elapsed().as_secs_f64() * 1e3;
+    flight.log.plan_ms.push(ms);
+    (result, ms)
+}
+
+/// Adopts a replan's result if it is better, records it and journals a failure.
+#[allow(clippy::too_many_arguments)]
+fn apply_plan(
+    settings: &ReplanSettings,
+    clock: &SimClock,
+    journal: &mut Journal,
+    drone: &Drone,
+    flight: &mut PlannedFlight,
+    telemetry: &mut Telemetry,
+    start: &StartState,
+    lost: bool,
+    result: Result<(Plan, Trajectory), String>,
+    ms: f64,
+) {
+    let t = clock.time_s();
+    match result {
+        Ok((found, trajectory)) => {
+            flight.log.replans += 1;
+            let better = flight.trajectory.is_none()
+                || lost
+                || found.cost < flight.remaining_length(&start.pos) * (1.0 - settings.min_improvement);
+            telemetry.set_record(
+                "planner",
+                clock.step,
+                &[
+                    ("found", 1.0),
+                    ("cost_m", found.cost),
+                    ("iterations", found.stats.iterations as f64),
+                    ("tree_size", found.stats.tree_size as f64),
+                    ("collision_checks", found.stats.collision_checks as f64),
+                    ("wall_plan_ms", ms),
+                    ("trajectory_s", trajectory.duration()),
+                    ("adopted", f64::from(u8::from(better))),
+                ],
+            );
+            if better {
+                flight.log.adopted += 1;
+                flight.log.last_cost_m = found.cost;
+                telemetry.set_path("planned_path", clock.step, &found.path, PATH_RGBA);
+                flight.path = found.path;
+                flight.trajectory = Some((trajectory, t));
             }
-            Err(reason) => {
-                flight.log.failures += 1;
-                telemetry.set_record("planner", clock.step, &[("found", 0.0), ("wall_plan_ms", ms)]);
-                let kept = if flight.trajectory.is_some() {
-                    "keeping the previous trajectory"
-                } else {
-                    "no trajectory yet: hovering"
-                };
-                journal.push(
-                    clock.step,
-                    t,
-                    Some(&drone.name),
-                    Severity::Warning,
-                    format!("replan failed: {reason}; {kept}"),
-                );
-            }
+        }
+        Err(reason) => {
+            flight.log.failures += 1;
+            telemetry.set_record("planner", clock.step, &[("found", 0.0), ("wall_plan_ms", ms)]);
+            let kept = if flight.trajectory.is_some() {
+                "keeping the previous trajectory"
+            } else {
+                "no trajectory yet: hovering"
+            };
+            journal.push(
+                clock.step,
+                t,
+                Some(&drone.name),
+                Severity::Warning,
+                format!("replan failed: {reason}; {kept}"),
+            );
         }
     }
 }

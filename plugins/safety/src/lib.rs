@@ -17,7 +17,7 @@ mod systems;
 
 pub use components::{FilterStats, SafetyFilter, quantile};
 pub use plugin::SafetyFilterPlugin;
-pub use systems::{FilterThreads, filter_controls};
+pub use systems::filter_controls;
 
 /// Everything an app usually needs.
 pub mod prelude {

@@ -4,31 +4,14 @@ use crate::{FilterStats, SafetyFilter};
 use bevy_ecs::prelude::*;
 use nalgebra::Vector3;
 use safeflight_core::{
-    AppliedControl, DesiredControl, Drone, Journal, MeasuredState, Obstacle, Reference, Room, Severity,
-    SimClock, Telemetry,
+    AppliedControl, DesiredControl, Drone, DroneThreads, Journal, MeasuredState, Obstacle, Reference, Room,
+    Severity, SimClock, Telemetry, map_in_groups,
 };
-use safeflight_filter::{
-    Aabb, FallbackKind, FilterOutcome, FilterRequest, FreeSpaceError, PredictiveFilter, free_box,
-};
+use safeflight_filter::{Aabb, FallbackKind, FilterRequest, FreeSpaceError, PredictiveFilter, free_box};
 use safeflight_vehicle::{Input, State, StateExt};
 
 /// How far a free-box face moves per growth round [m].
 const GROWTH_STEP_M: f64 = 0.1;
-
-/// How many threads [`filter_controls`] may use for the drones' filters (default 1).
-///
-/// Each drone's filter depends only on that drone's own state, command and filter, so the
-/// drones are split into `threads` contiguous groups (in `Drone::index` order) solved in
-/// parallel, and every result is applied afterwards in index order: the run is bit-identical
-/// whatever the thread count. One drone always runs on the calling thread.
-#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
-pub struct FilterThreads(pub usize);
-
-impl Default for FilterThreads {
-    fn default() -> Self {
-        Self(1)
-    }
-}
 
 /// What [`filter_controls`] keeps between steps: the obstacles as boxes sorted by name (rebuilt
 /// only when an obstacle was added, changed or removed, not once a step) and reused buffers.
@@ -70,7 +53,7 @@ pub struct Job {
 /// it from the [`Obstacle`]s and the [`Room`], runs the filter on its [`MeasuredState`],
 /// [`DesiredControl`] and [`Reference`], writes [`AppliedControl`] (u_safe), updates
 /// [`FilterStats`], publishes the `filter` record and the `predicted_plan` path into its
-/// [`Telemetry`] and journals fallbacks (on each change of status). With [`FilterThreads`] > 1
+/// [`Telemetry`] and journals fallbacks (on each change of status). With [`DroneThreads`] > 1
 /// the filters of different drones run in parallel, with identical results.
 ///
 /// The step time in the outcome is wall-clock; it is recorded, never used in a decision, so runs
@@ -79,7 +62,7 @@ pub struct Job {
 pub fn filter_controls(
     clock: Res<SimClock>,
     room: Option<Res<Room>>,
-    threads: Option<Res<FilterThreads>>,
+    threads: Option<Res<DroneThreads>>,
     mut journal: Option<ResMut<Journal>>,
     obstacles: Query<Ref<Obstacle>>,
     mut buffers: Local<FilterBuffers>,
@@ -136,35 +119,17 @@ pub fn filter_controls(
     }
 
     // 2. Solve: independent per drone, so contiguous groups may run on several threads.
-    let mut filters: Vec<&mut PredictiveFilter> = items.iter_mut().map(|item| &mut *item.4.0).collect();
-    let solve = |filters: &mut [&mut PredictiveFilter], jobs: &[Job]| -> Vec<FilterOutcome> {
-        filters
-            .iter_mut()
-            .zip(jobs)
-            .map(|(f, job)| {
-                f.step(&FilterRequest {
-                    state: &job.x,
-                    u_des: &job.u_des,
-                    reference: &job.x_ref,
-                    free_region: &job.region,
-                })
-            })
-            .collect()
-    };
-    let n_threads = threads.map_or(1, |t| t.0).clamp(1, jobs.len().max(1));
-    let outcomes: Vec<FilterOutcome> = if n_threads == 1 {
-        solve(&mut filters, jobs)
-    } else {
-        let group = jobs.len().div_ceil(n_threads);
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = filters
-                .chunks_mut(group)
-                .zip(jobs.chunks(group))
-                .map(|(f, j)| scope.spawn(move || solve(f, j)))
-                .collect();
-            handles.into_iter().flat_map(|h| h.join().expect("a filter thread panicked")).collect()
+    let mut work: Vec<(&mut PredictiveFilter, &Job)> =
+        items.iter_mut().map(|item| &mut *item.4.0).zip(jobs.iter()).collect();
+    let outcomes = map_in_groups(&mut work, threads.map_or(1, |t| t.0), |(filter, job)| {
+        filter.step(&FilterRequest {
+            state: &job.x,
+            u_des: &job.u_des,
+            reference: &job.x_ref,
+            free_region: &job.region,
         })
-    };
+    });
+    drop(work);
 
     // 3. Apply in index order.
     for ((drone, _, _, _, _, stats, applied, telemetry), out) in items.iter_mut().zip(outcomes) {
