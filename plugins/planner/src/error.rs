@@ -115,10 +115,16 @@ pub enum TrajectoryError {
         v_max: f64,
     },
     /// The speed / acceleration limits could not be met by time scaling.
-    #[error("limits not met after {iterations} time-scaling iterations")]
+    #[error(
+        "limits not met after {iterations} time-scaling iterations{}",
+        if *duration_capped { " (stopped: the slowed-down trajectory would last over 3600 s)" } else { "" }
+    )]
     LimitsNotMet {
         /// Iterations tried.
         iterations: usize,
+        /// Whether the iteration stopped because the trajectory grew past its duration cap
+        /// (3600 s) rather than after all its iterations.
+        duration_capped: bool,
     },
     /// The smoothed curve still collides after the allowed waypoint insertions.
     #[error("trajectory collides at t = {t:.3} s, position {position:?}: {reason}")]

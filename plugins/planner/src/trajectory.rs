@@ -637,13 +637,13 @@ impl Trajectory {
             }
             let total = pieces.last().map_or(0.0, |p| p.poly.t0 + p.poly.dur);
             if total > MAX_DURATION {
-                break;
+                return Err(TrajectoryError::LimitsNotMet { iterations: it + 1, duration_capped: true });
             }
             if ok {
                 return Ok(pieces);
             }
         }
-        Err(TrajectoryError::LimitsNotMet { iterations: LIMIT_ITERATIONS })
+        Err(TrajectoryError::LimitsNotMet { iterations: LIMIT_ITERATIONS, duration_capped: false })
     }
 
     /// Edge, time and position of the first collision of the conservative sweep, if any.
