@@ -9,7 +9,10 @@
 //! with `(T, tau)` the mixer's wrench of the motor thrusts.
 
 use crate::{Input, Mixer, N_INPUTS, N_STATES, State, VehicleParams};
+use blocks::{Columns, Sensitivity};
 use nalgebra::{Matrix3, SMatrix, Vector3};
+
+mod blocks;
 
 /// Continuous or discrete state Jacobian (12 x 12).
 pub type StateMatrix = SMatrix<f64, N_STATES, N_STATES>;
@@ -61,62 +64,6 @@ impl Trig {
     }
 }
 
-/// The `(row, column)` offsets of the 3x3 blocks of a continuous state Jacobian of
-/// [`QuadrotorModel::jacobians`] that may be nonzero: velocity rows depend on the angles only,
-/// Euler-rate rows on the angles and body rates, body-rate rows on the body rates (position rows
-/// on the velocity).
-const JACOBIAN_BLOCKS: [(usize, usize); 5] = [(0, 3), (3, 6), (6, 6), (6, 9), (9, 9)];
-
-/// `out + h * a * m` for a continuous state Jacobian `a` of [`QuadrotorModel::jacobians`], from
-/// its five 3x3 blocks instead of the full 12x12 product (only structurally zero terms are left
-/// out), written into `out` in place.
-fn jacobian_mul_add<const C: usize>(
-    a: &StateMatrix,
-    m: &SMatrix<f64, N_STATES, C>,
-    h: f64,
-    out: &mut SMatrix<f64, N_STATES, C>,
-) {
-    debug_assert!(
-        (0..N_STATES).all(|r| (0..N_STATES).all(|c| a[(r, c)] == 0.0 || in_jacobian_blocks(r, c))),
-        "state Jacobian has entries outside its block structure"
-    );
-    for c in 0..C {
-        for &(r0, k0) in &JACOBIAN_BLOCKS {
-            let (m0, m1, m2) = (m[(k0, c)], m[(k0 + 1, c)], m[(k0 + 2, c)]);
-            for r in r0..r0 + 3 {
-                out[(r, c)] += h * (a[(r, k0)] * m0 + a[(r, k0 + 1)] * m1 + a[(r, k0 + 2)] * m2);
-            }
-        }
-    }
-}
-
-/// `acc += w * m`, in place.
-fn add_scaled<const C: usize>(acc: &mut SMatrix<f64, N_STATES, C>, m: &SMatrix<f64, N_STATES, C>, w: f64) {
-    for (a, v) in acc.as_mut_slice().iter_mut().zip(m.as_slice()) {
-        *a += w * v;
-    }
-}
-
-#[cfg(test)]
-fn mul_state_jacobian<const C: usize>(
-    a: &StateMatrix,
-    m: &SMatrix<f64, N_STATES, C>,
-) -> SMatrix<f64, N_STATES, C> {
-    let mut out = SMatrix::<f64, N_STATES, C>::zeros();
-    jacobian_mul_add(a, m, 1.0, &mut out);
-    out
-}
-
-/// Whether `(r, c)` lies in one of the blocks [`mul_state_jacobian`] uses.
-fn in_jacobian_blocks(r: usize, c: usize) -> bool {
-    match r / 3 {
-        0 => (3..6).contains(&c),
-        1 => (6..9).contains(&c),
-        2 => (6..12).contains(&c),
-        _ => (9..12).contains(&c),
-    }
-}
-
 impl QuadrotorModel {
     /// Builds the model of a vehicle (the parameters should have been validated).
     pub fn new(params: VehicleParams) -> Self {
@@ -163,13 +110,14 @@ impl QuadrotorModel {
 
     /// Analytic Jacobians `(df/dx, df/du)` of [`Self::derivative`] at `(x, u)`.
     pub fn jacobians(&self, x: &State, u: &Input) -> (StateMatrix, InputMatrix) {
-        let (mut a, mut b) = (StateMatrix::zeros(), InputMatrix::zeros());
-        self.jacobians_into(x, u, &Trig::of(x), &mut a, &mut b);
-        (a, b)
+        let mut cols = [[0.0; N_STATES]; blocks::N_COLUMNS];
+        self.jacobian_columns(x, u, &Trig::of(x), &mut cols);
+        blocks::dense(&cols)
     }
 
-    /// [`Self::jacobians`] written into `a` and `b`, which must be zero on entry.
-    fn jacobians_into(&self, x: &State, u: &Input, trig: &Trig, a: &mut StateMatrix, b: &mut InputMatrix) {
+    /// The nonzero columns `[A(E) A(W) B]` of [`Self::jacobians`] (see [`blocks`]), written into
+    /// `cols` (whose structurally zero entries must be zero already).
+    fn jacobian_columns(&self, x: &State, u: &Input, trig: &Trig, cols: &mut Columns) {
         let m = self.params.mass_kg;
         let (p, q, r) = (x[9], x[10], x[11]);
         let (thrust, _) = self.mixer.wrench(u);
@@ -178,34 +126,39 @@ impl QuadrotorModel {
         let tt = st / ct;
         let sec2 = 1.0 / (ct * ct);
 
-        a.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
-        a.fixed_view_mut::<3, 3>(3, 6).copy_from(&(d_dir * (thrust / m)));
-        // Euler rates by angles.
-        a[(6, 6)] = cf * tt * q - sf * tt * r;
-        a[(6, 7)] = (sf * q + cf * r) * sec2;
-        a[(7, 6)] = -sf * q - cf * r;
-        a[(8, 6)] = (cf * q - sf * r) / ct;
-        a[(8, 7)] = (sf * q + cf * r) * st * sec2;
+        // Euler rates by angles (they do not depend on yaw).
+        let mut ee = Matrix3::zeros();
+        ee[(0, 0)] = cf * tt * q - sf * tt * r;
+        ee[(0, 1)] = (sf * q + cf * r) * sec2;
+        ee[(1, 0)] = -sf * q - cf * r;
+        ee[(2, 0)] = (cf * q - sf * r) / ct;
+        ee[(2, 1)] = (sf * q + cf * r) * st * sec2;
         // Euler rates by body rates: W(phi, theta).
         #[rustfmt::skip]
-        let w = Matrix3::new(
+        let ew = Matrix3::new(
             1.0, sf * tt, cf * tt,
             0.0, cf, -sf,
             0.0, sf / ct, cf / ct,
         );
-        a.fixed_view_mut::<3, 3>(6, 9).copy_from(&w);
         // omega' = J^-1 (tau - omega x J omega): d/domega = -J^-1 ([omega]x J - [J omega]x).
         let omega = Vector3::new(p, q, r);
         let j = Matrix3::from_diagonal(&self.inertia);
         let j_inv = Matrix3::from_diagonal(&self.inertia.map(|i| 1.0 / i));
         let gyro = omega.cross_matrix() * j - (j * omega).cross_matrix();
-        a.fixed_view_mut::<3, 3>(9, 9).copy_from(&(-j_inv * gyro));
-
         let torque_rows = self.mixer.forward.fixed_view::<3, 4>(1, 0);
-        for col in 0..N_INPUTS {
-            b.fixed_view_mut::<3, 1>(3, col).copy_from(&(dir / m));
+        let dir_m = dir / m;
+        // (first column, first row) of each block in `[A(E) A(W) B]`.
+        let blocks = [(0, 3, d_dir * (thrust / m)), (0, 6, ee), (3, 6, ew), (3, 9, -j_inv * gyro)];
+        for (c0, r0, block) in blocks {
+            for c in 0..3 {
+                cols[c0 + c][r0..r0 + 3].copy_from_slice(block.column(c).as_slice());
+            }
         }
-        b.fixed_view_mut::<3, 4>(9, 0).copy_from(&(j_inv * torque_rows));
+        let bw = j_inv * torque_rows;
+        for (c, col) in cols[6..].iter_mut().enumerate() {
+            col[3..6].copy_from_slice(dir_m.as_slice());
+            col[9..12].copy_from_slice(bw.column(c).as_slice());
+        }
     }
 
     /// One classical Runge-Kutta step of length `dt` [s] with `u` held constant.
@@ -218,44 +171,37 @@ impl QuadrotorModel {
     }
 
     /// One RK4 step and its exact Jacobians `(x+, dx+/dx, dx+/du)`, by propagating the
-    /// sensitivities through the four stages. This is the discrete model a linear time-varying
-    /// predictor needs.
+    /// sensitivities through the four stages (by their nonzero columns, see [`blocks`]). This is
+    /// the discrete model a linear time-varying predictor needs.
     pub fn rk4_step_with_jacobians(
         &self,
         x: &State,
         u: &Input,
         dt: f64,
     ) -> (State, StateMatrix, InputMatrix) {
-        // Derivative and Jacobians of one stage, sharing the trigonometry.
-        let stage = |x: &State, a: &mut StateMatrix, b: &mut InputMatrix| {
+        // Derivative and Jacobian columns of one stage, sharing the trigonometry.
+        let mut j = [[0.0; N_STATES]; blocks::N_COLUMNS];
+        let stage = |x: &State, j: &mut Columns| {
             let trig = Trig::of(x);
-            self.jacobians_into(x, u, &trig, a, b);
+            self.jacobian_columns(x, u, &trig, j);
             self.derivative_with(x, u, &trig)
         };
         // Stage sensitivities k_ix = dk_i/dx, k_iu = dk_i/du by the chain rule:
         // k_ix = A_i (I + c_i k_(i-1)x), k_iu = A_i c_i k_(i-1)u + B_i; the weighted sums
         // accumulate as the stages go.
-        let (mut kx, mut ku) = (StateMatrix::zeros(), InputMatrix::zeros());
-        let mut k = stage(x, &mut kx, &mut ku);
-        let (mut sum, mut sum_x, mut sum_u) = (k, kx, ku);
+        let mut k = stage(x, &mut j);
+        let mut s = Sensitivity::first(&j);
+        let (mut sum, mut sum_s) = (k, s);
         // Stages 2-4: offset along the previous stage, weight in the RK4 sum.
         for (offset, weight) in [(dt / 2.0, 2.0), (dt / 2.0, 2.0), (dt, 1.0)] {
-            let (mut next_x, mut next_u) = (StateMatrix::zeros(), InputMatrix::zeros());
-            let next_k = stage(&(x + k * offset), &mut next_x, &mut next_u);
-            let a = next_x;
-            jacobian_mul_add(&a, &kx, offset, &mut next_x);
-            jacobian_mul_add(&a, &ku, offset, &mut next_u);
-            add_scaled(&mut sum_x, &next_x, weight);
-            add_scaled(&mut sum_u, &next_u, weight);
+            let next_k = stage(&(x + k * offset), &mut j);
+            s.advance(&j, offset);
+            sum_s.add_scaled(&s, weight);
             sum += next_k * weight;
-            (k, kx, ku) = (next_k, next_x, next_u);
+            k = next_k;
         }
-        sum_x *= dt / 6.0;
-        for i in 0..N_STATES {
-            sum_x[(i, i)] += 1.0;
-        }
-        sum_u *= dt / 6.0;
-        (x + sum * (dt / 6.0), sum_x, sum_u)
+        let (ad, bd) = sum_s.discrete(dt / 6.0);
+        (x + sum * (dt / 6.0), ad, bd)
     }
 
     /// Discrete Jacobians of one RK4 step of length `dt` at hover (position and yaw zero, hover

@@ -104,13 +104,36 @@ fn rk4_converges_with_fourth_order() {
     assert!(e1 / e2 > 12.0, "halving dt should cut the error ~16x: {e1} / {e2}");
 }
 
+/// The RK4 sensitivities by dense products, `k_ix = A_i (I + c_i k_(i-1)x)`,
+/// `k_iu = A_i c_i k_(i-1)u + B_i`: the reference for the blocked propagation.
+fn dense_rk4_jacobians(m: &QuadrotorModel, x: &State, u: &Input, dt: f64) -> (StateMatrix, InputMatrix) {
+    let (mut kx, mut ku) = m.jacobians(x, u);
+    let mut k = m.derivative(x, u);
+    let (mut sum_x, mut sum_u) = (kx, ku);
+    for (offset, weight) in [(dt / 2.0, 2.0), (dt / 2.0, 2.0), (dt, 1.0)] {
+        let xs = x + k * offset;
+        let (a, b) = m.jacobians(&xs, u);
+        (kx, ku) = (a * (StateMatrix::identity() + kx * offset), a * ku * offset + b);
+        sum_x += kx * weight;
+        sum_u += ku * weight;
+        k = m.derivative(&xs, u);
+    }
+    (StateMatrix::identity() + sum_x * (dt / 6.0), sum_u * (dt / 6.0))
+}
+
 #[test]
-fn structured_jacobian_product_equals_the_dense_one() {
+fn blocked_sensitivities_equal_the_dense_ones() {
     let m = model();
-    for (x, u) in probe_points() {
-        let (a, b) = m.jacobians(&x, &u);
-        let dense = StateMatrix::from_fn(|r, c| (r * 7 + c * 3) as f64 * 0.1 - 2.0);
-        assert!((super::mul_state_jacobian(&a, &dense) - a * dense).amax() <= 1e-12 * (a * dense).amax());
-        assert!((super::mul_state_jacobian(&a, &b) - a * b).amax() <= 1e-12 * (a * b).amax().max(1.0));
+    let mut points = probe_points();
+    points.push((State::zeros(), m.hover_input()));
+    for (x, u) in points {
+        let (_, ad, bd) = m.rk4_step_with_jacobians(&x, &u, 0.02);
+        let (ad_ref, bd_ref) = dense_rk4_jacobians(&m, &x, &u, 0.02);
+        assert!((ad - ad_ref).amax() <= 1e-14 * ad_ref.amax(), "{}", (ad - ad_ref).amax());
+        assert!((bd - bd_ref).amax() <= 1e-14 * bd_ref.amax(), "{}", (bd - bd_ref).amax());
+        // The blocks left out are zero in the dense product too.
+        assert!(ad_ref.fixed_view::<9, 3>(3, 0).iter().all(|v| *v == 0.0));
+        assert!(ad_ref.fixed_view::<6, 3>(6, 3).iter().all(|v| *v == 0.0));
+        assert!(ad_ref.fixed_view::<3, 3>(9, 6).iter().all(|v| *v == 0.0));
     }
 }
