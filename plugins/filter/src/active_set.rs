@@ -107,7 +107,10 @@ fn condensed_row(layout: &QpLayout, jac: &[(StateMatrix, InputMatrix)], k: usize
         let coeff = b.tr_mul(&w) * layout.sigma;
         let col = layout.u_col(j);
         out[col..col + N_INPUTS].copy_from_slice(coeff.as_slice());
-        w = a.tr_mul(&w);
+        // `A_0` would only carry `w` back to `δx(0) = 0`.
+        if j > 0 {
+            w = a.tr_mul(&w);
+        }
     }
 }
 

@@ -93,8 +93,11 @@ impl Triplets {
 pub(crate) struct StepPattern {
     pub a: Vec<(usize, usize)>,
     pub b: Vec<(usize, usize)>,
-    pub a_mask: [[bool; NX]; NX],
-    pub b_mask: [[bool; NU]; NX],
+    /// Column-major indices of the entries of `a` and `b`, and of those outside the pattern.
+    a_index: Vec<usize>,
+    b_index: Vec<usize>,
+    a_outside: Vec<usize>,
+    b_outside: Vec<usize>,
 }
 
 impl StepPattern {
@@ -124,7 +127,11 @@ impl StepPattern {
         for &(r, m) in &b {
             b_mask[r][m] = true;
         }
-        Self { a, b, a_mask, b_mask }
+        let a_outside = (0..NX * NX).filter(|k| !a_mask[k % NX][k / NX]).collect();
+        let b_outside = (0..NX * NU).filter(|k| !b_mask[k % NX][k / NX]).collect();
+        let a_index = a.iter().map(|&(r, c)| NX * c + r).collect();
+        let b_index = b.iter().map(|&(r, m)| NX * m + r).collect();
+        Self { a, b, a_index, b_index, a_outside, b_outside }
     }
 }
 
@@ -160,6 +167,8 @@ pub(crate) struct QpLayout {
     /// `diag(P)` over the inputs when P has no other entries (first-input cost).
     pub u_diag: Option<Vec<f64>>,
     cost: CostData,
+    /// Scratch of [`Self::violation`]: `A z`.
+    az: Vec<f64>,
 }
 
 impl QpLayout {
@@ -194,6 +203,7 @@ impl QpLayout {
             row_index: std::collections::HashMap::new(),
             u_diag: None,
             cost,
+            az: Vec::new(),
         };
         layout.build_p();
         layout.build_a();
@@ -309,31 +319,25 @@ impl QpLayout {
     }
 
     /// Writes the Jacobians of step `i` into `A` (in place). Entries outside the pattern must be
-    /// zero; returns the largest one dropped (0 if none).
+    /// zero; returns the largest one dropped (0 if none). `A_0` is not part of the QP (`δx(0) = 0`).
     pub(crate) fn set_dynamics(&mut self, i: usize, ad: &StateMatrix, bd: &InputMatrix) -> f64 {
         let nz = &mut self.A.nzval;
+        let (ad, bd) = (ad.as_slice(), bd.as_slice());
         if i >= 1 {
-            for (k, &(r, c)) in self.pattern.a.iter().enumerate() {
-                nz[self.a_slot[i][k]] = -ad[(r, c)];
+            for (&slot, &k) in self.a_slot[i].iter().zip(&self.pattern.a_index) {
+                nz[slot] = -ad[k];
             }
         }
-        for (k, &(r, m)) in self.pattern.b.iter().enumerate() {
-            nz[self.b_slot[i][k]] = -self.sigma * bd[(r, m)];
+        for (&slot, &k) in self.b_slot[i].iter().zip(&self.pattern.b_index) {
+            nz[slot] = -self.sigma * bd[k];
         }
-        let mut dropped: f64 = 0.0;
-        for r in 0..NX {
-            for c in 0..NX {
-                if i >= 1 && !self.pattern.a_mask[r][c] {
-                    dropped = dropped.max(ad[(r, c)].abs());
-                }
-            }
-            for m in 0..NU {
-                if !self.pattern.b_mask[r][m] {
-                    dropped = dropped.max(bd[(r, m)].abs());
-                }
-            }
-        }
-        dropped
+        let a_out: &[usize] = if i >= 1 { &self.pattern.a_outside } else { &[] };
+        let outside = || {
+            let a = a_out.iter().map(|&k| ad[k]);
+            a.chain(self.pattern.b_outside.iter().map(|&k| bd[k]))
+        };
+        // Zeros drop nothing; otherwise the largest magnitude (NaN aside).
+        if outside().all(|v| v == 0.0) { 0.0 } else { outside().fold(0.0, |m, v| m.max(v.abs())) }
     }
 
     /// Fills `b` from the nominal trajectory and the (tightened) bounds, and `q` from the cost.
@@ -385,15 +389,20 @@ impl QpLayout {
     }
 
     /// Largest violation of `A z + s = b, s in cones` by `z`: `(equality, inequality)`.
-    pub(crate) fn violation(&self, z: &[f64]) -> (f64, f64) {
-        let mut az = vec![0.0; self.A.m];
-        for col in 0..self.A.n {
-            for k in self.A.colptr[col]..self.A.colptr[col + 1] {
-                az[self.A.rowval[k]] += self.A.nzval[k] * z[col];
+    pub(crate) fn violation(&mut self, z: &[f64]) -> (f64, f64) {
+        let az = &mut self.az;
+        az.clear();
+        az.resize(self.A.m, 0.0);
+        for (col, &zc) in z.iter().enumerate().take(self.A.n) {
+            let range = self.A.colptr[col]..self.A.colptr[col + 1];
+            for (&r, &v) in self.A.rowval[range.clone()].iter().zip(&self.A.nzval[range]) {
+                az[r] += v * zc;
             }
         }
-        let eq = (0..self.n_eq).map(|r| (az[r] - self.b[r]).abs()).fold(0.0, f64::max);
-        let ineq = (self.n_eq..self.A.m).map(|r| (az[r] - self.b[r]).max(0.0)).fold(0.0, f64::max);
+        let (az_eq, az_ineq) = az.split_at(self.n_eq);
+        let (b_eq, b_ineq) = self.b.split_at(self.n_eq);
+        let eq = az_eq.iter().zip(b_eq).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let ineq = az_ineq.iter().zip(b_ineq).map(|(a, b)| (a - b).max(0.0)).fold(0.0, f64::max);
         (eq, ineq)
     }
 
