@@ -26,7 +26,8 @@
 //!   the triangular solves, with `n = 4T`. A state row at step `i` depends on `ũ(0..i)` only, so
 //!   products run over that prefix. All buffers live in the solver and are reused.
 //! - **Rows.** `c_k` comes from one backward pass through the Jacobians, `O(i * 12^2)`, computed
-//!   once when the row is first needed.
+//!   once when the row is first needed. The Jacobians are copied by rows once per solve, so that
+//!   `A_j' w` runs over contiguous rows (with the summation order of the dense product).
 
 use crate::predictor::{InputMatrix, StateMatrix};
 use crate::qp_layout::{QpLayout, Row};
@@ -77,6 +78,8 @@ pub(crate) struct DualActiveSet {
     d: Vec<f64>,
     /// Steps of the last call to [`DualActiveSet::solve`] (also when it gave up).
     steps: usize,
+    /// The rows of the Jacobians of the QP being solved.
+    step_rows: Vec<StepRows>,
 }
 
 /// Length of the nonzero prefix of row `k`'s condensed normal.
@@ -87,8 +90,44 @@ fn prefix_len(layout: &QpLayout, k: usize) -> usize {
     }
 }
 
-/// Row `k` of the condensed constraints, `c_k` over the scaled inputs, on its prefix `out`.
-fn condensed_row(layout: &QpLayout, jac: &[(StateMatrix, InputMatrix)], k: usize, out: &mut [f64]) {
+/// The rows of one step's Jacobians `(A_j, B_j)`, for the backward passes of [`condensed_row`].
+#[derive(Clone, Copy)]
+struct StepRows {
+    a: [[f64; N_STATES]; N_STATES],
+    b: [[f64; N_INPUTS]; N_STATES],
+}
+
+impl StepRows {
+    fn of((a, b): &(StateMatrix, InputMatrix)) -> Self {
+        Self {
+            a: std::array::from_fn(|r| std::array::from_fn(|c| a[(r, c)])),
+            b: std::array::from_fn(|r| std::array::from_fn(|c| b[(r, c)])),
+        }
+    }
+}
+
+/// `m'w` from the rows of `m` (twelve of them), bit for bit `m.tr_mul(w)`: nalgebra sums each dot
+/// product of twelve as the first eight products paired `(k, k + 4)`, the pairs added in turn,
+/// then the last four one by one. Here every column takes that sum at once, row by row, so the
+/// loops run over contiguous rows.
+fn tr_mul_rows<const C: usize>(m: &[[f64; C]; N_STATES], w: &[f64; N_STATES]) -> [f64; C] {
+    let mut res = [0.0; C];
+    for k in 0..4 {
+        for ((r, a), b) in res.iter_mut().zip(&m[k]).zip(&m[k + 4]) {
+            *r += a * w[k] + b * w[k + 4];
+        }
+    }
+    for k in 8..N_STATES {
+        for (r, a) in res.iter_mut().zip(&m[k]) {
+            *r += a * w[k];
+        }
+    }
+    res
+}
+
+/// Row `k` of the condensed constraints, `c_k` over the scaled inputs, on its prefix `out`: the
+/// backward pass `c(j) = σ B_j' w`, `w <- A_j' w` from `w = ±e_c` at the row's step.
+fn condensed_row(layout: &QpLayout, steps: &[StepRows], k: usize, out: &mut [f64]) {
     out.iter_mut().for_each(|v| *v = 0.0);
     let (i, c, sign, input) = match layout.rows[k] {
         Row::InputUpper { i, m } => (i, m, 1.0, true),
@@ -100,16 +139,17 @@ fn condensed_row(layout: &QpLayout, jac: &[(StateMatrix, InputMatrix)], k: usize
         out[layout.u_col(i) + c] = sign;
         return;
     }
-    let mut w = SVector::<f64, N_STATES>::zeros();
+    let mut w = [0.0; N_STATES];
     w[c] = sign;
     for j in (0..i).rev() {
-        let (a, b) = &jac[j];
-        let coeff = b.tr_mul(&w) * layout.sigma;
         let col = layout.u_col(j);
-        out[col..col + N_INPUTS].copy_from_slice(coeff.as_slice());
+        let coeff = tr_mul_rows(&steps[j].b, &w);
+        for (o, v) in out[col..col + N_INPUTS].iter_mut().zip(coeff) {
+            *o = v * layout.sigma;
+        }
         // `A_0` would only carry `w` back to `δx(0) = 0`.
         if j > 0 {
-            w = a.tr_mul(&w);
+            w = tr_mul_rows(&steps[j].a, &w);
         }
     }
 }
@@ -144,6 +184,7 @@ impl DualActiveSet {
             r: Vec::new(),
             d: vec![0.0; n],
             steps: 0,
+            step_rows: Vec::new(),
         }
     }
 
@@ -158,10 +199,10 @@ impl DualActiveSet {
 
     /// The scaled normal of row `k` into `self.row` (zero past its prefix); returns the prefix
     /// length.
-    fn load_row(&mut self, layout: &QpLayout, jac: &[(StateMatrix, InputMatrix)], k: usize) -> usize {
+    fn load_row(&mut self, layout: &QpLayout, k: usize) -> usize {
         let len = prefix_len(layout, k);
         self.row[len..].iter_mut().for_each(|v| *v = 0.0);
-        condensed_row(layout, jac, k, &mut self.row[..len]);
+        condensed_row(layout, &self.step_rows, k, &mut self.row[..len]);
         for (v, s) in self.row[..len].iter_mut().zip(&self.h_isqrt) {
             *v *= s;
         }
@@ -273,12 +314,12 @@ impl DualActiveSet {
     }
 
     /// Loads `guess` as equalities and drops rows with negative multipliers until `λ >= 0`.
-    fn warm_start(&mut self, layout: &QpLayout, jac: &[(StateMatrix, InputMatrix)], guess: &[usize]) {
+    fn warm_start(&mut self, layout: &QpLayout, guess: &[usize]) {
         for &k in guess {
             if k >= layout.rows.len() || self.is_active[k] {
                 continue;
             }
-            let len = self.load_row(layout, jac, k);
+            let len = self.load_row(layout, k);
             self.project(len);
             let norm2 = dot(&self.row, &self.row, len);
             let diag2 = norm2 - self.y.iter().map(|v| v * v).sum::<f64>();
@@ -330,7 +371,9 @@ impl DualActiveSet {
             self.v0[j] = -layout.q[j] * self.h_isqrt[j];
         }
         self.clear();
-        self.warm_start(layout, jac, guess);
+        self.step_rows.clear();
+        self.step_rows.extend(jac.iter().take(layout.t).map(StepRows::of));
+        self.warm_start(layout, guess);
         let mut z = vec![0.0; layout.n_var];
         self.steps = 0;
         loop {
@@ -340,7 +383,7 @@ impl DualActiveSet {
                 let active = self.active.iter().copied().zip(self.lambda.iter().copied()).collect();
                 return Ok(ActiveSetSolution { z, active });
             };
-            let len_p = self.load_row(layout, jac, p);
+            let len_p = self.load_row(layout, p);
             let norm2 = dot(&self.row, &self.row, len_p);
             let mut slack = viol;
             let mut lambda_p = 0.0;
@@ -424,5 +467,41 @@ impl DualActiveSet {
             }
         }
         best
+    }
+}
+
+#[cfg(test)]
+mod test {
+    use super::*;
+
+    /// A reproducible value in `[-1, 1)`, exactly zero (of either sign) one time in four.
+    fn value(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let v = (*seed >> 11) as f64 / (1u64 << 52) as f64 - 1.0;
+        match *seed % 8 {
+            0 => 0.0,
+            1 => -0.0,
+            _ => v,
+        }
+    }
+
+    #[test]
+    fn product_by_rows_is_bit_for_bit_the_dense_one() {
+        let mut seed = 7;
+        for _ in 0..500 {
+            let a = StateMatrix::from_fn(|_, _| value(&mut seed));
+            let b = InputMatrix::from_fn(|_, _| value(&mut seed));
+            let w: [f64; N_STATES] = std::array::from_fn(|_| value(&mut seed));
+            let rows = StepRows::of(&(a, b));
+            let pairs = [
+                (a.tr_mul(&SVector::from(w)).as_slice().to_vec(), tr_mul_rows(&rows.a, &w).to_vec()),
+                (b.tr_mul(&SVector::from(w)).as_slice().to_vec(), tr_mul_rows(&rows.b, &w).to_vec()),
+            ];
+            for (dense, by_rows) in pairs {
+                for (d, r) in dense.iter().zip(by_rows) {
+                    assert_eq!(d.to_bits(), r.to_bits(), "{d} vs {r}");
+                }
+            }
+        }
     }
 }
