@@ -31,7 +31,6 @@
 
 use crate::predictor::{InputMatrix, StateMatrix};
 use crate::qp_layout::{QpLayout, Row};
-use nalgebra::SVector;
 use safeflight_vehicle::{N_INPUTS, N_STATES};
 
 /// An optimum found by the active-set method.
@@ -123,6 +122,20 @@ fn tr_mul_rows<const C: usize>(m: &[[f64; C]; N_STATES], w: &[f64; N_STATES]) ->
         }
     }
     res
+}
+
+/// `m x` for a column-major matrix `m` of twelve rows, bit for bit `m * x` of nalgebra: the
+/// first column times `x_0`, then each further column times its entry added in turn.
+fn mul_columns<const C: usize>(m: &[f64], x: &[f64; C]) -> [f64; N_STATES] {
+    let mut cols = m.chunks_exact(N_STATES).zip(x);
+    let (first, &x0) = cols.next().expect("at least one column");
+    let mut y: [f64; N_STATES] = std::array::from_fn(|r| first[r] * x0);
+    for (col, &xj) in cols {
+        for (y, a) in y.iter_mut().zip(col) {
+            *y += a * xj;
+        }
+    }
+    y
 }
 
 /// Row `k` of the condensed constraints, `c_k` over the scaled inputs, on its prefix `out`: the
@@ -440,13 +453,16 @@ impl DualActiveSet {
         for j in 0..self.n {
             z[j] = self.v[j] * self.h_isqrt[j];
         }
-        let mut dx = SVector::<f64, N_STATES>::zeros();
+        let mut dx = [0.0; N_STATES];
         for (i, (a, b)) in jac.iter().enumerate().take(layout.t) {
             let c = layout.u_col(i);
-            let du = SVector::<f64, N_INPUTS>::from_column_slice(&z[c..c + N_INPUTS]);
-            dx = a * dx + b * du * layout.sigma;
+            let du: &[f64; N_INPUTS] = z[c..c + N_INPUTS].try_into().expect("four inputs");
+            let (a_dx, b_du) = (mul_columns(a.as_slice(), &dx), mul_columns(b.as_slice(), du));
+            for ((d, a), b) in dx.iter_mut().zip(a_dx).zip(b_du) {
+                *d = a + b * layout.sigma;
+            }
             let xc = layout.x_col(i + 1);
-            z[xc..xc + N_STATES].copy_from_slice(dx.as_slice());
+            z[xc..xc + N_STATES].copy_from_slice(&dx);
         }
     }
 
@@ -473,6 +489,7 @@ impl DualActiveSet {
 #[cfg(test)]
 mod test {
     use super::*;
+    use nalgebra::SVector;
 
     /// A reproducible value in `[-1, 1)`, exactly zero (of either sign) one time in four.
     fn value(seed: &mut u64) -> f64 {
@@ -482,6 +499,26 @@ mod test {
             0 => 0.0,
             1 => -0.0,
             _ => v,
+        }
+    }
+
+    #[test]
+    fn product_by_columns_is_bit_for_bit_the_dense_one() {
+        let mut seed = 11;
+        for _ in 0..500 {
+            let a = StateMatrix::from_fn(|_, _| value(&mut seed));
+            let b = InputMatrix::from_fn(|_, _| value(&mut seed));
+            let x: [f64; N_STATES] = std::array::from_fn(|_| value(&mut seed));
+            let u: [f64; N_INPUTS] = std::array::from_fn(|_| value(&mut seed));
+            let pairs = [
+                ((a * SVector::from(x)).as_slice().to_vec(), mul_columns(a.as_slice(), &x)),
+                ((b * SVector::from(u)).as_slice().to_vec(), mul_columns(b.as_slice(), &u)),
+            ];
+            for (dense, by_columns) in pairs {
+                for (d, c) in dense.iter().zip(by_columns) {
+                    assert_eq!(d.to_bits(), c.to_bits(), "{d} vs {c}");
+                }
+            }
         }
     }
 
