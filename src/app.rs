@@ -36,7 +36,7 @@ pub struct RunOptions {
     pub log_path: Option<PathBuf>,
     /// Run without the safety filter even if the scenario enables it (the bare-LQR run).
     pub no_filter: bool,
-    /// Threads for the drones' safety filters (`None`: one per core). Results are identical
+    /// Threads for the drones' safety filters and replans (`None`: one per core). Results are identical
     /// whatever the count.
     pub threads: Option<usize>,
 }

@@ -122,7 +122,7 @@ pub struct RunArgs {
     /// Run without the safety filter even if the scenario enables it (the bare LQR).
     #[arg(long)]
     pub no_filter: bool,
-    /// Threads for the drones' safety filters (default: one per core; results are identical).
+    /// Threads for the drones' safety filters and replans (default: one per core; results are identical).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
     /// Duration [s] instead of the scenario's.
