@@ -502,43 +502,36 @@ mod test {
         }
     }
 
-    #[test]
-    fn product_by_columns_is_bit_for_bit_the_dense_one() {
-        let mut seed = 11;
-        for _ in 0..500 {
-            let a = StateMatrix::from_fn(|_, _| value(&mut seed));
-            let b = InputMatrix::from_fn(|_, _| value(&mut seed));
-            let x: [f64; N_STATES] = std::array::from_fn(|_| value(&mut seed));
-            let u: [f64; N_INPUTS] = std::array::from_fn(|_| value(&mut seed));
-            let pairs = [
-                ((a * SVector::from(x)).as_slice().to_vec(), mul_columns(a.as_slice(), &x)),
-                ((b * SVector::from(u)).as_slice().to_vec(), mul_columns(b.as_slice(), &u)),
-            ];
-            for (dense, by_columns) in pairs {
-                for (d, c) in dense.iter().zip(by_columns) {
-                    assert_eq!(d.to_bits(), c.to_bits(), "{d} vs {c}");
-                }
+    /// A step's Jacobians with random entries (some of them signed zeros).
+    fn random_jacobians(seed: &mut u64) -> (StateMatrix, InputMatrix) {
+        (StateMatrix::from_fn(|_, _| value(seed)), InputMatrix::from_fn(|_, _| value(seed)))
+    }
+
+    /// Asserts that each pair holds the same numbers, bit for bit (signed zeros included).
+    fn assert_same_bits(pairs: [(Vec<f64>, Vec<f64>); 2]) {
+        for (dense, other) in pairs {
+            for (d, o) in dense.iter().zip(&other) {
+                assert_eq!(d.to_bits(), o.to_bits(), "{d} vs {o}");
             }
         }
     }
 
     #[test]
-    fn product_by_rows_is_bit_for_bit_the_dense_one() {
-        let mut seed = 7;
+    fn products_by_columns_and_by_rows_are_bit_for_bit_the_dense_ones() {
+        let mut seed = 11;
         for _ in 0..500 {
-            let a = StateMatrix::from_fn(|_, _| value(&mut seed));
-            let b = InputMatrix::from_fn(|_, _| value(&mut seed));
-            let w: [f64; N_STATES] = std::array::from_fn(|_| value(&mut seed));
+            let (a, b) = random_jacobians(&mut seed);
+            let x: [f64; N_STATES] = std::array::from_fn(|_| value(&mut seed));
+            let u: [f64; N_INPUTS] = std::array::from_fn(|_| value(&mut seed));
+            assert_same_bits([
+                ((a * SVector::from(x)).as_slice().to_vec(), mul_columns(a.as_slice(), &x).to_vec()),
+                ((b * SVector::from(u)).as_slice().to_vec(), mul_columns(b.as_slice(), &u).to_vec()),
+            ]);
             let rows = StepRows::of(&(a, b));
-            let pairs = [
-                (a.tr_mul(&SVector::from(w)).as_slice().to_vec(), tr_mul_rows(&rows.a, &w).to_vec()),
-                (b.tr_mul(&SVector::from(w)).as_slice().to_vec(), tr_mul_rows(&rows.b, &w).to_vec()),
-            ];
-            for (dense, by_rows) in pairs {
-                for (d, r) in dense.iter().zip(by_rows) {
-                    assert_eq!(d.to_bits(), r.to_bits(), "{d} vs {r}");
-                }
-            }
+            assert_same_bits([
+                (a.tr_mul(&SVector::from(x)).as_slice().to_vec(), tr_mul_rows(&rows.a, &x).to_vec()),
+                (b.tr_mul(&SVector::from(x)).as_slice().to_vec(), tr_mul_rows(&rows.b, &x).to_vec()),
+            ]);
         }
     }
 }
