@@ -30,7 +30,7 @@ use std::sync::Arc;
 pub struct RunOptions {
     /// Seed to use instead of the scenario's.
     pub seed: Option<u64>,
-    /// Duration [s] to use instead of the scenario's.
+    /// Duration \[s\] to use instead of the scenario's.
     pub duration_s: Option<f64>,
     /// Where to write the MCAP log; `None` writes no log.
     pub log_path: Option<PathBuf>,
@@ -215,7 +215,7 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
     Ok(app)
 }
 
-/// The configuration space of a sphere of `radius` [m] in a scenario's room, with the planner's
+/// The configuration space of a sphere of `radius` \[m\] in a scenario's room, with the planner's
 /// safety margin.
 pub fn planning_world(
     s: &crate::scenario::Scenario,

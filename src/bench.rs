@@ -9,27 +9,27 @@ use crate::simulation::Simulation;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// Distribution of one timing [us].
+/// Distribution of one timing \[us\].
 #[derive(Clone, Debug, Serialize)]
 pub struct Timing {
     /// What was timed.
     pub name: String,
     /// Samples.
     pub samples: usize,
-    /// Median [us].
+    /// Median \[us\].
     pub median_us: f64,
-    /// Mean [us] (with the rare long samples, such as the steps that replan).
+    /// Mean \[us\] (with the rare long samples, such as the steps that replan).
     pub mean_us: f64,
-    /// 90th percentile [us].
+    /// 90th percentile \[us\].
     pub p90_us: f64,
-    /// 99th percentile [us].
+    /// 99th percentile \[us\].
     pub p99_us: f64,
-    /// Largest sample [us].
+    /// Largest sample \[us\].
     pub max_us: f64,
 }
 
 impl Timing {
-    /// Summarises samples [us].
+    /// Summarises samples \[us\].
     pub fn from_samples(name: &str, mut samples: Vec<f64>) -> Self {
         samples.sort_by(f64::total_cmp);
         let q = |p: f64| samples[((samples.len() - 1) as f64 * p).round() as usize];
@@ -85,13 +85,13 @@ pub fn time_steps_on(
 pub struct MissionTiming {
     /// What was run.
     pub name: String,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub sim_time_s: f64,
-    /// Median wall time of the step loop [s].
+    /// Median wall time of the step loop \[s\].
     pub wall_time_s: f64,
     /// Simulated over wall time.
     pub real_time_factor: f64,
-    /// Median CPU time of the step loop's thread [s] (`None` where Linux's
+    /// Median CPU time of the step loop's thread \[s\] (`None` where Linux's
     /// `/proc/thread-self/schedstat` is missing): wall time minus the time the thread waited
     /// for a core, so the load of other processes changes it much less.
     pub cpu_time_s: Option<f64>,
@@ -99,7 +99,7 @@ pub struct MissionTiming {
     pub cpu_real_time_factor: Option<f64>,
 }
 
-/// CPU time [s] the calling thread has run, from `/proc/thread-self/schedstat` (nanoseconds).
+/// CPU time \[s\] the calling thread has run, from `/proc/thread-self/schedstat` (nanoseconds).
 pub fn thread_cpu_time_s() -> Option<f64> {
     let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
     let ns: u64 = text.split_whitespace().next()?.parse().ok()?;
@@ -241,7 +241,7 @@ pub fn grid_scenario(n: usize, duration_s: f64) -> String {
     )
 }
 
-/// Peak resident memory of this process so far [bytes] (Linux `VmHWM`; `None` elsewhere).
+/// Peak resident memory of this process so far \[bytes\] (Linux `VmHWM`; `None` elsewhere).
 ///
 /// The kernel keeps one high-water mark per process and it cannot be reset here (writing `5` to
 /// `/proc/self/clear_refs` is refused on some kernels), so [`scaling`] runs each case in its own
@@ -260,17 +260,17 @@ pub struct ScalingPoint {
     pub drones: usize,
     /// Threads for the drones' filters and plans.
     pub threads: usize,
-    /// Median wall time of a step [us].
+    /// Median wall time of a step \[us\].
     pub step_median_us: f64,
-    /// Mean wall time of a step [us]: with the steps that replan, whose plans run in parallel
+    /// Mean wall time of a step \[us\]: with the steps that replan, whose plans run in parallel
     /// too.
     pub step_mean_us: f64,
-    /// Median step time per drone [us].
+    /// Median step time per drone \[us\].
     pub per_drone_us: f64,
     /// Real-time factor from the median step.
     pub real_time_factor: f64,
     /// Peak resident memory of the process that ran this case alone, not counting the log (none
-    /// is written) [MB]; `None` where the system does not report it.
+    /// is written) \[MB\]; `None` where the system does not report it.
     pub peak_rss_mb: Option<f64>,
 }
 

@@ -1,4 +1,8 @@
-//! The command line: `safeflight run | check | scenarios`.
+//! The command line: `safeflight run | check | plan | compare | plot | bench | scenarios`.
+//!
+//! The doc comments of the argument structs are clap's `--help` text, written for a terminal
+//! (`[s]`, `<scenario>`), not as rustdoc markup.
+#![allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
 
 use crate::app::RunOptions;
 use crate::scenario::{BUILTIN_SCENARIOS, DEFAULT_SCENARIO, LoadedScenario};

@@ -16,9 +16,9 @@ pub struct PlanReport {
     pub found: bool,
     /// Why not, if not.
     pub error: Option<String>,
-    /// Path length [m].
+    /// Path length \[m\].
     pub cost_m: Option<f64>,
-    /// Wall time to the first solution [ms].
+    /// Wall time to the first solution \[ms\].
     pub time_to_first_solution_ms: Option<f64>,
     /// Iterations run.
     pub iterations: u64,
@@ -26,9 +26,9 @@ pub struct PlanReport {
     pub tree_size: usize,
     /// Edge and point collision checks.
     pub collision_checks: u64,
-    /// Wall time of the whole call [ms].
+    /// Wall time of the whole call \[ms\].
     pub planning_time_ms: f64,
-    /// The path, `[x, y, z]` [m].
+    /// The path, `[x, y, z]` \[m\].
     pub path: Vec<[f64; 3]>,
 }
 

@@ -42,9 +42,9 @@ pub struct Progress {
     pub step: u64,
     /// Steps planned.
     pub total_steps: u64,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub sim_time_s: f64,
-    /// Wall time since the start [s].
+    /// Wall time since the start \[s\].
     pub wall_time_s: f64,
 }
 

@@ -9,14 +9,14 @@ use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-/// Roll, pitch and yaw values [rad].
+/// Roll, pitch and yaw values \[rad\].
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Angles {
-    /// Roll [rad].
+    /// Roll \[rad\].
     pub roll: f64,
-    /// Pitch [rad].
+    /// Pitch \[rad\].
     pub pitch: f64,
-    /// Yaw [rad].
+    /// Yaw \[rad\].
     pub yaw: f64,
 }
 
@@ -29,18 +29,18 @@ impl Angles {
 /// One collision.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct CollisionSummary {
-    /// Simulation time [s].
+    /// Simulation time \[s\].
     pub time_s: f64,
     /// What was hit.
     pub with: String,
 }
 
-/// Distribution of planning times [ms].
+/// Distribution of planning times \[ms\].
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct PlanTimes {
-    /// Median [ms].
+    /// Median \[ms\].
     pub median: f64,
-    /// Largest [ms].
+    /// Largest \[ms\].
     pub max: f64,
 }
 
@@ -53,9 +53,9 @@ pub struct PlannerSummary {
     pub adopted: u64,
     /// Failed plans (the previous trajectory was kept).
     pub failures: u64,
-    /// Wall time per plan (RRT* + trajectory) [ms].
+    /// Wall time per plan (RRT* + trajectory) \[ms\].
     pub plan_ms: PlanTimes,
-    /// Cost of the latest path [m].
+    /// Cost of the latest path \[m\].
     pub last_cost_m: f64,
 }
 
@@ -74,16 +74,16 @@ impl PlannerSummary {
     }
 }
 
-/// Distribution of the filter's step times [us] (wall clock).
+/// Distribution of the filter's step times \[us\] (wall clock).
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct SolveTimes {
-    /// Median [us].
+    /// Median \[us\].
     pub median: f64,
-    /// 90th percentile [us].
+    /// 90th percentile \[us\].
     pub p90: f64,
-    /// 99th percentile [us].
+    /// 99th percentile \[us\].
     pub p99: f64,
-    /// Largest [us].
+    /// Largest \[us\].
     pub max: f64,
 }
 
@@ -104,7 +104,7 @@ pub struct FilterSummary {
     pub uncertified_steps: u64,
     /// Steps that solved a QP.
     pub qp_steps: u64,
-    /// Step times [us].
+    /// Step times \[us\].
     pub solve_us: SolveTimes,
     /// Frobenius norm of the applied input's rate of change, `sqrt(sum ||du f_ctrl||^2)` [N/s].
     pub chattering: f64,
@@ -134,7 +134,7 @@ pub struct DroneSummary {
     pub name: String,
     /// Whether it reached its goal region.
     pub reached_goal: bool,
-    /// When it first reached it [s].
+    /// When it first reached it \[s\].
     pub time_to_goal_s: Option<f64>,
     /// Mission state at the end: `flying`, `finished` or `stopped: REASON`.
     pub mission: String,
@@ -142,9 +142,9 @@ pub struct DroneSummary {
     pub collisions: usize,
     /// The collisions.
     pub collision_events: Vec<CollisionSummary>,
-    /// Largest |roll|, |pitch|, |yaw| [rad].
+    /// Largest |roll|, |pitch|, |yaw| \[rad\].
     pub max_abs_angle_rad: Angles,
-    /// Largest excess over each bound [rad].
+    /// Largest excess over each bound \[rad\].
     pub max_violation_rad: Angles,
     /// Steps at which any bound was exceeded.
     pub violation_steps: u64,
@@ -152,7 +152,7 @@ pub struct DroneSummary {
     pub violation_steps_per_axis: [u64; 3],
     /// Largest speed [m/s].
     pub max_speed_mps: f64,
-    /// Path length [m].
+    /// Path length \[m\].
     pub distance_m: f64,
     /// The planner's statistics (drones with a `PlanTo` mission).
     pub planner: Option<PlannerSummary>,
@@ -173,9 +173,9 @@ pub struct Summary {
     pub version: String,
     /// Steps run.
     pub steps: u64,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub sim_time_s: f64,
-    /// Wall time of the step loop [s].
+    /// Wall time of the step loop \[s\].
     pub wall_time_s: f64,
     /// Simulated time over wall time.
     pub real_time_factor: f64,
@@ -183,7 +183,7 @@ pub struct Summary {
     pub end: String,
     /// Whether the run completed (not interrupted, no internal failure).
     pub completed: bool,
-    /// The angle bounds the violations refer to [rad].
+    /// The angle bounds the violations refer to \[rad\].
     pub angle_bounds_rad: Angles,
     /// The log file, if any.
     pub log_path: Option<PathBuf>,

@@ -39,14 +39,14 @@ impl RunData {
 pub struct DroneData {
     /// Name of the drone (the topic prefix).
     pub name: String,
-    /// `/<drone>/state`: x, y, z [m], vx, vy, vz [m/s], roll, pitch, yaw [rad], p, q, r [rad/s],
+    /// `/<drone>/state`: x, y, z \[m\], vx, vy, vz [m/s], roll, pitch, yaw \[rad\], p, q, r [rad/s],
     /// world frame, ZYX Euler angles.
     pub state: Series,
-    /// `/<drone>/reference`: x, y, z [m], vx, vy, vz [m/s], yaw [rad].
+    /// `/<drone>/reference`: x, y, z \[m\], vx, vy, vz [m/s], yaw \[rad\].
     pub reference: Series,
-    /// `/<drone>/u_des`: the controller's motor thrusts f1..f4 and total [N].
+    /// `/<drone>/u_des`: the controller's motor thrusts f1..f4 and total \[N\].
     pub u_des: Series,
-    /// `/<drone>/u_safe`: the thrusts sent to the plant f1..f4 and total [N].
+    /// `/<drone>/u_safe`: the thrusts sent to the plant f1..f4 and total \[N\].
     pub u_safe: Series,
     /// `/<drone>/filter`: the safety filter's numeric record, when the run had a filter.
     pub filter: Option<Series>,
@@ -62,19 +62,19 @@ pub struct DroneData {
 }
 
 impl DroneData {
-    /// The filter's intervention norm [N] over time: its first field whose name contains
+    /// The filter's intervention norm \[N\] over time: its first field whose name contains
     /// "interven".
     pub fn intervention(&self) -> Option<(&str, &[f64], &[f64])> {
         self.filter_field("interven")
     }
 
     /// The filter's solve time over time: its first field whose name contains "solve"; the unit
-    /// is in the field's name (`solve_us` [us]).
+    /// is in the field's name (`solve_us` \[us\]).
     pub fn solve_time(&self) -> Option<(&str, &[f64], &[f64])> {
         self.filter_field("solve")
     }
 
-    /// `(field name, time [s], values)` of the filter's first field whose name contains `part`.
+    /// `(field name, time \[s\], values)` of the filter's first field whose name contains `part`.
     fn filter_field(&self, part: &str) -> Option<(&str, &[f64], &[f64])> {
         let f = self.filter.as_ref()?;
         let (name, values) = f.find(|n| n.contains(part))?;
@@ -117,7 +117,7 @@ impl Series {
         self.columns.iter().map(|(n, _)| n.as_str())
     }
 
-    /// Appends one sample at `time_s` [s]; fields not given read NaN, new fields read NaN before.
+    /// Appends one sample at `time_s` \[s\]; fields not given read NaN, new fields read NaN before.
     pub fn push<'a>(&mut self, time_s: f64, fields: impl IntoIterator<Item = (&'a str, f64)>) {
         let n = self.time_s.len();
         self.time_s.push(time_s);
@@ -143,28 +143,28 @@ impl Series {
 pub struct TimedPath {
     /// When it was published [s of simulation time].
     pub time_s: f64,
-    /// Its points, world frame [m].
+    /// Its points, world frame \[m\].
     pub points: Vec<[f64; 3]>,
 }
 
-/// An axis-aligned box, world frame [m].
+/// An axis-aligned box, world frame \[m\].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SceneBox {
     /// Name (the entity id without its `obstacle/` prefix).
     pub name: String,
-    /// Centre [m].
+    /// Centre \[m\].
     pub center: [f64; 3],
-    /// Full size along x, y, z [m].
+    /// Full size along x, y, z \[m\].
     pub size: [f64; 3],
 }
 
 impl SceneBox {
-    /// The lowest corner [m].
+    /// The lowest corner \[m\].
     pub fn min(&self) -> [f64; 3] {
         std::array::from_fn(|i| self.center[i] - 0.5 * self.size[i])
     }
 
-    /// The highest corner [m].
+    /// The highest corner \[m\].
     pub fn max(&self) -> [f64; 3] {
         std::array::from_fn(|i| self.center[i] + 0.5 * self.size[i])
     }

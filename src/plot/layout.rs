@@ -146,7 +146,7 @@ pub fn legend<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Median spacing of sorted times [s] (the log period), 0.02 s if unknown.
+/// Median spacing of sorted times \[s\] (the log period), 0.02 s if unknown.
 pub fn sample_period(time_s: &[f64]) -> f64 {
     let mut d: Vec<f64> = time_s.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).collect();
     if d.is_empty() {

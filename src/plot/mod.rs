@@ -42,10 +42,10 @@ use std::path::{Path, PathBuf};
 /// What the figures show beyond the log.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlotOptions {
-    /// Bounds of |roll|, |pitch|, |yaw| [rad] (the safe set; not in the log yet). Default the
+    /// Bounds of |roll|, |pitch|, |yaw| \[rad\] (the safe set; not in the log yet). Default the
     /// paper's `[0.2, 0.05, 0.2]`.
     pub bounds_rad: [f64; 3],
-    /// Intervention norm above which a step counts as a filter intervention [N]. Default 1e-6.
+    /// Intervention norm above which a step counts as a filter intervention \[N\]. Default 1e-6.
     pub intervention_threshold_n: f64,
     /// Legend label of the run next to an overlay. Default "filtered".
     pub run_label: String,

@@ -15,9 +15,9 @@ pub struct Scenario {
     /// Seed of every random stream of the run (disturbances, later the planner).
     #[serde(default)]
     pub seed: u64,
-    /// Simulated duration [s]; the run ends earlier when every drone has finished.
+    /// Simulated duration \[s\]; the run ends earlier when every drone has finished.
     pub duration_s: f64,
-    /// Control rate [Hz] (the paper: 50).
+    /// Control rate \[Hz\] (the paper: 50).
     #[serde(default = "default_rate")]
     pub control_rate_hz: f64,
     /// Physics steps per control step.
@@ -67,9 +67,9 @@ fn default_substeps() -> u32 {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RoomSpec {
-    /// Lower corner [m].
+    /// Lower corner \[m\].
     pub min: Vec3,
-    /// Upper corner [m].
+    /// Upper corner \[m\].
     pub max: Vec3,
 }
 
@@ -79,9 +79,9 @@ pub struct RoomSpec {
 pub struct ObstacleSpec {
     /// Unique name, used in collision reports.
     pub name: String,
-    /// Centre of the box [m].
+    /// Centre of the box \[m\].
     pub center: Vec3,
-    /// Half extents of the box [m], all > 0.
+    /// Half extents of the box \[m\], all > 0.
     pub half_extents: Vec3,
 }
 
@@ -95,9 +95,9 @@ pub struct DroneSpec {
     /// vehicle RON file, relative to the scenario file.
     #[serde(default = "default_vehicle")]
     pub vehicle: String,
-    /// Start position [m]; the drone starts hovering there.
+    /// Start position \[m\]; the drone starts hovering there.
     pub start: Vec3,
-    /// Start yaw [rad].
+    /// Start yaw \[rad\].
     #[serde(default)]
     pub start_yaw_rad: f64,
     /// What the drone does.
@@ -122,12 +122,12 @@ pub enum MissionSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlanToSpec {
-    /// Goal position [m].
+    /// Goal position \[m\].
     pub goal: Vec3,
-    /// Radius of the goal region [m] (also the planner's goal ball).
+    /// Radius of the goal region \[m\] (also the planner's goal ball).
     #[serde(default = "default_plan_goal_radius")]
     pub goal_radius_m: f64,
-    /// Time the drone must stay in the goal region before its mission is finished [s].
+    /// Time the drone must stay in the goal region before its mission is finished \[s\].
     #[serde(default = "one_second")]
     pub hold_s: f64,
     /// Speed limit of the trajectory [m/s].
@@ -152,7 +152,7 @@ fn default_plan_speed() -> f64 {
 pub struct FilterSpec {
     /// Filter every drone's command (`--no-filter` turns it off for one run).
     pub enabled: bool,
-    /// Prediction horizon T [steps] (the paper: 20).
+    /// Prediction horizon T \[steps\] (the paper: 20).
     pub horizon_steps: usize,
     /// The cost: the paper's first-input cost, or the multi-step cost of Pizarro Bejarano et al.
     pub cost: FilterCostSpec,
@@ -162,9 +162,9 @@ pub struct FilterSpec {
     pub body_rate_bound_radps: Option<Vec3>,
     /// Optional |vx|, |vy|, |vz| bounds [m/s].
     pub velocity_bound_mps: Option<Vec3>,
-    /// Clearance kept between the drone's sphere and obstacles [m], on top of its radius.
+    /// Clearance kept between the drone's sphere and obstacles \[m\], on top of its radius.
     pub clearance_m: f64,
-    /// Tightening of the angle bounds inside the filter [rad]. It absorbs the mismatch between
+    /// Tightening of the angle bounds inside the filter \[rad\]. It absorbs the mismatch between
     /// the filter's RK4 model and the rapier plant (semi-implicit Euler over the substeps: up to
     /// ~6e-4 rad over one step in the harshest manoeuvres at 10 substeps).
     pub angle_margin_rad: f64,
@@ -221,13 +221,13 @@ pub struct PlannerSpec {
     pub iterations: u64,
     /// RRT* iterations of a regular replan, warm-started with the path being flown.
     pub warm_iterations: u64,
-    /// Clearance kept from every surface on top of the vehicle's radius [m].
+    /// Clearance kept from every surface on top of the vehicle's radius \[m\].
     pub safety_margin_m: f64,
     /// Probability of sampling the goal.
     pub goal_bias: f64,
-    /// Steering range [m]; `None`: 0.2 x the room's diagonal (as OMPL).
+    /// Steering range \[m\]; `None`: 0.2 x the room's diagonal (as OMPL).
     pub range_m: Option<f64>,
-    /// Distance from the reference beyond which the drone has left its plan [m].
+    /// Distance from the reference beyond which the drone has left its plan \[m\].
     pub max_tracking_error_m: f64,
 }
 
@@ -254,7 +254,7 @@ pub struct WaypointsSpec {
     pub max_speed_mps: Option<f64>,
     /// The waypoints (at least one).
     pub waypoints: Vec<WaypointSpec>,
-    /// Radius of the goal region around the last waypoint [m].
+    /// Radius of the goal region around the last waypoint \[m\].
     #[serde(default = "default_goal_radius")]
     pub goal_radius_m: f64,
 }
@@ -267,12 +267,12 @@ fn default_goal_radius() -> f64 {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WaypointSpec {
-    /// Position [m].
+    /// Position \[m\].
     pub position: Vec3,
-    /// Yaw from this waypoint on [rad]; `None` keeps the previous one.
+    /// Yaw from this waypoint on \[rad\]; `None` keeps the previous one.
     #[serde(default)]
     pub yaw_rad: Option<f64>,
-    /// Time the reference stays here before moving on [s]; at the last waypoint, the time the
+    /// Time the reference stays here before moving on \[s\]; at the last waypoint, the time the
     /// drone must stay in the goal region before its mission is finished.
     #[serde(default)]
     pub hold_s: f64,
@@ -291,26 +291,26 @@ pub struct ControllerSpec {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DisturbanceSpec {
-    /// Half widths of the force box [N], world frame.
+    /// Half widths of the force box \[N\], world frame.
     #[serde(default)]
     pub force_box_n: Vec3,
     /// Half widths of the torque box [N m], body frame.
     #[serde(default)]
     pub torque_box_nm: Vec3,
-    /// Constant wind force [N], world frame.
+    /// Constant wind force \[N\], world frame.
     #[serde(default)]
     pub wind_force_n: Vec3,
 }
 
-/// Angle bounds [rad].
+/// Angle bounds \[rad\].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AngleBoundsSpec {
-    /// |roll| bound [rad].
+    /// |roll| bound \[rad\].
     pub roll: f64,
-    /// |pitch| bound [rad].
+    /// |pitch| bound \[rad\].
     pub pitch: f64,
-    /// |yaw| bound [rad].
+    /// |yaw| bound \[rad\].
     pub yaw: f64,
 }
 

@@ -74,7 +74,7 @@ impl LqrWeights {
 pub struct Lqr {
     /// The gain `K` (4 x 12), inputs in N.
     pub k: SMatrix<f64, N_INPUTS, N_STATES>,
-    /// Hover thrusts [N].
+    /// Hover thrusts \[N\].
     pub u_hover: Input,
     /// Riccati solution (cost-to-go), useful for terminal costs.
     pub p: SMatrix<f64, N_STATES, N_STATES>,
@@ -85,7 +85,7 @@ pub struct Lqr {
 }
 
 impl Lqr {
-    /// Designs the LQR on the hover linearisation discretised with one RK4 step of `dt_s` [s].
+    /// Designs the LQR on the hover linearisation discretised with one RK4 step of `dt_s` \[s\].
     pub fn design(model: &QuadrotorModel, weights: &LqrWeights, dt_s: f64) -> Result<Self, DareError> {
         let (a, b) = model.hover_discrete_jacobians(dt_s);
         let q = diagonal(weights.q_diagonal());
@@ -105,7 +105,7 @@ impl Lqr {
         e
     }
 
-    /// The command `u_hover - K (x - x_ref)` [N] (not clamped: the plant clamps).
+    /// The command `u_hover - K (x - x_ref)` \[N\] (not clamped: the plant clamps).
     pub fn control(&self, x: &State, x_ref: &State) -> Input {
         self.u_hover - self.k * Self::error(x, x_ref)
     }

@@ -7,22 +7,22 @@ use bevy_ecs::prelude::Resource;
 pub struct SimClock {
     /// Index of the current step (0 during the first step).
     pub step: u64,
-    /// Control period [s] (0.02 at 50 Hz).
+    /// Control period \[s\] (0.02 at 50 Hz).
     pub dt_s: f64,
 }
 
 impl SimClock {
-    /// A clock at step 0 with control period `dt_s` [s].
+    /// A clock at step 0 with control period `dt_s` \[s\].
     pub fn new(dt_s: f64) -> Self {
         Self { step: 0, dt_s }
     }
 
-    /// Simulation time at the start of the current step [s].
+    /// Simulation time at the start of the current step \[s\].
     pub fn time_s(&self) -> f64 {
         self.step as f64 * self.dt_s
     }
 
-    /// Simulation time at the start of the current step [ns], the log's time stamp.
+    /// Simulation time at the start of the current step \[ns\], the log's time stamp.
     pub fn time_ns(&self) -> u64 {
         (self.step as f64 * self.dt_s * 1e9).round() as u64
     }

@@ -29,13 +29,13 @@ pub struct MeasuredState(pub State);
 /// The reference the controller tracks, world frame.
 #[derive(Component, Clone, Debug, Default, PartialEq)]
 pub struct Reference {
-    /// Position [m].
+    /// Position \[m\].
     pub position: Vector3<f64>,
     /// Velocity [m/s].
     pub velocity: Vector3<f64>,
     /// Acceleration [m/s^2] (feed-forward; the LQR of the paper does not use it).
     pub acceleration: Vector3<f64>,
-    /// Yaw [rad].
+    /// Yaw \[rad\].
     pub yaw: f64,
 }
 
@@ -55,11 +55,11 @@ impl Reference {
     }
 }
 
-/// The controller's command u_des: motor thrusts [N].
+/// The controller's command u_des: motor thrusts \[N\].
 #[derive(Component, Clone, Debug, Default)]
 pub struct DesiredControl(pub Input);
 
-/// The command sent to the plant u_safe: motor thrusts [N] (the filter's output, or u_des when
+/// The command sent to the plant u_safe: motor thrusts \[N\] (the filter's output, or u_des when
 /// no filter runs). The plant clamps it to the motor bounds.
 #[derive(Component, Clone, Debug, Default)]
 pub struct AppliedControl(pub Input);
@@ -80,7 +80,7 @@ pub enum MissionPhase {
 pub struct MissionStatus {
     /// Current phase.
     pub phase: MissionPhase,
-    /// Simulation time at which the drone first reached its goal [s].
+    /// Simulation time at which the drone first reached its goal \[s\].
     pub reached_goal_at_s: Option<f64>,
 }
 
@@ -100,7 +100,7 @@ impl MissionStatus {
 /// One contact between a drone and something else.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CollisionRecord {
-    /// Simulation time at which the contact began [s].
+    /// Simulation time at which the contact began \[s\].
     pub time_s: f64,
     /// Name of the obstacle, room side or drone touched.
     pub with: String,
@@ -115,23 +115,23 @@ pub struct Collisions(pub Vec<CollisionRecord>);
 pub struct Obstacle {
     /// Name from the scenario, used in collision reports.
     pub name: String,
-    /// Centre [m].
+    /// Centre \[m\].
     pub center: Vector3<f64>,
-    /// Half extents [m], all > 0.
+    /// Half extents \[m\], all > 0.
     pub half_extents: Vector3<f64>,
 }
 
 /// The room: an axis-aligned box whose floor, ceiling and sides are walls.
 #[derive(Resource, Clone, Debug, PartialEq)]
 pub struct Room {
-    /// Lower corner [m].
+    /// Lower corner \[m\].
     pub min: Vector3<f64>,
-    /// Upper corner [m].
+    /// Upper corner \[m\].
     pub max: Vector3<f64>,
 }
 
 impl Room {
-    /// Whether a sphere of `radius` [m] at `p` lies inside the room.
+    /// Whether a sphere of `radius` \[m\] at `p` lies inside the room.
     pub fn contains_sphere(&self, p: &Vector3<f64>, radius: f64) -> bool {
         (0..3).all(|i| p[i] - radius >= self.min[i] && p[i] + radius <= self.max[i])
     }

@@ -29,7 +29,7 @@ impl Severity {
 pub struct JournalEntry {
     /// Step at which it happened.
     pub step: u64,
-    /// Simulation time [s].
+    /// Simulation time \[s\].
     pub time_s: f64,
     /// The drone it concerns, if any.
     pub drone: Option<String>,

@@ -7,7 +7,7 @@ use bevy_ecs::prelude::*;
 /// Creates the [`SimStep`] schedule with its chained [`SimSystems`], the [`SimClock`], the
 /// [`Journal`] and the [`RunState`]; advances the clock after the log.
 pub struct SimCorePlugin {
-    /// Control period [s].
+    /// Control period \[s\].
     pub dt_s: f64,
 }
 

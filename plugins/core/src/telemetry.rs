@@ -21,7 +21,7 @@ pub struct TelemetryRecord {
 pub struct TelemetryPath {
     /// Step at which the path was last written.
     pub step: u64,
-    /// Points [m], world frame.
+    /// Points \[m\], world frame.
     pub points: Vec<Vector3<f64>>,
     /// Colour `[r, g, b, a]` in 0..1.
     pub rgba: [f64; 4],

@@ -13,7 +13,7 @@ use safeflight_vehicle::{Input, State, StateIndex, wrap_angle};
 /// A plan and the index of the plan step that corresponds to the current time.
 #[derive(Clone, Debug)]
 pub(crate) struct Plan {
-    /// Planned inputs `u(0..L)` [N].
+    /// Planned inputs `u(0..L)` \[N\].
     pub inputs: Vec<Input>,
     /// Planned states `x(0..=L)`.
     pub states: Vec<State>,
@@ -46,7 +46,7 @@ impl Plan {
         h
     }
 
-    /// The backup input `offset` steps from now at state `x` (unclamped) [N].
+    /// The backup input `offset` steps from now at state `x` (unclamped) \[N\].
     pub(crate) fn input(&self, offset: usize, x: &State, k: &Gain, u_hover: &Input) -> Input {
         let idx = self.cursor + offset;
         let (u_ff, x_ref) = if idx < self.len() {

@@ -98,11 +98,11 @@ pub enum FilterError {
 pub struct FilterRequest<'a> {
     /// Measured state `x(k)`.
     pub state: &'a State,
-    /// The controller's input `u_des(k)` [N].
+    /// The controller's input `u_des(k)` \[N\].
     pub u_des: &'a Input,
     /// The controller's reference state (only the multi-step cost uses it).
     pub reference: &'a State,
-    /// Where the sphere centre may be [m], world frame: an obstacle-free box already shrunk by
+    /// Where the sphere centre may be \[m\], world frame: an obstacle-free box already shrunk by
     /// the robot radius (see [`crate::free_box`] and [`PredictiveFilter::centre_region`]).
     pub free_region: &'a Aabb,
 }
@@ -448,7 +448,7 @@ impl PredictiveFilter {
         self.certified_once
     }
 
-    /// Predicted positions of the current plan from now on [m] (free-box growth targets).
+    /// Predicted positions of the current plan from now on \[m\] (free-box growth targets).
     pub fn plan_positions(&self) -> Vec<nalgebra::Vector3<f64>> {
         match &self.plan {
             Some(p) => p.states.iter().skip(p.cursor.min(p.states.len() - 1)).map(|x| x.position()).collect(),
@@ -457,13 +457,13 @@ impl PredictiveFilter {
     }
 
     /// The room and obstacles seen by the sphere centre: obstacles inflated and the room shrunk
-    /// by `collision_radius_m + clearance_m` [m].
+    /// by `collision_radius_m + clearance_m` \[m\].
     pub fn centre_region(&self, room: &Aabb, obstacles: &[Aabb]) -> (Aabb, Vec<Aabb>) {
         let r = self.model.params.collision_radius_m + self.settings.clearance_m;
         (room.inflated(-r), obstacles.iter().map(|o| o.inflated(r)).collect())
     }
 
-    /// The hover-holding LQR input at `x` for the hold state `hold` (clamped to U) [N].
+    /// The hover-holding LQR input at `x` for the hold state `hold` (clamped to U) \[N\].
     pub fn hover_hold_input(&self, x: &State, hold: &State) -> Input {
         self.model.clamp_input(&Plan::hold(hold).input(0, x, &self.k, &self.u_hover))
     }

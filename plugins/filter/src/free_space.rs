@@ -15,12 +15,12 @@
 
 use nalgebra::Vector3;
 
-/// An axis-aligned box `[min, max]` [m], world frame.
+/// An axis-aligned box `[min, max]` \[m\], world frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Aabb {
-    /// Lower corner [m].
+    /// Lower corner \[m\].
     pub min: Vector3<f64>,
-    /// Upper corner [m].
+    /// Upper corner \[m\].
     pub max: Vector3<f64>,
 }
 
@@ -30,7 +30,7 @@ impl Aabb {
         Self { min, max }
     }
 
-    /// A box from its centre and half extents [m].
+    /// A box from its centre and half extents \[m\].
     pub fn from_center_half_extents(center: &Vector3<f64>, half: &Vector3<f64>) -> Self {
         Self { min: center - half, max: center + half }
     }
@@ -40,7 +40,7 @@ impl Aabb {
         Self { min: *p, max: *p }
     }
 
-    /// The box grown by `d` [m] on every side (shrunk for `d < 0`; may become empty).
+    /// The box grown by `d` \[m\] on every side (shrunk for `d < 0`; may become empty).
     pub fn inflated(&self, d: f64) -> Self {
         let e = Vector3::repeat(d);
         Self { min: self.min - e, max: self.max + e }
@@ -89,7 +89,7 @@ pub enum FreeSpaceError {
     /// The start lies inside (the inflation of) an obstacle.
     #[error("start {start:?} lies inside inflated obstacle #{obstacle}")]
     StartInObstacle {
-        /// Start [m].
+        /// Start \[m\].
         start: [f64; 3],
         /// Index of the obstacle in the slice.
         obstacle: usize,
@@ -97,7 +97,7 @@ pub enum FreeSpaceError {
     /// The start lies outside the (shrunk) room.
     #[error("start {start:?} lies outside the room (shrunk by the robot radius)")]
     StartOutsideRoom {
-        /// Start [m].
+        /// Start \[m\].
         start: [f64; 3],
     },
 }
@@ -125,7 +125,7 @@ fn face_limit(b: &Aabb, axis: usize, dir: f64, limit: f64, obstacles: &[Aabb]) -
     best
 }
 
-/// Grows `b` towards `target` (a box containing `b`) face by face, `step` [m] at a time.
+/// Grows `b` towards `target` (a box containing `b`) face by face, `step` \[m\] at a time.
 fn grow(b: &mut Aabb, target: &Aabb, step: f64, obstacles: &[Aabb]) {
     loop {
         let mut moved = false;
@@ -156,11 +156,11 @@ fn grow(b: &mut Aabb, target: &Aabb, step: f64, obstacles: &[Aabb]) {
 
 /// The free box for a sphere centre (see the module docs).
 ///
-/// - `start`: current centre [m]; must be outside every inflated obstacle and inside `room`.
-/// - `targets`: points the box should contain if possible [m] (reference, previous plan).
+/// - `start`: current centre \[m\]; must be outside every inflated obstacle and inside `room`.
+/// - `targets`: points the box should contain if possible \[m\] (reference, previous plan).
 /// - `obstacles`: obstacle boxes already inflated by radius + clearance.
 /// - `room`: the room already shrunk by radius + clearance.
-/// - `growth_step_m`: how far a face moves per round (smaller = fairer growth, slower) [m].
+/// - `growth_step_m`: how far a face moves per round (smaller = fairer growth, slower) \[m\].
 ///
 /// ## Performance note
 /// `O(rounds * 6 * obstacles)` with `rounds ~ room size / growth_step_m`: about 10 us for a

@@ -29,7 +29,7 @@
 //! ```
 //!
 //! # Units
-//! Inputs are motor thrusts [N]; the QP works internally with inputs scaled by half the motor
+//! Inputs are motor thrusts \[N\]; the QP works internally with inputs scaled by half the motor
 //! range `σ = (f_max - f_min)/2` (the cost `||u_des - u(0)||^2` has the same minimiser in both),
 //! but every public number is in newtons.
 //!

@@ -89,9 +89,9 @@ impl FallbackKind {
 /// The result of one filter step.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FilterOutcome {
-    /// The input to apply [N] (always inside the motor bounds).
+    /// The input to apply \[N\] (always inside the motor bounds).
     pub u_safe: Input,
-    /// `||u_safe - u_des||_2` [N].
+    /// `||u_safe - u_des||_2` \[N\].
     pub intervention_n: f64,
     /// `intervention_n > intervention_tol_n`.
     pub intervened: bool,
@@ -107,11 +107,11 @@ pub struct FilterOutcome {
     /// Steps of the dual active-set method after its warm start (rows added or removed), over
     /// all QPs of this step.
     pub active_set_steps: u32,
-    /// Wall-clock time of the whole step [us]. Measured for reports only; never used in a
+    /// Wall-clock time of the whole step \[us\]. Measured for reports only; never used in a
     /// decision.
     pub solve_time_us: f64,
     /// Of which inside Clarabel's `solve` (its own timer, which includes the KKT factorisations)
-    /// [us]; 0 without a QP.
+    /// \[us\]; 0 without a QP.
     pub qp_time_us: f64,
     /// The backup applied, if nothing could be certified.
     pub fallback: Option<FallbackKind>,

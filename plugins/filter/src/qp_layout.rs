@@ -8,7 +8,7 @@
 //! ```text
 //! z = [ũ(0), ..., ũ(T-1), δx(1), ..., δx(T)],   u(i) = ū(i) + σ ũ(i),   x(i) = x̄(i) + δx(i),
 //! ```
-//! with `σ = (u_max - u_min) / 2` [N] so that every input variable lives in about `[-1, 1]`
+//! with `σ = (u_max - u_min) / 2` \[N\] so that every input variable lives in about `[-1, 1]`
 //! (inputs in newtons are `~0.06`, which conditions the KKT system badly next to states of order
 //! one). Clarabel solves `min 1/2 z'Pz + q'z  s.t.  A z + s = b, s in {0}^{12T} x R_+^{m}`:
 //!
@@ -182,7 +182,7 @@ impl QpLayout {
     }
 
     /// Builds the pattern for horizon `t`, the intermediate constrained components `inter`, the
-    /// input scale `sigma` [N] and the cost.
+    /// input scale `sigma` \[N\] and the cost.
     pub(crate) fn new(t: usize, inter: Vec<usize>, sigma: f64, pattern: StepPattern, cost: CostData) -> Self {
         let n_var = (NU + NX) * t;
         let n_eq = NX * t;
@@ -406,7 +406,7 @@ impl QpLayout {
         (eq, ineq)
     }
 
-    /// Input of step `i` of the solution `z` [N].
+    /// Input of step `i` of the solution `z` \[N\].
     pub(crate) fn input(&self, z: &[f64], u_nom: &Input, i: usize) -> Input {
         let c = self.u_col(i);
         u_nom + Input::from_column_slice(&z[c..c + NU]) * self.sigma

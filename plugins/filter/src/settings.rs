@@ -40,11 +40,11 @@ pub enum CostKind {
 /// Position constraints come from the free-space box given at each step.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StateBounds {
-    /// |roll| bound [rad] (paper: 0.2).
+    /// |roll| bound \[rad\] (paper: 0.2).
     pub roll_rad: f64,
-    /// |pitch| bound [rad] (paper: 0.05).
+    /// |pitch| bound \[rad\] (paper: 0.05).
     pub pitch_rad: f64,
-    /// |yaw| bound [rad] (paper: 0.2).
+    /// |yaw| bound \[rad\] (paper: 0.2).
     pub yaw_rad: f64,
     /// Optional |p|, |q|, |r| bounds [rad/s].
     pub body_rate_radps: Option<[f64; 3]>,
@@ -64,7 +64,7 @@ impl Default for StateBounds {
 pub struct TerminalSetSettings {
     /// Per-axis |v| bound at the end of the horizon [m/s].
     pub speed_mps: f64,
-    /// |roll|, |pitch| bound at the end of the horizon [rad].
+    /// |roll|, |pitch| bound at the end of the horizon \[rad\].
     pub tilt_rad: f64,
     /// |p|, |q|, |r| bound at the end of the horizon [rad/s].
     pub body_rate_radps: f64,
@@ -81,7 +81,7 @@ impl Default for TerminalSetSettings {
 /// step. Zero means the nominal model is trusted.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 pub struct DisturbanceBounds {
-    /// Force bound per world axis [N].
+    /// Force bound per world axis \[N\].
     pub force_n: [f64; 3],
     /// Torque bound per body axis [N m].
     pub torque_nm: [f64; 3],
@@ -90,9 +90,9 @@ pub struct DisturbanceBounds {
 /// Everything the filter needs to know before the first step.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FilterSettings {
-    /// Prediction horizon T [steps] (paper: 20).
+    /// Prediction horizon T \[steps\] (paper: 20).
     pub horizon: usize,
-    /// Control period [s] (paper: 0.02).
+    /// Control period \[s\] (paper: 0.02).
     pub dt_s: f64,
     /// The state constraint set C.
     pub bounds: StateBounds,
@@ -107,18 +107,18 @@ pub struct FilterSettings {
     /// Try `u_des` first: if `u_des` followed by the shifted backup plan (with LQR feedback), rolled
     /// out on the prediction model, satisfies every constraint, apply it without a QP.
     pub certify_desired_first: bool,
-    /// `u_safe` counts as an intervention when `||u_safe - u_des||_2` exceeds this [N].
+    /// `u_safe` counts as an intervention when `||u_safe - u_des||_2` exceeds this \[N\].
     pub intervention_tol_n: f64,
-    /// Extra tightening of the angle bounds [rad], absorbing the linearisation error of the LTV
+    /// Extra tightening of the angle bounds \[rad\], absorbing the linearisation error of the LTV
     /// prediction and the solver tolerance so that the nonlinear trajectory stays inside C.
     pub angle_margin_rad: f64,
-    /// Extra tightening of the position bounds [m] (same purpose as `angle_margin_rad`).
+    /// Extra tightening of the position bounds \[m\] (same purpose as `angle_margin_rad`).
     pub position_margin_m: f64,
     /// Extra tightening of the velocity bounds (terminal set, optional bounds) [m/s].
     pub velocity_margin_mps: f64,
     /// Extra tightening of the body-rate bounds (terminal set, optional bounds) [rad/s].
     pub rate_margin_radps: f64,
-    /// Extra clearance kept between the robot sphere and obstacles [m] (on top of the radius).
+    /// Extra clearance kept between the robot sphere and obstacles \[m\] (on top of the radius).
     pub clearance_m: f64,
     /// QPs per step at most: after a QP, its plan is rolled out on the prediction model (the
     /// nonlinear model for the LTV kind) and must satisfy C with at most `angle_margin_rad` of

@@ -33,7 +33,7 @@ use nalgebra::{SMatrix, SVector};
 use safeflight_vehicle::{N_INPUTS, N_STATES, QuadrotorModel, State};
 
 type StateMatrix = SMatrix<f64, N_STATES, N_STATES>;
-/// Disturbance input matrix (12 x 6): force [N] world, torque [N m] body.
+/// Disturbance input matrix (12 x 6): force \[N\] world, torque [N m] body.
 pub type DisturbanceMatrix = SMatrix<f64, N_STATES, 6>;
 
 /// Continuous-time disturbance input `G`: forces act on the velocity, torques on the rates.
@@ -46,7 +46,7 @@ pub fn disturbance_input(model: &QuadrotorModel) -> DisturbanceMatrix {
     g
 }
 
-/// Discrete disturbance matrix `E` of one step of `dt_s` [s] on the hover linearisation.
+/// Discrete disturbance matrix `E` of one step of `dt_s` \[s\] on the hover linearisation.
 pub fn discrete_disturbance(model: &QuadrotorModel, dt_s: f64) -> DisturbanceMatrix {
     let (ac, _) = model.jacobians(&State::zeros(), &model.hover_input());
     let g = disturbance_input(model);
@@ -64,7 +64,7 @@ pub fn discrete_disturbance(model: &QuadrotorModel, dt_s: f64) -> DisturbanceMat
 pub struct Tube {
     /// `s(i)`, i = 0..=T: state tightening (elementwise, state units).
     pub state: Vec<State>,
-    /// `|K| s(i)`, i = 0..=T: input tightening [N].
+    /// `|K| s(i)`, i = 0..=T: input tightening \[N\].
     pub input: Vec<SVector<f64, N_INPUTS>>,
 }
 

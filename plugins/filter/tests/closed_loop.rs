@@ -7,7 +7,7 @@ use safeflight_filter::*;
 use safeflight_vehicle::StateExt;
 
 const BOUNDS: [f64; 3] = [0.2, 0.05, 0.2];
-/// Allowed excess over an angle bound on the nonlinear plant [rad].
+/// Allowed excess over an angle bound on the nonlinear plant \[rad\].
 const ANGLE_TOL: f64 = 1e-6;
 
 fn report(name: &str, r: &Run) {

@@ -66,7 +66,7 @@ impl Quaternion {
     /// The identity rotation.
     pub const IDENTITY: Self = Self { x: 0.0, y: 0.0, z: 0.0, w: 1.0 };
 
-    /// The rotation `R = Rz(yaw) Ry(pitch) Rx(roll)` (ZYX Euler angles [rad], body to world).
+    /// The rotation `R = Rz(yaw) Ry(pitch) Rx(roll)` (ZYX Euler angles \[rad\], body to world).
     pub fn from_euler_zyx(roll: f64, pitch: f64, yaw: f64) -> Self {
         let q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
         Self { x: q.i, y: q.j, z: q.k, w: q.w }
@@ -117,7 +117,7 @@ pub struct FrameTransform<'a> {
     pub parent_frame_id: &'a str,
     /// Child frame (the drone's name).
     pub child_frame_id: &'a str,
-    /// Position of the child's origin in the parent [m].
+    /// Position of the child's origin in the parent \[m\].
     pub translation: Vector3,
     /// Orientation of the child in the parent.
     pub rotation: Quaternion,
@@ -148,7 +148,7 @@ pub struct KeyValuePair<'a> {
 pub struct CubePrimitive {
     /// Centre and orientation.
     pub pose: Pose,
-    /// Full size along each axis [m].
+    /// Full size along each axis \[m\].
     pub size: Vector3,
     /// Colour.
     pub color: Color,
@@ -179,11 +179,11 @@ pub struct LinePrimitive<'a> {
     pub kind: LineType,
     /// Origin of the points.
     pub pose: Pose,
-    /// Thickness [m] (or pixels if `scale_invariant`).
+    /// Thickness \[m\] (or pixels if `scale_invariant`).
     pub thickness: f64,
     /// Thickness in screen pixels.
     pub scale_invariant: bool,
-    /// Points [m].
+    /// Points \[m\].
     pub points: &'a [Vector3],
     /// Colour of the whole line.
     pub color: Color,

@@ -12,7 +12,7 @@
 //! | `/scene` | `foxglove.SceneUpdate` (room edges, obstacle cubes, telemetry paths) | every `scene_period_s`, and when a path changes |
 //! | `/<drone>/state` | `safeflight.State` (x, y, z, vx, vy, vz, roll, pitch, yaw, p, q, r) | each logged step |
 //! | `/<drone>/reference` | `safeflight.Reference` (x, y, z, vx, vy, vz, yaw) | each logged step |
-//! | `/<drone>/u_des`, `/<drone>/u_safe` | `safeflight.MotorThrusts` (f1..f4, total [N]) | each logged step |
+//! | `/<drone>/u_des`, `/<drone>/u_safe` | `safeflight.MotorThrusts` (f1..f4, total \[N\]) | each logged step |
 //! | `/<drone>/status` | `safeflight.Event` (step, time_s, severity, message) | journal entries of the drone |
 //! | `/events` | `safeflight.Event` | journal entries of no drone |
 //! | `/<drone>/<topic>` | `safeflight.telemetry.<topic>` (the record's fields) | when the record's `step` is the current step |

@@ -79,7 +79,7 @@ pub struct ThrustMsg {
 }
 
 impl ThrustMsg {
-    /// From the four motor thrusts [N].
+    /// From the four motor thrusts \[N\].
     pub fn new(timestamp: Time, u: &Input) -> Self {
         Self { timestamp, f1: u[0], f2: u[1], f3: u[2], f4: u[3], total: u.sum() }
     }

@@ -256,13 +256,13 @@ impl McapRecorder {
         self.write(slot, time_ns, &ReferenceMsg::new(Time::from_ns(time_ns), reference));
     }
 
-    /// Writes `/<drone>/u_des`: the controller's motor thrusts [N].
+    /// Writes `/<drone>/u_des`: the controller's motor thrusts \[N\].
     pub fn write_u_des(&mut self, drone: DroneId, time_ns: u64, u: &Input) {
         let slot = self.drones[drone.0].u_des;
         self.write(slot, time_ns, &ThrustMsg::new(Time::from_ns(time_ns), u));
     }
 
-    /// Writes `/<drone>/u_safe`: the motor thrusts sent to the plant [N].
+    /// Writes `/<drone>/u_safe`: the motor thrusts sent to the plant \[N\].
     pub fn write_u_safe(&mut self, drone: DroneId, time_ns: u64, u: &Input) {
         let slot = self.drones[drone.0].u_safe;
         self.write(slot, time_ns, &ThrustMsg::new(Time::from_ns(time_ns), u));

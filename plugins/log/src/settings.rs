@@ -20,7 +20,7 @@ pub struct LogSettings {
     /// records): they are written at steps `0, n, 2n, ...`. Events and path updates are never
     /// decimated. 1 logs every step.
     pub every_n_steps: u32,
-    /// Target uncompressed size of an MCAP chunk [bytes]. Smaller chunks seek finer, larger
+    /// Target uncompressed size of an MCAP chunk \[bytes\]. Smaller chunks seek finer, larger
     /// chunks compress better.
     pub chunk_size_bytes: u64,
     /// Also log telemetry fields that are wall-clock measurements (named `wall_*`, e.g. the
@@ -55,7 +55,7 @@ impl LogSettings {
         Ok(())
     }
 
-    /// The scene period in whole steps of `dt_s` [s] (at least 1).
+    /// The scene period in whole steps of `dt_s` \[s\] (at least 1).
     pub fn scene_period_steps(&self, dt_s: f64) -> u64 {
         let steps = (self.scene_period_s / dt_s).round();
         if steps.is_finite() && steps >= 1.0 { steps as u64 } else { 1 }

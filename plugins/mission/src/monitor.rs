@@ -7,11 +7,11 @@ use nalgebra::Vector3;
 /// constraint set C: 0.2, 0.05, 0.2 rad).
 #[derive(Resource, Clone, Debug, PartialEq)]
 pub struct AngleBounds {
-    /// Roll bound [rad].
+    /// Roll bound \[rad\].
     pub roll_rad: f64,
-    /// Pitch bound [rad].
+    /// Pitch bound \[rad\].
     pub pitch_rad: f64,
-    /// Yaw bound [rad].
+    /// Yaw bound \[rad\].
     pub yaw_rad: f64,
 }
 
@@ -45,9 +45,9 @@ pub enum CollisionPolicy {
 pub struct FlightStats {
     /// Steps flown.
     pub steps: u64,
-    /// Largest `|roll|, |pitch|, |yaw|` [rad].
+    /// Largest `|roll|, |pitch|, |yaw|` \[rad\].
     pub max_abs_angle_rad: Vector3<f64>,
-    /// Largest excess over each bound [rad] (0 if never exceeded).
+    /// Largest excess over each bound \[rad\] (0 if never exceeded).
     pub max_violation_rad: Vector3<f64>,
     /// Steps at which at least one bound was exceeded.
     pub violation_steps: u64,
@@ -55,16 +55,16 @@ pub struct FlightStats {
     pub violation_steps_per_axis: [u64; 3],
     /// Largest speed [m/s].
     pub max_speed_mps: f64,
-    /// Path length flown [m].
+    /// Path length flown \[m\].
     pub distance_m: f64,
     /// Collisions already handled by the collision policy.
     pub collisions_seen: usize,
-    /// Last position seen [m].
+    /// Last position seen \[m\].
     pub last_position: Option<Vector3<f64>>,
 }
 
 impl FlightStats {
-    /// Accounts one step at state angles `euler` [rad], position `p` [m] and velocity `v` [m/s].
+    /// Accounts one step at state angles `euler` \[rad\], position `p` \[m\] and velocity `v` [m/s].
     pub fn record(&mut self, euler: &Vector3<f64>, p: &Vector3<f64>, v: &Vector3<f64>, bounds: &AngleBounds) {
         self.steps += 1;
         let abs = euler.abs();

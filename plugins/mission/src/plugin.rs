@@ -21,11 +21,11 @@ pub enum Mission {
 /// The region a drone must reach: a ball.
 #[derive(Component, Clone, Debug, PartialEq)]
 pub struct Goal {
-    /// Centre [m].
+    /// Centre \[m\].
     pub center: Vector3<f64>,
-    /// Radius [m].
+    /// Radius \[m\].
     pub radius_m: f64,
-    /// Time to stay in the goal region before the mission is finished [s].
+    /// Time to stay in the goal region before the mission is finished \[s\].
     pub hold_s: f64,
 }
 

@@ -13,11 +13,11 @@ const HOLD_TOLERANCE_S: f64 = 1e-9;
 /// One waypoint.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Waypoint {
-    /// Position [m], world frame.
+    /// Position \[m\], world frame.
     pub position: Vector3<f64>,
-    /// Yaw to hold from this waypoint on [rad]; `None` keeps the previous yaw.
+    /// Yaw to hold from this waypoint on \[rad\]; `None` keeps the previous yaw.
     pub yaw: Option<f64>,
-    /// Time the reference stays at this waypoint before moving on [s].
+    /// Time the reference stays at this waypoint before moving on \[s\].
     pub hold_s: f64,
 }
 
@@ -70,7 +70,7 @@ impl RouteFollower {
                 && self.reference.position == self.waypoints[self.target].position)
     }
 
-    /// Advances the reference by `dt` [s] and returns it.
+    /// Advances the reference by `dt` \[s\] and returns it.
     pub fn advance(&mut self, dt: f64) -> &Reference {
         let mut remaining = dt;
         self.reference.velocity = Vector3::zeros();

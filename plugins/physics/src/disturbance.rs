@@ -6,11 +6,11 @@ use rand::{RngExt, SeedableRng, rngs::ChaCha8Rng};
 /// The disturbance acting on every drone of a scenario.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct DisturbanceSettings {
-    /// Half widths of the uniform force box [N], world frame.
+    /// Half widths of the uniform force box \[N\], world frame.
     pub force_box_n: Vector3<f64>,
     /// Half widths of the uniform torque box [N m], body frame.
     pub torque_box_nm: Vector3<f64>,
-    /// Constant wind force [N], world frame.
+    /// Constant wind force \[N\], world frame.
     pub wind_force_n: Vector3<f64>,
 }
 
@@ -37,7 +37,7 @@ impl DisturbanceStream {
         Self { settings, rng }
     }
 
-    /// Next sample: `(force [N] world frame, torque [N m] body frame)`, wind included.
+    /// Next sample: `(force \[N\] world frame, torque [N m] body frame)`, wind included.
     pub fn sample(&mut self) -> (Vector3<f64>, Vector3<f64>) {
         let mut draw = |half: &Vector3<f64>| {
             Vector3::from_fn(

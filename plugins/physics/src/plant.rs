@@ -15,7 +15,7 @@ pub struct PlantSettings {
     pub gravity_mps2: f64,
     /// Physics steps per control step (>= 1).
     pub substeps: u32,
-    /// Thickness of the room's walls, floor and ceiling [m].
+    /// Thickness of the room's walls, floor and ceiling \[m\].
     pub wall_thickness_m: f64,
 }
 
@@ -41,7 +41,7 @@ pub struct ContactStart {
     pub substep: u32,
 }
 
-/// Gap below which two shapes are in contact [m].
+/// Gap below which two shapes are in contact \[m\].
 pub const CONTACT_TOLERANCE_M: f64 = 1e-4;
 
 struct DroneBody {
@@ -50,7 +50,7 @@ struct DroneBody {
     model: Arc<QuadrotorModel>,
     command: Input,
     disturbance: Option<DisturbanceStream>,
-    /// This control step's disturbance sample: force [N] world frame, torque [N m] body frame.
+    /// This control step's disturbance sample: force \[N\] world frame, torque [N m] body frame.
     sample: (Vector3<f64>, Vector3<f64>),
     touching: Vec<u32>,
     frozen: bool,
@@ -96,12 +96,12 @@ impl Plant {
         self.world.colliders.insert(collider);
     }
 
-    /// Adds a static axis-aligned box obstacle, centre and half extents [m].
+    /// Adds a static axis-aligned box obstacle, centre and half extents \[m\].
     pub fn add_obstacle(&mut self, name: &str, center: Vector3<f64>, half_extents: Vector3<f64>) {
         self.add_static_box(name, center, half_extents);
     }
 
-    /// Encloses the room `[min, max]` [m] with a floor, a ceiling and four sides.
+    /// Encloses the room `[min, max]` \[m\] with a floor, a ceiling and four sides.
     pub fn add_room(&mut self, min: Vector3<f64>, max: Vector3<f64>) {
         let t = self.settings.wall_thickness_m;
         let c = (min + max) / 2.0;
@@ -163,7 +163,7 @@ impl Plant {
         DroneId(self.drones.len() - 1)
     }
 
-    /// Sets the motor thrusts [N] held during the next step; clamped to the motor bounds.
+    /// Sets the motor thrusts \[N\] held during the next step; clamped to the motor bounds.
     /// Returns the clamped command.
     pub fn set_command(&mut self, id: DroneId, u: &Input) -> Input {
         let d = &mut self.drones[id.0];
@@ -206,7 +206,7 @@ impl Plant {
         ])
     }
 
-    /// Advances the world by one control step of `dt` [s]: `substeps` physics steps holding each
+    /// Advances the world by one control step of `dt` \[s\]: `substeps` physics steps holding each
     /// drone's command and its disturbance sample. Returns the contacts that began.
     pub fn step(&mut self, dt: f64) -> Vec<ContactStart> {
         let n = self.settings.substeps.max(1);

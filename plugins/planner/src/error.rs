@@ -11,9 +11,9 @@ pub enum InvalidReason {
     OutsideRoom {
         /// Axis name: `'x'`, `'y'` or `'z'`.
         axis: char,
-        /// The offending coordinate [m].
+        /// The offending coordinate \[m\].
         value: f64,
-        /// The admissible limit that was crossed [m] (room face moved in by radius + margin).
+        /// The admissible limit that was crossed \[m\] (room face moved in by radius + margin).
         limit: f64,
         /// `true` if `value > limit` (upper face), `false` if `value < limit`.
         above: bool,
@@ -22,9 +22,9 @@ pub enum InvalidReason {
     InObstacle {
         /// Name of the obstacle.
         name: String,
-        /// Distance from the robot centre to the obstacle box [m] (0 inside it).
+        /// Distance from the robot centre to the obstacle box \[m\] (0 inside it).
         distance: f64,
-        /// Required distance: robot radius + safety margin [m].
+        /// Required distance: robot radius + safety margin \[m\].
         required: f64,
     },
 }
@@ -54,9 +54,9 @@ pub enum WorldError {
     /// Room bounds not finite or `min >= max` on some axis.
     #[error("invalid room bounds: min {min:?} must be finite and below max {max:?}")]
     InvalidRoom {
-        /// Room lower corner [m].
+        /// Room lower corner \[m\].
         min: [f64; 3],
-        /// Room upper corner [m].
+        /// Room upper corner \[m\].
         max: [f64; 3],
     },
     /// An obstacle has a non-finite centre or a non-positive / non-finite half extent.
@@ -68,9 +68,9 @@ pub enum WorldError {
     /// Robot radius or safety margin negative or not finite (radius must be > 0).
     #[error("invalid robot radius {radius} m or safety margin {margin} m")]
     InvalidRobot {
-        /// Robot radius [m].
+        /// Robot radius \[m\].
         radius: f64,
-        /// Safety margin [m].
+        /// Safety margin \[m\].
         margin: f64,
     },
 }
@@ -129,9 +129,9 @@ pub enum TrajectoryError {
     /// The smoothed curve still collides after the allowed waypoint insertions.
     #[error("trajectory collides at t = {t:.3} s, position {position:?}: {reason}")]
     Collision {
-        /// Time of the first colliding sample [s].
+        /// Time of the first colliding sample \[s\].
         t: f64,
-        /// Colliding position [m], world frame.
+        /// Colliding position \[m\], world frame.
         position: [f64; 3],
         /// Why that sample is invalid (or "swept segment" for a capsule hit).
         reason: String,

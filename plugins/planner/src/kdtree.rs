@@ -1,4 +1,4 @@
-//! Thin wrapper over kiddo's mutable k-d tree: node positions [m] -> node index.
+//! Thin wrapper over kiddo's mutable k-d tree: node positions \[m\] -> node index.
 
 use std::num::NonZeroUsize;
 

@@ -12,17 +12,17 @@
 use crate::error::WorldError;
 use crate::world::{BoxObstacle, PlanningWorld, Room};
 
-/// Start of the paper's flight [m], world frame.
+/// Start of the paper's flight \[m\], world frame.
 pub const PAPER_MAZE_START: [f64; 3] = [0.0, 0.0, 0.0];
 
-/// Centre of the paper's goal region [m], world frame.
+/// Centre of the paper's goal region \[m\], world frame.
 pub const PAPER_MAZE_GOAL: [f64; 3] = [1.0, 1.2, 0.5];
 
 /// Length of the shortest path from [`PAPER_MAZE_START`] to [`PAPER_MAZE_GOAL`] with no
-/// safety margin [m] (to 1 mm; the best the planner has found over many seeds and long runs).
+/// safety margin \[m\] (to 1 mm; the best the planner has found over many seeds and long runs).
 pub const PAPER_MAZE_SHORTEST_M: f64 = 2.930;
 
-/// The paper maze for a 0.07 m robot sphere (Crazyflie 2.0) keeping `safety_margin` [m]
+/// The paper maze for a 0.07 m robot sphere (Crazyflie 2.0) keeping `safety_margin` \[m\]
 /// (>= 0) from every surface.
 ///
 /// Errors: [`WorldError::InvalidRobot`] if `safety_margin` is negative or not finite.

@@ -48,9 +48,9 @@ pub struct PlannerSettings {
     pub budget: Budget,
     /// Probability of sampling the goal, in [0, 1] (default 0.05).
     pub goal_bias: f64,
-    /// Radius of the goal ball [m], > 0 (default 0.05).
+    /// Radius of the goal ball \[m\], > 0 (default 0.05).
     pub goal_radius: f64,
-    /// Maximum edge length when steering [m]; `None` = 0.2 x room diagonal (as OMPL).
+    /// Maximum edge length when steering \[m\]; `None` = 0.2 x room diagonal (as OMPL).
     pub range: Option<f64>,
     /// Sample the informed set once a solution exists (default true).
     pub informed: bool,
@@ -104,9 +104,9 @@ impl PlannerSettings {
 /// A found path.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
-    /// Waypoints [m], world frame, from the start to the exact goal; every edge is free.
+    /// Waypoints \[m\], world frame, from the start to the exact goal; every edge is free.
     pub path: Vec<Vector3<f64>>,
-    /// Path length [m].
+    /// Path length \[m\].
     pub cost: f64,
     /// What the run did.
     pub stats: PlannerStats,
@@ -178,7 +178,7 @@ impl Tree {
     }
 }
 
-/// Plans a collision-free path for the robot sphere of `world` from `start` to `goal` [m].
+/// Plans a collision-free path for the robot sphere of `world` from `start` to `goal` \[m\].
 ///
 /// The RNG is borrowed: seed it (`ChaCha8Rng`) for reproducible results. With
 /// [`Budget::Iterations`] the same seed and inputs give a bit-identical path.

@@ -18,7 +18,7 @@ use parry3d_f64::math::Vector;
 
 use crate::world::PlanningWorld;
 
-/// Extra clearance [m] kept by moves of the shortener beyond radius + margin, so that the
+/// Extra clearance \[m\] kept by moves of the shortener beyond radius + margin, so that the
 /// smoothed trajectory's conservative sweep (which pads the radius by the chord sagitta) is not
 /// blocked by waypoints that touch an obstacle exactly.
 pub(crate) const SHORTEN_CLEARANCE: f64 = 1e-3;
@@ -29,7 +29,7 @@ fn free(world: &PlanningWorld, a: Vector, b: Vector, checks: &mut u64) -> bool {
     world.segment_valid_radius(a, b, world.inflation() + SHORTEN_CLEARANCE)
 }
 
-/// Length of a polyline [m].
+/// Length of a polyline \[m\].
 pub(crate) fn path_length(path: &[Vector]) -> f64 {
     path.windows(2).map(|w| (w[1] - w[0]).length()).sum()
 }

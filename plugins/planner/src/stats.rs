@@ -22,9 +22,9 @@ pub struct PlannerStats {
     pub first_solution_iteration: Option<u64>,
     /// Wall time from the start of planning to the first solution (before shortening).
     pub time_to_first_solution: Option<Duration>,
-    /// Cost of the best path in the tree, before shortening [m].
+    /// Cost of the best path in the tree, before shortening \[m\].
     pub tree_cost: f64,
-    /// Length of the returned path [m].
+    /// Length of the returned path \[m\].
     pub final_cost: f64,
     /// Number of times a tree path was shortened (each time the tree cost improved enough).
     pub shortenings: u32,

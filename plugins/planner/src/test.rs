@@ -13,7 +13,7 @@ fn v(x: f64, y: f64, z: f64) -> Vector3<f64> {
     Vector3::new(x, y, z)
 }
 
-/// The public fixture [`crate::paper_maze`], for a valid margin [m].
+/// The public fixture [`crate::paper_maze`], for a valid margin \[m\].
 fn paper_maze(margin: f64) -> PlanningWorld {
     crate::paper_maze(margin).unwrap()
 }

@@ -58,9 +58,9 @@ pub struct TrajectorySettings {
     /// Acceleration limit per world axis `|a_x|, |a_y|, |a_z|` [m/s^2], > 0. The physical
     /// limit is `g tan(tilt bound)`; pass a margin below it.
     pub a_max: f64,
-    /// Constant yaw reference [rad] (default 0: the nose does not follow the path).
+    /// Constant yaw reference \[rad\] (default 0: the nose does not follow the path).
     pub yaw: f64,
-    /// Shortest step of the collision sweep of curved pieces [s] (default 0.005; the sweep
+    /// Shortest step of the collision sweep of curved pieces \[s\] (default 0.005; the sweep
     /// step is `max(0.05, check_dt)`). The limits are checked exactly, not on a grid.
     pub check_dt: f64,
     /// Maximum number of waypoints inserted to repair collisions (default 32).
@@ -77,7 +77,7 @@ impl TrajectorySettings {
 /// Where the trajectory starts: current reference position, velocity and acceleration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StartState {
-    /// Position [m], world frame.
+    /// Position \[m\], world frame.
     pub pos: Vector3<f64>,
     /// Velocity [m/s], world frame.
     pub vel: Vector3<f64>,
@@ -86,12 +86,12 @@ pub struct StartState {
 }
 
 impl StartState {
-    /// At rest at `pos` [m].
+    /// At rest at `pos` \[m\].
     pub fn at_rest(pos: Vector3<f64>) -> Self {
         Self::moving(pos, Vector3::zeros())
     }
 
-    /// At `pos` [m] with velocity `vel` [m/s] and zero acceleration.
+    /// At `pos` \[m\] with velocity `vel` [m/s] and zero acceleration.
     pub fn moving(pos: Vector3<f64>, vel: Vector3<f64>) -> Self {
         Self { pos, vel, acc: Vector3::zeros() }
     }
@@ -100,13 +100,13 @@ impl StartState {
 /// One sample of the reference.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefSample {
-    /// Position [m], world frame.
+    /// Position \[m\], world frame.
     pub pos: Vector3<f64>,
     /// Velocity [m/s], world frame.
     pub vel: Vector3<f64>,
     /// Acceleration [m/s^2], world frame.
     pub acc: Vector3<f64>,
-    /// Yaw [rad] (constant).
+    /// Yaw \[rad\] (constant).
     pub yaw: f64,
 }
 
@@ -119,7 +119,7 @@ struct Poly {
 }
 
 impl Poly {
-    /// Quintic Hermite interpolant from `(p0, v0, a0)` to `(p1, v1, a1)` over `dur` [s].
+    /// Quintic Hermite interpolant from `(p0, v0, a0)` to `(p1, v1, a1)` over `dur` \[s\].
     fn hermite(t0: f64, dur: f64, s0: [Vector3<f64>; 3], s1: [Vector3<f64>; 3]) -> Self {
         let t = dur;
         let (t2, t3) = (t * t, t * t * t);
@@ -174,14 +174,14 @@ const LIMIT_ITERATIONS: usize = 60;
 const LATERAL_SHARE: f64 = 0.8;
 /// Fraction of the per-axis `a_max` used by the ramps along an edge.
 const RAMP_SHARE: f64 = 0.9;
-/// Turns sharper than this [rad] stop the robot at the waypoint.
+/// Turns sharper than this \[rad\] stop the robot at the waypoint.
 const STOP_ANGLE: f64 = 100.0 * std::f64::consts::PI / 180.0;
-/// Ramp and cruise knots stay this far from the edge ends [m] (shorter ramps are merged):
+/// Ramp and cruise knots stay this far from the edge ends \[m\] (shorter ramps are merged):
 /// a piece leaving a turning waypoint needs room to align with the edge.
 const SPLIT_MIN: f64 = 0.12;
-/// Longest sweep step on curved pieces [s].
+/// Longest sweep step on curved pieces \[s\].
 const SWEEP_STEP: f64 = 0.05;
-/// Longest trajectory considered [s].
+/// Longest trajectory considered \[s\].
 const MAX_DURATION: f64 = 3600.0;
 
 /// Geometry of a waypoint: unit tangent, curvature [1/m] times unit normal.
@@ -241,7 +241,7 @@ fn knots(w: &[Vector3<f64>], s: &TrajectorySettings) -> Vec<Knot> {
         .collect()
 }
 
-/// Outward push of the waypoints close to a surface [m] before vertex reduction.
+/// Outward push of the waypoints close to a surface \[m\] before vertex reduction.
 const PUSH: f64 = 0.02;
 
 /// Few waypoints with free edges (module docs, step 1): points closer than `PUSH` to a
@@ -431,7 +431,7 @@ impl Poly {
 }
 
 impl Trajectory {
-    /// Builds a trajectory from `start` through `path` [m] (world frame) ending at rest at the
+    /// Builds a trajectory from `start` through `path` \[m\] (world frame) ending at rest at the
     /// last point, within `settings`' limits and collision-free in `world`.
     ///
     /// `path[0]` may equal `start.pos` (it is then skipped); otherwise `start.pos` is joined
@@ -678,17 +678,17 @@ impl Trajectory {
         None
     }
 
-    /// Total duration [s]; 0 for a trajectory that stays at its only point.
+    /// Total duration \[s\]; 0 for a trajectory that stays at its only point.
     pub fn duration(&self) -> f64 {
         self.polys.last().map_or(0.0, |p| p.t0 + p.dur)
     }
 
-    /// Waypoints the curve interpolates [m], including those inserted by collision repair.
+    /// Waypoints the curve interpolates \[m\], including those inserted by collision repair.
     pub fn waypoints(&self) -> &[Vector3<f64>] {
         &self.waypoints
     }
 
-    /// The reference at time `t` [s] from the start. Before 0 it holds the start sample;
+    /// The reference at time `t` \[s\] from the start. Before 0 it holds the start sample;
     /// after [`Trajectory::duration`] it holds the final point with zero velocity and
     /// acceleration.
     pub fn sample(&self, t: f64) -> RefSample {

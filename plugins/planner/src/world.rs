@@ -29,25 +29,25 @@ use crate::error::{InvalidReason, WorldError};
 pub struct BoxObstacle {
     /// Name used in error messages (e.g. `wall_a`).
     pub name: String,
-    /// Box centre [m], world frame.
+    /// Box centre \[m\], world frame.
     pub center: [f64; 3],
-    /// Half extents along x, y, z [m], all > 0.
+    /// Half extents along x, y, z \[m\], all > 0.
     pub half_extents: [f64; 3],
 }
 
 impl BoxObstacle {
-    /// A box named `name` with centre `center` [m] and half extents `half_extents` [m].
+    /// A box named `name` with centre `center` \[m\] and half extents `half_extents` \[m\].
     pub fn new(name: impl Into<String>, center: [f64; 3], half_extents: [f64; 3]) -> Self {
         Self { name: name.into(), center, half_extents }
     }
 }
 
-/// The room: an axis-aligned box [m], world frame, z up.
+/// The room: an axis-aligned box \[m\], world frame, z up.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Room {
-    /// Lower corner [m].
+    /// Lower corner \[m\].
     pub min: [f64; 3],
-    /// Upper corner [m].
+    /// Upper corner \[m\].
     pub max: [f64; 3],
 }
 
@@ -69,7 +69,7 @@ pub struct PlanningWorld {
     lo: Vector,
     hi: Vector,
     cuboids: Vec<(Pose, Cuboid)>,
-    /// Obstacle boxes (not inflated): lower and upper corners [m].
+    /// Obstacle boxes (not inflated): lower and upper corners \[m\].
     boxes: Vec<(Vector, Vector)>,
     bvh: Bvh,
     checks: AtomicU64,
@@ -165,10 +165,10 @@ fn finite3(a: &[f64; 3]) -> bool {
 impl PlanningWorld {
     /// Builds the world.
     ///
-    /// - `room`: the room box [m];
+    /// - `room`: the room box \[m\];
     /// - `obstacles`: axis-aligned boxes (may overlap each other and the room walls);
-    /// - `robot_radius`: robot sphere radius [m], > 0 (0.07 for a Crazyflie 2.0);
-    /// - `safety_margin`: extra clearance kept from every surface [m], >= 0.
+    /// - `robot_radius`: robot sphere radius \[m\], > 0 (0.07 for a Crazyflie 2.0);
+    /// - `safety_margin`: extra clearance kept from every surface \[m\], >= 0.
     pub fn new(
         room: Room,
         obstacles: Vec<BoxObstacle>,
@@ -236,7 +236,7 @@ impl PlanningWorld {
         })
     }
 
-    /// The room box [m].
+    /// The room box \[m\].
     pub fn room(&self) -> Room {
         self.room
     }
@@ -246,28 +246,28 @@ impl PlanningWorld {
         &self.obstacles
     }
 
-    /// Robot sphere radius [m].
+    /// Robot sphere radius \[m\].
     pub fn robot_radius(&self) -> f64 {
         self.robot_radius
     }
 
-    /// Safety margin [m].
+    /// Safety margin \[m\].
     pub fn safety_margin(&self) -> f64 {
         self.safety_margin
     }
 
-    /// Robot radius + safety margin [m]: the clearance every check enforces.
+    /// Robot radius + safety margin \[m\]: the clearance every check enforces.
     pub fn inflation(&self) -> f64 {
         self.inflation
     }
 
-    /// Room diagonal length [m].
+    /// Room diagonal length \[m\].
     pub fn room_diagonal(&self) -> f64 {
         (Vector::from_array(self.room.max) - Vector::from_array(self.room.min)).length()
     }
 
     /// Lower and upper corners of the admissible box for the robot centre (room shrunk by
-    /// the inflation) [m]. May be empty if the room is too small.
+    /// the inflation) \[m\]. May be empty if the room is too small.
     pub fn free_box(&self) -> (Vector3<f64>, Vector3<f64>) {
         (to_na(self.lo), to_na(self.hi))
     }
@@ -277,7 +277,7 @@ impl PlanningWorld {
         self.checks.load(Ordering::Relaxed)
     }
 
-    /// Whether the robot centred at `p` [m] is admissible; the reason if not.
+    /// Whether the robot centred at `p` \[m\] is admissible; the reason if not.
     ///
     /// Checks, in order: finiteness, the room shrunk by radius + margin (first failing axis),
     /// then the obstacles (first in construction order whose box is closer than the inflation).
@@ -324,7 +324,7 @@ impl PlanningWorld {
         }
     }
 
-    /// Whether the robot sphere swept from `a` to `b` [m] (a capsule of radius
+    /// Whether the robot sphere swept from `a` to `b` \[m\] (a capsule of radius
     /// radius + margin) stays admissible. Exact: no sampling.
     pub fn is_segment_valid(&self, a: Vector3<f64>, b: Vector3<f64>) -> bool {
         self.segment_valid(to_glam(&a), to_glam(&b))
@@ -369,7 +369,7 @@ impl PlanningWorld {
         !self.bvh.intersect_aabb(&q).any(|leaf| hit(leaf as usize))
     }
 
-    /// Clearance of the centre `p` [m] (distance to the nearest obstacle box or room face) and
+    /// Clearance of the centre `p` \[m\] (distance to the nearest obstacle box or room face) and
     /// the unit direction away from that surface; `None` inside a box or outside the room.
     pub(crate) fn nearest_surface(&self, p: Vector) -> Option<(f64, Vector)> {
         let (rlo, rhi) = (Vector::from_array(self.room.min), Vector::from_array(self.room.max));
@@ -396,7 +396,7 @@ impl PlanningWorld {
         best.filter(|(d, _)| *d > 0.0)
     }
 
-    /// Distance from `p` [m] to the nearest obstacle box surface [m] (0 inside a box,
+    /// Distance from `p` \[m\] to the nearest obstacle box surface \[m\] (0 inside a box,
     /// `f64::INFINITY` without obstacles). Room walls are not obstacles here; see
     /// [`PlanningWorld::distance_to_walls`]. Not counted as a collision check.
     pub fn distance_to_obstacles(&self, p: Vector3<f64>) -> f64 {
@@ -404,7 +404,7 @@ impl PlanningWorld {
         self.cuboids.iter().map(|(pose, c)| c.distance_to_point(pose, p, true)).fold(f64::INFINITY, f64::min)
     }
 
-    /// Signed distance from `p` [m] to the nearest room face [m] (negative outside the room).
+    /// Signed distance from `p` \[m\] to the nearest room face \[m\] (negative outside the room).
     pub fn distance_to_walls(&self, p: Vector3<f64>) -> f64 {
         (0..3).map(|i| (p[i] - self.room.min[i]).min(self.room.max[i] - p[i])).fold(f64::INFINITY, f64::min)
     }

@@ -17,7 +17,7 @@ pub struct ReplanSettings {
     /// RRT* settings of a regular, warm-started replan (the path being flown seeds it, so a
     /// smaller budget suffices to look for a shorter way).
     pub warm_planner: PlannerSettings,
-    /// A drone further than this from its reference [m] has left its plan: replan from where
+    /// A drone further than this from its reference \[m\] has left its plan: replan from where
     /// it is.
     pub max_tracking_error_m: f64,
     /// A regular replan replaces a still-valid trajectory only when its path is shorter than
@@ -50,9 +50,9 @@ pub struct PlannerLog {
     pub failures: u64,
     /// Successful plans that replaced the trajectory being flown.
     pub adopted: u64,
-    /// Wall time of each planning call [ms].
+    /// Wall time of each planning call \[ms\].
     pub plan_ms: Vec<f64>,
-    /// Cost of the latest adopted path [m].
+    /// Cost of the latest adopted path \[m\].
     pub last_cost_m: f64,
     /// Steps at which a plan was attempted.
     pub attempt_steps: Vec<u64>,
@@ -61,13 +61,13 @@ pub struct PlannerLog {
 /// A drone flying to a goal on planned trajectories.
 #[derive(Component, Debug)]
 pub struct PlannedFlight {
-    /// Goal position [m].
+    /// Goal position \[m\].
     pub goal: Vector3<f64>,
     /// The drone's configuration space (its radius plus the safety margin).
     pub world: Arc<PlanningWorld>,
     /// Speed and acceleration limits of the trajectories.
     pub limits: TrajectorySettings,
-    /// The trajectory being followed and the simulation time at which it starts [s].
+    /// The trajectory being followed and the simulation time at which it starts \[s\].
     pub trajectory: Option<(Trajectory, f64)>,
     /// The latest geometric path.
     pub path: Vec<Vector3<f64>>,
@@ -78,7 +78,7 @@ pub struct PlannedFlight {
 }
 
 impl PlannedFlight {
-    /// Length of the current path from the point nearest `p` [m] to the goal [m].
+    /// Length of the current path from the point nearest `p` \[m\] to the goal \[m\].
     pub fn remaining_length(&self, p: &Vector3<f64>) -> f64 {
         let path = &self.path;
         if path.len() < 2 {

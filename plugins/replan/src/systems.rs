@@ -87,7 +87,7 @@ fn replan_start(
     Some((start, lost))
 }
 
-/// A replan's result (the path and its trajectory, or why there is none) and its wall time [ms].
+/// A replan's result (the path and its trajectory, or why there is none) and its wall time \[ms\].
 type PlanResult = (Result<(Plan, Trajectory), String>, f64);
 
 /// Plans `flight` from `start` (pure but for the flight's RNG and log).

@@ -32,20 +32,20 @@ pub struct FilterStats {
     pub solver_failures: u64,
     /// Fallback steps before any plan was certified (nothing guaranteed the input).
     pub uncertified_steps: u64,
-    /// Wall-clock time of each step [us] (reports only).
+    /// Wall-clock time of each step \[us\] (reports only).
     pub solve_times_us: Vec<f64>,
     /// `sum_k ||(u_safe(k) - u_safe(k-1)) f_ctrl||^2` [N^2/s^2].
     pub input_rate_sq_sum: f64,
-    /// Control rate f_ctrl [Hz].
+    /// Control rate f_ctrl \[Hz\].
     pub control_rate_hz: f64,
-    /// The previous step's applied input [N].
+    /// The previous step's applied input \[N\].
     pub last_u_safe: Option<Input>,
     /// The previous step's status and fallback (to journal transitions only).
     pub last_status: Option<(FilterStatus, Option<FallbackKind>)>,
 }
 
 impl FilterStats {
-    /// Empty statistics for a controller running at `control_rate_hz` [Hz].
+    /// Empty statistics for a controller running at `control_rate_hz` \[Hz\].
     pub fn new(control_rate_hz: f64) -> Self {
         Self { control_rate_hz, ..Default::default() }
     }
@@ -76,7 +76,7 @@ impl FilterStats {
         self.input_rate_sq_sum.sqrt()
     }
 
-    /// The `p`-quantile (0..=1, nearest rank) of the step times [us].
+    /// The `p`-quantile (0..=1, nearest rank) of the step times \[us\].
     pub fn solve_time_quantile_us(&self, p: f64) -> Option<f64> {
         quantile(&self.solve_times_us, p)
     }

@@ -10,7 +10,7 @@ use safeflight_core::{
 use safeflight_filter::{Aabb, FallbackKind, FilterRequest, FreeSpaceError, PredictiveFilter, free_box};
 use safeflight_vehicle::{Input, State, StateExt};
 
-/// How far a free-box face moves per growth round [m].
+/// How far a free-box face moves per growth round \[m\].
 const GROWTH_STEP_M: f64 = 0.1;
 
 /// What [`filter_controls`] keeps between steps: the obstacles as boxes sorted by name (rebuilt

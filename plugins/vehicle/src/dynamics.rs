@@ -72,7 +72,7 @@ impl QuadrotorModel {
         Self { params, mixer, inertia }
     }
 
-    /// Thrust of each motor at hover, `m g / 4` [N].
+    /// Thrust of each motor at hover, `m g / 4` \[N\].
     pub fn hover_input(&self) -> Input {
         Input::repeat(self.params.hover_thrust_per_motor_n())
     }
@@ -161,7 +161,7 @@ impl QuadrotorModel {
         }
     }
 
-    /// One classical Runge-Kutta step of length `dt` [s] with `u` held constant.
+    /// One classical Runge-Kutta step of length `dt` \[s\] with `u` held constant.
     pub fn rk4_step(&self, x: &State, u: &Input, dt: f64) -> State {
         let k1 = self.derivative(x, u);
         let k2 = self.derivative(&(x + k1 * (dt / 2.0)), u);
@@ -171,7 +171,7 @@ impl QuadrotorModel {
     }
 
     /// One RK4 step and its exact Jacobians `(x+, dx+/dx, dx+/du)`, by propagating the
-    /// sensitivities through the four stages (by their nonzero columns, see [`blocks`]). This is
+    /// sensitivities through the four stages (by their nonzero columns, see `blocks`). This is
     /// the discrete model a linear time-varying predictor needs.
     pub fn rk4_step_with_jacobians(
         &self,

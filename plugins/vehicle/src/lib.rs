@@ -6,8 +6,8 @@
 //!
 //! # Conventions
 //! State `x = [p (3), v (3), phi, theta, psi, p, q, r]`: position and velocity in the world frame
-//! (z up) [m, m/s], ZYX Euler angles (`R = Rz(psi) Ry(theta) Rx(phi)`) [rad] and body rates
-//! [rad/s]. Input `u = [f1, f2, f3, f4]`, the four motor thrusts [N] along body +z.
+//! (z up) [m, m/s], ZYX Euler angles (`R = Rz(psi) Ry(theta) Rx(phi)`) \[rad\] and body rates
+//! [rad/s]. Input `u = [f1, f2, f3, f4]`, the four motor thrusts \[N\] along body +z.
 //!
 //! ```
 //! use safeflight_vehicle::{QuadrotorModel, VehicleParams, State};

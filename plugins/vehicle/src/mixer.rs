@@ -3,8 +3,8 @@
 use crate::{Input, VehicleParams};
 use nalgebra::{Matrix4, Vector3};
 
-/// Linear map between motor thrusts `[f1..f4]` [N] and the wrench `[T, tau_x, tau_y, tau_z]`
-/// ([N], [N m], body frame), with the cf2x signs:
+/// Linear map between motor thrusts `[f1..f4]` \[N\] and the wrench `[T, tau_x, tau_y, tau_z]`
+/// (\[N\], [N m], body frame), with the cf2x signs:
 ///
 /// `T = f1+f2+f3+f4`, `tau_x = l (f1+f2-f3-f4)`, `tau_y = l (-f1+f2+f3-f4)`,
 /// `tau_z = c (-f1+f2-f3+f4)` with `l = L/sqrt(2)` and `c = km/kf`.
@@ -32,13 +32,13 @@ impl Mixer {
         Self { forward, inverse }
     }
 
-    /// Collective thrust [N] and body torques [N m] of the motor thrusts `u`.
+    /// Collective thrust \[N\] and body torques [N m] of the motor thrusts `u`.
     pub fn wrench(&self, u: &Input) -> (f64, Vector3<f64>) {
         let w = self.forward * u;
         (w[0], Vector3::new(w[1], w[2], w[3]))
     }
 
-    /// Motor thrusts [N] that produce the collective thrust `thrust` [N] and torques `torque` [N m].
+    /// Motor thrusts \[N\] that produce the collective thrust `thrust` \[N\] and torques `torque` [N m].
     pub fn motor_thrusts(&self, thrust: f64, torque: &Vector3<f64>) -> Input {
         self.inverse * nalgebra::Vector4::new(thrust, torque.x, torque.y, torque.z)
     }

@@ -14,21 +14,21 @@ pub struct VehicleParams {
     /// Where the numbers come from.
     #[serde(default)]
     pub source: String,
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass_kg: f64,
     /// Principal moments of inertia `[Ixx, Iyy, Izz]` [kg m^2], body frame.
     pub inertia_kg_m2: [f64; 3],
-    /// Distance from the centre to each motor [m].
+    /// Distance from the centre to each motor \[m\].
     pub arm_length_m: f64,
     /// Thrust coefficient kf [N / rpm^2].
     pub thrust_coefficient: f64,
-    /// Torque coefficient km [N m / rpm^2]; the yaw moment per newton of thrust is km / kf [m].
+    /// Torque coefficient km [N m / rpm^2]; the yaw moment per newton of thrust is km / kf \[m\].
     pub torque_coefficient: f64,
-    /// Smallest thrust one motor can give [N].
+    /// Smallest thrust one motor can give \[N\].
     pub motor_thrust_min_n: f64,
-    /// Largest thrust one motor can give [N].
+    /// Largest thrust one motor can give \[N\].
     pub motor_thrust_max_n: f64,
-    /// Radius of the sphere used as collision and planning shape [m].
+    /// Radius of the sphere used as collision and planning shape \[m\].
     pub collision_radius_m: f64,
     /// Gravitational acceleration [m/s^2], along world -z.
     #[serde(default = "default_gravity")]
@@ -113,17 +113,17 @@ impl VehicleParams {
         Ok(())
     }
 
-    /// Thrust per motor that balances gravity, `m g / 4` [N].
+    /// Thrust per motor that balances gravity, `m g / 4` \[N\].
     pub fn hover_thrust_per_motor_n(&self) -> f64 {
         self.mass_kg * self.gravity_mps2 / 4.0
     }
 
-    /// Roll/pitch lever of each motor, `L / sqrt(2)` [m] (X configuration).
+    /// Roll/pitch lever of each motor, `L / sqrt(2)` \[m\] (X configuration).
     pub fn lever_m(&self) -> f64 {
         self.arm_length_m / std::f64::consts::SQRT_2
     }
 
-    /// Yaw moment per newton of thrust, `km / kf` [m].
+    /// Yaw moment per newton of thrust, `km / kf` \[m\].
     pub fn yaw_moment_per_thrust_m(&self) -> f64 {
         self.torque_coefficient / self.thrust_coefficient
     }

@@ -9,22 +9,22 @@ pub const N_INPUTS: usize = 4;
 
 /// Full state `[p, v, phi, theta, psi, p, q, r]` (see the crate docs for frames and units).
 pub type State = SVector<f64, N_STATES>;
-/// Motor thrusts `[f1, f2, f3, f4]` [N].
+/// Motor thrusts `[f1, f2, f3, f4]` \[N\].
 pub type Input = Vector4<f64>;
 
 /// Offsets of the state's blocks.
 pub struct StateIndex;
 
 impl StateIndex {
-    /// Position x, y, z [m], world frame.
+    /// Position x, y, z \[m\], world frame.
     pub const POS: usize = 0;
     /// Velocity [m/s], world frame.
     pub const VEL: usize = 3;
-    /// Roll phi [rad].
+    /// Roll phi \[rad\].
     pub const ROLL: usize = 6;
-    /// Pitch theta [rad].
+    /// Pitch theta \[rad\].
     pub const PITCH: usize = 7;
-    /// Yaw psi [rad].
+    /// Yaw psi \[rad\].
     pub const YAW: usize = 8;
     /// Body rates p, q, r [rad/s].
     pub const RATES: usize = 9;
@@ -32,11 +32,11 @@ impl StateIndex {
 
 /// Accessors on a [`State`].
 pub trait StateExt {
-    /// Position [m], world frame.
+    /// Position \[m\], world frame.
     fn position(&self) -> Vector3<f64>;
     /// Velocity [m/s], world frame.
     fn velocity(&self) -> Vector3<f64>;
-    /// Euler angles `[roll, pitch, yaw]` [rad].
+    /// Euler angles `[roll, pitch, yaw]` \[rad\].
     fn euler(&self) -> Vector3<f64>;
     /// Body rates `[p, q, r]` [rad/s].
     fn rates(&self) -> Vector3<f64>;

@@ -106,7 +106,7 @@ impl Figure for Angles<'_> {
     }
 }
 
-/// `(time [s], norm [N])` where the filter's intervention norm exceeds the threshold.
+/// `(time \[s\], norm \[N\])` where the filter's intervention norm exceeds the threshold.
 fn intervention_times(input: &Input<'_>) -> Vec<(f64, f64)> {
     let Some((_, t, norm)) = input.drone.intervention() else {
         return Vec::new();

@@ -82,7 +82,7 @@ pub struct Run {
 }
 
 impl Run {
-    /// Largest |roll|, |pitch|, |yaw| over the run [rad].
+    /// Largest |roll|, |pitch|, |yaw| over the run \[rad\].
     pub fn max_angles(&self) -> [f64; 3] {
         let mut m = [0.0f64; 3];
         for x in &self.states {

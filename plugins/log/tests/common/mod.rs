@@ -10,7 +10,7 @@ use safeflight_log::{LogSettings, McapLogPlugin, RunInfo};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// Control period [s].
+/// Control period \[s\].
 pub const DT_S: f64 = 0.02;
 /// Step at which cf1 publishes its planned path.
 pub const PATH_STEP: u64 = 10;
