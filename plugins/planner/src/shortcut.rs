@@ -51,8 +51,8 @@ pub(crate) fn reduce_vertices(world: &PlanningWorld, path: &[Vector], checks: &m
 }
 
 /// A vertex `j > i` of `path` that `path[i]` sees (free segment), as far along as a galloping
-/// search finds: `i + 1`, then `i + 2, i + 4, ...` while free, then bisection between the last
-/// free and the first blocked one. O(log n) checks per call where a full scan needs O(n); it
+/// search finds: the last vertex if free, else `i + 2, i + 4, i + 8, ...` while free (`i + 1`
+/// is always kept), then bisection between the last free and the first blocked one. O(log n) checks per call where a full scan needs O(n); it
 /// finds the farthest visible vertex whenever visibility from `path[i]` ends at one vertex (as
 /// around convex obstacles), and a nearer one otherwise, which the next rounds can still remove.
 fn farthest_visible(world: &PlanningWorld, path: &[Vector], i: usize, checks: &mut u64) -> usize {

@@ -29,18 +29,23 @@ pub fn replan_paths(
     threads: Option<Res<DroneThreads>>,
     mut journal: ResMut<Journal>,
     mut drones: Query<(&Drone, &MeasuredState, &Reference, &mut PlannedFlight, &mut Telemetry)>,
+    mut starts: Local<Vec<Option<(StartState, bool)>>>,
 ) {
-    let mut items: Vec<_> = drones.iter_mut().collect();
-    let starts: Vec<Option<(StartState, bool)>> = items
-        .iter()
-        .map(|(_, x, reference, flight, _)| replan_start(&settings, clock.step, x, reference, flight))
-        .collect();
+    // Most steps replan nothing: decide first, reading only, into a reused buffer.
+    starts.clear();
+    starts.extend(
+        drones
+            .iter()
+            .map(|(_, x, reference, flight, _)| replan_start(&settings, clock.step, x, reference, flight)),
+    );
     if starts.iter().all(Option::is_none) {
         return;
     }
+    // The same query order as `iter` above.
+    let mut items: Vec<_> = drones.iter_mut().collect();
     let mut jobs: Vec<(&mut PlannedFlight, StartState, bool)> = items
         .iter_mut()
-        .zip(&starts)
+        .zip(starts.iter())
         .filter_map(|(item, start)| start.map(|(s, lost)| (&mut *item.3, s, lost)))
         .collect();
     let results = map_in_groups(&mut jobs, threads.map_or(1, |t| t.0), |(flight, start, lost)| {
