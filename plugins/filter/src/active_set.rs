@@ -79,6 +79,8 @@ pub(crate) struct DualActiveSet {
     steps: usize,
     /// The rows of the Jacobians of the QP being solved.
     step_rows: Vec<StepRows>,
+    /// Which of [`SUFFIXES`] all of its `A_j` map into themselves.
+    closed: [bool; 3],
 }
 
 /// Length of the nonzero prefix of row `k`'s condensed normal.
@@ -109,15 +111,29 @@ impl StepRows {
 /// product of twelve as the first eight products paired `(k, k + 4)`, the pairs added in turn,
 /// then the last four one by one. Here every column takes that sum at once, row by row, so the
 /// loops run over contiguous rows.
-fn tr_mul_rows<const C: usize>(m: &[[f64; C]; N_STATES], w: &[f64; N_STATES]) -> [f64; C] {
+///
+/// For a `w` that is zero before `S`, the terms of those rows are left out and only the columns
+/// from `C0` are written (the caller knows the others are zero). That gives the same bits: a sum
+/// that starts at `+0` never becomes `-0`, so adding a (signed) zero product changes nothing.
+fn tr_mul_rows<const C: usize, const S: usize, const C0: usize>(
+    m: &[[f64; C]; N_STATES],
+    w: &[f64; N_STATES],
+) -> [f64; C] {
     let mut res = [0.0; C];
     for k in 0..4 {
-        for ((r, a), b) in res.iter_mut().zip(&m[k]).zip(&m[k + 4]) {
-            *r += a * w[k] + b * w[k + 4];
+        let (a, b) = (&m[k][C0..], &m[k + 4][C0..]);
+        if k >= S {
+            for ((r, a), b) in res[C0..].iter_mut().zip(a).zip(b) {
+                *r += a * w[k] + b * w[k + 4];
+            }
+        } else if k + 4 >= S {
+            for (r, b) in res[C0..].iter_mut().zip(b) {
+                *r += b * w[k + 4];
+            }
         }
     }
-    for k in 8..N_STATES {
-        for (r, a) in res.iter_mut().zip(&m[k]) {
+    for k in S.max(8)..N_STATES {
+        for (r, a) in res[C0..].iter_mut().zip(&m[k][C0..]) {
             *r += a * w[k];
         }
     }
@@ -138,9 +154,22 @@ fn mul_columns<const C: usize>(m: &[f64], x: &[f64; C]) -> [f64; N_STATES] {
     y
 }
 
+/// The first state of each suffix `S..12` that `A_j'` maps into itself (`w` zero before `S`
+/// stays so) when `A_j` has no entries in the rows `S..` left of column `S`. For the quadrotor
+/// (see `safeflight_vehicle`'s Jacobian blocks) all three are closed: nothing reads the position,
+/// only position and velocity read the velocity, and the body rates do not read the angles.
+const SUFFIXES: [usize; 3] = [3, 6, 9];
+
+/// Whether `A` has only zeros in the rows `s..` left of column `s`, for each of [`SUFFIXES`].
+fn closed_suffixes(a: &[[f64; N_STATES]; N_STATES]) -> [bool; 3] {
+    SUFFIXES.map(|s| a[s..].iter().all(|row| row[..s].iter().all(|v| *v == 0.0)))
+}
+
 /// Row `k` of the condensed constraints, `c_k` over the scaled inputs, on its prefix `out`: the
-/// backward pass `c(j) = σ B_j' w`, `w <- A_j' w` from `w = ±e_c` at the row's step.
-fn condensed_row(layout: &QpLayout, steps: &[StepRows], k: usize, out: &mut [f64]) {
+/// backward pass `c(j) = σ B_j' w`, `w <- A_j' w` from `w = ±e_c` at the row's step. `closed`
+/// says which [`SUFFIXES`] every `A_j` maps into itself: the pass then runs on the smallest such
+/// suffix that holds `c` (the same numbers, fewer products).
+fn condensed_row(layout: &QpLayout, steps: &[StepRows], closed: [bool; 3], k: usize, out: &mut [f64]) {
     out.iter_mut().for_each(|v| *v = 0.0);
     let (i, c, sign, input) = match layout.rows[k] {
         Row::InputUpper { i, m } => (i, m, 1.0, true),
@@ -154,15 +183,27 @@ fn condensed_row(layout: &QpLayout, steps: &[StepRows], k: usize, out: &mut [f64
     }
     let mut w = [0.0; N_STATES];
     w[c] = sign;
-    for j in (0..i).rev() {
+    let suffix = (0..3).rev().find(|&n| closed[n] && SUFFIXES[n] <= c).map_or(0, |n| SUFFIXES[n]);
+    match suffix {
+        9 => backward::<9>(layout, &steps[..i], w, out),
+        6 => backward::<6>(layout, &steps[..i], w, out),
+        3 => backward::<3>(layout, &steps[..i], w, out),
+        _ => backward::<0>(layout, &steps[..i], w, out),
+    }
+}
+
+/// The backward pass of [`condensed_row`] over `steps` (the row's step is `steps.len()`), for a
+/// `w` that every `A_j'` keeps zero before `S`.
+fn backward<const S: usize>(layout: &QpLayout, steps: &[StepRows], mut w: [f64; N_STATES], out: &mut [f64]) {
+    for j in (0..steps.len()).rev() {
         let col = layout.u_col(j);
-        let coeff = tr_mul_rows(&steps[j].b, &w);
+        let coeff = tr_mul_rows::<N_INPUTS, S, 0>(&steps[j].b, &w);
         for (o, v) in out[col..col + N_INPUTS].iter_mut().zip(coeff) {
             *o = v * layout.sigma;
         }
         // `A_0` would only carry `w` back to `δx(0) = 0`.
         if j > 0 {
-            w = tr_mul_rows(&steps[j].a, &w);
+            w = tr_mul_rows::<N_STATES, S, S>(&steps[j].a, &w);
         }
     }
 }
@@ -198,6 +239,7 @@ impl DualActiveSet {
             d: vec![0.0; n],
             steps: 0,
             step_rows: Vec::new(),
+            closed: [false; 3],
         }
     }
 
@@ -215,7 +257,7 @@ impl DualActiveSet {
     fn load_row(&mut self, layout: &QpLayout, k: usize) -> usize {
         let len = prefix_len(layout, k);
         self.row[len..].iter_mut().for_each(|v| *v = 0.0);
-        condensed_row(layout, &self.step_rows, k, &mut self.row[..len]);
+        condensed_row(layout, &self.step_rows, self.closed, k, &mut self.row[..len]);
         for (v, s) in self.row[..len].iter_mut().zip(&self.h_isqrt) {
             *v *= s;
         }
@@ -386,6 +428,11 @@ impl DualActiveSet {
         self.clear();
         self.step_rows.clear();
         self.step_rows.extend(jac.iter().take(layout.t).map(StepRows::of));
+        self.closed = [true; 3];
+        for rows in self.step_rows.iter().skip(1) {
+            let closed = closed_suffixes(&rows.a);
+            self.closed = std::array::from_fn(|n| self.closed[n] && closed[n]);
+        }
         self.warm_start(layout, guess);
         let mut z = vec![0.0; layout.n_var];
         self.steps = 0;
@@ -468,17 +515,16 @@ impl DualActiveSet {
 
     /// The inequality row outside `W` violated most by `z` (more than `tol`), and by how much.
     fn most_violated(&self, layout: &QpLayout, z: &[f64], tol: f64) -> Option<(usize, f64)> {
-        let n_eq = layout.n_eq;
+        let b = &layout.b[layout.n_eq..];
         let mut best: Option<(usize, f64)> = None;
-        for (k, rw) in layout.rows.iter().enumerate() {
-            let value = match *rw {
-                Row::InputUpper { i, m } => z[layout.u_col(i) + m],
-                Row::InputLower { i, m } => -z[layout.u_col(i) + m],
-                Row::StateUpper { i, c } => z[layout.x_col(i) + c],
-                Row::StateLower { i, c } => -z[layout.x_col(i) + c],
-            };
-            let viol = value - layout.b[n_eq + k];
-            if viol > best.map_or(tol, |b| b.1) && !self.is_active[k] {
+        let mut worst = tol;
+        for (k, ((&(col, sign), &bk), &active)) in
+            layout.row_entry.iter().zip(b).zip(&self.is_active).enumerate()
+        {
+            // `sign` is ±1: the product is `z` or `-z` exactly.
+            let viol = sign * z[col] - bk;
+            if viol > worst && !active {
+                worst = viol;
                 best = Some((k, viol));
             }
         }
@@ -529,9 +575,65 @@ mod test {
             ]);
             let rows = StepRows::of(&(a, b));
             assert_same_bits([
-                (a.tr_mul(&SVector::from(x)).as_slice().to_vec(), tr_mul_rows(&rows.a, &x).to_vec()),
-                (b.tr_mul(&SVector::from(x)).as_slice().to_vec(), tr_mul_rows(&rows.b, &x).to_vec()),
+                (
+                    a.tr_mul(&SVector::from(x)).as_slice().to_vec(),
+                    tr_mul_rows::<N_STATES, 0, 0>(&rows.a, &x).to_vec(),
+                ),
+                (
+                    b.tr_mul(&SVector::from(x)).as_slice().to_vec(),
+                    tr_mul_rows::<N_INPUTS, 0, 0>(&rows.b, &x).to_vec(),
+                ),
             ]);
         }
+    }
+
+    /// A `w` zero before `S` through an `A` that keeps it so.
+    fn suffix_case<const S: usize>(seed: &mut u64) -> ([[f64; N_STATES]; N_STATES], [f64; N_STATES]) {
+        let (a, b) = random_jacobians(seed);
+        let mut rows = StepRows::of(&(a, b)).a;
+        for row in &mut rows[S..] {
+            row[..S].iter_mut().for_each(|v| *v = 0.0);
+        }
+        let w = std::array::from_fn(|k| if k < S { 0.0 } else { value(seed) });
+        (rows, w)
+    }
+
+    fn suffix_matches<const S: usize>(seed: &mut u64) {
+        let (rows, w) = suffix_case::<S>(seed);
+        assert!(closed_suffixes(&rows)[SUFFIXES.iter().position(|&s| s == S).expect("a suffix")]);
+        let full = tr_mul_rows::<N_STATES, 0, 0>(&rows, &w);
+        let short = tr_mul_rows::<N_STATES, S, S>(&rows, &w);
+        for c in 0..N_STATES {
+            let want = if c < S { 0.0 } else { full[c] };
+            assert_eq!(short[c].to_bits(), want.to_bits(), "S = {S}, column {c}");
+            if c < S {
+                assert_eq!(full[c].to_bits(), 0.0f64.to_bits(), "S = {S}: column {c} of the full product");
+            }
+        }
+        let b: [[f64; N_INPUTS]; N_STATES] = std::array::from_fn(|_| std::array::from_fn(|_| value(seed)));
+        let (full, short) = (tr_mul_rows::<N_INPUTS, 0, 0>(&b, &w), tr_mul_rows::<N_INPUTS, S, 0>(&b, &w));
+        assert_same_bits([(full.to_vec(), short.to_vec()), (vec![], vec![])]);
+    }
+
+    #[test]
+    fn products_on_a_closed_suffix_are_bit_for_bit_the_full_ones() {
+        let mut seed = 5;
+        for _ in 0..500 {
+            suffix_matches::<3>(&mut seed);
+            suffix_matches::<6>(&mut seed);
+            suffix_matches::<9>(&mut seed);
+        }
+    }
+
+    #[test]
+    fn the_quadrotor_jacobians_close_every_suffix() {
+        let model = safeflight_vehicle::QuadrotorModel::new(safeflight_vehicle::VehicleParams::crazyflie2());
+        let mut x = safeflight_vehicle::State::zeros();
+        for (k, v) in [0.3, -0.2, 0.5, 0.4, -0.3, 0.2, 0.15, -0.08, 0.6, 0.9, -1.1, 0.4].iter().enumerate() {
+            x[k] = *v;
+        }
+        let u = model.hover_input() * 1.1;
+        let (_, a, b) = model.rk4_step_with_jacobians(&x, &u, 0.02);
+        assert_eq!(closed_suffixes(&StepRows::of(&(a, b)).a), [true; 3]);
     }
 }

@@ -163,6 +163,8 @@ pub(crate) struct QpLayout {
     a_slot: Vec<Vec<usize>>,
     b_slot: Vec<Vec<usize>>,
     pub rows: Vec<Row>,
+    /// Each inequality row as `sign z[col]` (its only entry in `A`): `(col, sign)`.
+    pub row_entry: Vec<(usize, f64)>,
     row_index: std::collections::HashMap<Row, usize>,
     /// `diag(P)` over the inputs when P has no other entries (first-input cost).
     pub u_diag: Option<Vec<f64>>,
@@ -200,6 +202,7 @@ impl QpLayout {
             a_slot: Vec::new(),
             b_slot: Vec::new(),
             rows: Vec::new(),
+            row_entry: Vec::new(),
             row_index: std::collections::HashMap::new(),
             u_diag: None,
             cost,
@@ -289,14 +292,17 @@ impl QpLayout {
                 b_ids[i].push(a.push(r0 + r, uc + m, 0.0));
             }
         }
-        for (k, row) in rows.iter().enumerate() {
-            let r = self.n_eq + k;
-            match *row {
-                Row::InputUpper { i, m } => a.push(r, self.u_col(i) + m, 1.0),
-                Row::InputLower { i, m } => a.push(r, self.u_col(i) + m, -1.0),
-                Row::StateUpper { i, c } => a.push(r, self.x_col(i) + c, 1.0),
-                Row::StateLower { i, c } => a.push(r, self.x_col(i) + c, -1.0),
-            };
+        let row_entry: Vec<(usize, f64)> = rows
+            .iter()
+            .map(|row| match *row {
+                Row::InputUpper { i, m } => (self.u_col(i) + m, 1.0),
+                Row::InputLower { i, m } => (self.u_col(i) + m, -1.0),
+                Row::StateUpper { i, c } => (self.x_col(i) + c, 1.0),
+                Row::StateLower { i, c } => (self.x_col(i) + c, -1.0),
+            })
+            .collect();
+        for (k, &(col, sign)) in row_entry.iter().enumerate() {
+            a.push(self.n_eq + k, col, sign);
         }
         // `I` sits in the columns of δx(i+1) and `-A_i` in those of δx(i): no collision.
         let (mat, slot) = a.build();
@@ -306,6 +312,7 @@ impl QpLayout {
         self.b = vec![0.0; m_total];
         self.row_index = rows.iter().enumerate().map(|(k, r)| (*r, k)).collect();
         self.rows = rows;
+        self.row_entry = row_entry;
     }
 
     /// Index of an inequality row, if the QP has it.
