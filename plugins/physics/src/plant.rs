@@ -68,6 +68,12 @@ pub struct Plant {
     names: Vec<String>,
     drones: Vec<DroneBody>,
     touching_now: Vec<u32>,
+    /// The static boxes (centre, half extents) [m], for [`Self::no_solver_contact_possible`].
+    boxes: Vec<(Vector3<f64>, Vector3<f64>)>,
+    /// rapier's (PGS, stabilization) iterations per internal substep when a contact is possible.
+    solver_passes: (usize, usize),
+    /// Skip the solver passes of the steps that cannot have a contact (off only in tests).
+    skip_idle_solver_passes: bool,
 }
 
 impl Plant {
@@ -78,7 +84,18 @@ impl Plant {
         // rapier's benchmark counters are on by default; nothing reads them, and keeping them
         // costs a walk over every solver color bucket per step (the simulation is unchanged).
         world.physics_pipeline.counters.disable();
-        Self { world, settings, names: Vec::new(), drones: Vec::new(), touching_now: Vec::new() }
+        let ip = &world.integration_parameters;
+        let solver_passes = (ip.num_internal_pgs_iterations, ip.num_internal_stabilization_iterations);
+        Self {
+            world,
+            settings,
+            names: Vec::new(),
+            drones: Vec::new(),
+            touching_now: Vec::new(),
+            boxes: Vec::new(),
+            solver_passes,
+            skip_idle_solver_passes: true,
+        }
     }
 
     /// The plant's settings.
@@ -89,6 +106,7 @@ impl Plant {
     fn add_static_box(&mut self, name: &str, center: Vector3<f64>, half_extents: Vector3<f64>) {
         let id = self.names.len() as u128;
         self.names.push(name.to_owned());
+        self.boxes.push((center, half_extents));
         let collider = ColliderBuilder::cuboid(half_extents.x, half_extents.y, half_extents.z)
             .translation(to_glam(&center))
             .user_data(id)
@@ -235,10 +253,57 @@ impl Plant {
                 body.add_force(to_glam(&force), true);
                 body.add_torque(to_glam(&torque), true);
             }
+            // The PGS and stabilization passes only solve constraints: with no solver contact
+            // (and no joint) they change nothing, so steps that cannot have one skip them.
+            let (pgs, stabilization) = if self.skip_idle_solver_passes && self.no_solver_contact_possible() {
+                (0, 0)
+            } else {
+                self.solver_passes
+            };
+            let ip = &mut self.world.integration_parameters;
+            ip.num_internal_pgs_iterations = pgs;
+            ip.num_internal_stabilization_iterations = stabilization;
             self.world.step();
             self.collect_contacts(substep, &mut started);
         }
         started
+    }
+
+    /// Whether the next rapier step surely has no solver contact: every moving drone is farther
+    /// from every box and every other drone than twice the prediction distance plus twice the
+    /// distance the two can close in one step. rapier only makes solver contacts closer than the
+    /// prediction distance (or that close within the step), measured at the poses the step
+    /// starts from, which are the current ones.
+    fn no_solver_contact_possible(&self) -> bool {
+        let ip = &self.world.integration_parameters;
+        let (prediction, dt) = (ip.prediction_distance(), ip.dt);
+        let ball = |d: &DroneBody| {
+            let b = &self.world.bodies[d.body];
+            let r = d.model.params.collision_radius_m;
+            (from_glam(b.translation()), r, b.linvel().length() + b.angvel().length() * r)
+        };
+        let clear = |gap: f64, speed: f64| gap > 2.0 * prediction + 2.0 * dt * speed;
+        for (i, d) in self.drones.iter().enumerate() {
+            if d.frozen {
+                continue;
+            }
+            let (p, r, speed) = ball(d);
+            for (center, half) in &self.boxes {
+                let outside = ((p - center).abs() - half).map(|v| v.max(0.0)).norm();
+                if !clear(outside - r, speed) {
+                    return false;
+                }
+            }
+            for (j, e) in self.drones.iter().enumerate() {
+                if j != i {
+                    let (q, re, speed_e) = ball(e);
+                    if !clear((p - q).norm() - r - re, speed + speed_e) {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
     }
 
     fn collect_contacts(&mut self, substep: u32, started: &mut Vec<ContactStart>) {

@@ -102,3 +102,49 @@ fn falling_onto_an_obstacle_records_one_contact_with_its_name() {
     let z = plant.state(id)[2];
     assert!(z > 0.5 && z < 0.6, "rests on the table top: z = {z}");
 }
+
+/// Skipping the solver passes of the steps that cannot have a contact changes nothing: a
+/// tumbling drone bounces off the floor and the walls, a second one is frozen mid-air, and every
+/// state and contact is bit-identical to the plant that always runs the passes.
+#[test]
+fn skipping_idle_solver_passes_is_bit_identical_through_contacts() {
+    let m = model();
+    let run = |skip: bool| {
+        let mut plant = Plant::new(PlantSettings::default());
+        plant.skip_idle_solver_passes = skip;
+        plant.add_room(Vector3::new(-0.6, -0.6, -0.1), Vector3::new(0.6, 0.6, 1.5));
+        plant.add_obstacle("table", Vector3::new(0.0, 0.0, 0.25), Vector3::new(0.3, 0.3, 0.25));
+        let mut x1 = hover_state(1.0);
+        x1[3] = 0.4;
+        x1[4] = 0.1;
+        let mut x2 = hover_state(1.2);
+        x2[0] = 0.4;
+        x2[3] = -0.3;
+        x2[11] = 2.0;
+        let a = plant.add_drone("cf1", m.clone(), &x1, None);
+        let b = plant.add_drone("cf2", m.clone(), &x2, None);
+        let mut trace = Vec::new();
+        let mut contacts = Vec::new();
+        for step in 0..150 {
+            let mut u = Input::repeat(m.params.motor_thrust_min_n);
+            u[step % 4] = m.params.motor_thrust_max_n;
+            plant.set_command(a, &u);
+            plant.set_command(b, &m.hover_input());
+            contacts.extend(plant.step(0.02));
+            if step == 100 {
+                plant.freeze(b);
+            }
+            trace.push((plant.state(a), plant.state(b)));
+        }
+        (trace, contacts)
+    };
+    let (trace, contacts) = run(true);
+    let names: Vec<_> = contacts.iter().map(|c| c.with.as_str()).collect();
+    assert!(names.contains(&"floor") && names.len() >= 3, "contacts: {names:?}");
+    let (reference_trace, reference_contacts) = run(false);
+    assert_eq!(contacts, reference_contacts);
+    for (k, (s, r)) in trace.iter().zip(&reference_trace).enumerate() {
+        let bits = |x: &State| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!((bits(&s.0), bits(&s.1)), (bits(&r.0), bits(&r.1)), "step {k}");
+    }
+}
