@@ -724,7 +724,11 @@ impl PredictiveFilter {
                 }
             };
             let z = &z;
-            let (eq, ineq) = self.layout.violation(z);
+            let (eq, ineq) = if dropped == 0.0 {
+                self.layout.violation_by_steps(z, &self.jac)
+            } else {
+                self.layout.violation(z)
+            };
             let ok = z.iter().all(|v| v.is_finite())
                 && eq <= self.settings.accept_tol
                 && ineq <= self.settings.accept_tol

@@ -413,6 +413,45 @@ impl QpLayout {
         (eq, ineq)
     }
 
+    /// [`Self::violation`] from the step Jacobians `jac` that `A` was written from, by dense
+    /// blocks; for an `A` that dropped nothing (every entry outside the pattern exactly zero).
+    /// Then it is the same number, bit for bit, at a fraction of the cost: each row sums the same
+    /// products in the same (ascending column) order, the others being zeros (a sum that starts
+    /// at `+0` never becomes `-0`, so a zero product changes nothing).
+    pub(crate) fn violation_by_steps(&self, z: &[f64], jac: &[(StateMatrix, InputMatrix)]) -> (f64, f64) {
+        let mut eq: f64 = 0.0;
+        for (i, (a, b)) in jac.iter().enumerate().take(self.t) {
+            // Row block i: δx(i+1) - A_i δx(i) - σ B_i ũ(i), its columns in that order.
+            let mut y = [0.0; NX];
+            let (uc, neg_sigma) = (self.u_col(i), -self.sigma);
+            for (col, &zu) in b.as_slice().chunks_exact(NX).zip(&z[uc..uc + NU]) {
+                for (y, v) in y.iter_mut().zip(col) {
+                    *y += neg_sigma * v * zu;
+                }
+            }
+            if i >= 1 {
+                let xc = self.x_col(i);
+                for (col, &zx) in a.as_slice().chunks_exact(NX).zip(&z[xc..xc + NX]) {
+                    for (y, v) in y.iter_mut().zip(col) {
+                        *y += -v * zx;
+                    }
+                }
+            }
+            let xn = self.x_col(i + 1);
+            for (r, y) in y.iter().enumerate() {
+                eq = eq.max((y + 1.0 * z[xn + r] - self.b[NX * i + r]).abs());
+            }
+        }
+        let b_ineq = &self.b[self.n_eq..];
+        let ineq = self
+            .row_entry
+            .iter()
+            .zip(b_ineq)
+            .map(|(&(col, sign), b)| (0.0 + sign * z[col] - b).max(0.0))
+            .fold(0.0, f64::max);
+        (eq, ineq)
+    }
+
     /// Input of step `i` of the solution `z` \[N\].
     pub(crate) fn input(&self, z: &[f64], u_nom: &Input, i: usize) -> Input {
         let c = self.u_col(i);

@@ -159,6 +159,13 @@ fn dual_active_set_matches_clarabel_on_recorded_problems() {
             let first = (0..4).map(|m| (sol.z[m] - clarabel[m]).abs() * f.layout.sigma).fold(0.0, f64::max);
             let (eq, ineq) = f.layout.violation(&sol.z);
             let (_, clarabel_ineq) = f.layout.violation(&clarabel);
+            for z in [&sol.z, &clarabel] {
+                let (by_steps, sparse) = (f.layout.violation_by_steps(z, &f.jac), f.layout.violation(z));
+                assert_eq!(
+                    (by_steps.0.to_bits(), by_steps.1.to_bits()),
+                    (sparse.0.to_bits(), sparse.1.to_bits())
+                );
+            }
             let cost = |z: &[f64]| {
                 (0..4).map(|m| 0.5 * z[m] * z[m] + f.layout.q[m] * z[m]).sum::<f64>()
                     + (4..80).map(|j| 0.5 * f.settings.tail_proximal_weight * z[j] * z[j]).sum::<f64>()
