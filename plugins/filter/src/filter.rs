@@ -138,7 +138,11 @@ pub struct PredictiveFilter {
     certified_once: bool,
     nom_x: Vec<State>,
     nom_u: Vec<Input>,
+    /// The step Jacobians of the current nominal: the active-set method and the violation check
+    /// read them here; `A` in `layout` (for Clarabel) is written from them on demand.
     jac: Vec<(StateMatrix, InputMatrix)>,
+    /// Whether `layout.A` lags behind `jac` (see [`PredictiveFilter::sync_qp_dynamics`]).
+    qp_dynamics_stale: bool,
     active_rows: Vec<Row>,
     active_set: DualActiveSet,
     /// Active-set steps of the current filter step.
@@ -409,6 +413,7 @@ impl PredictiveFilter {
             nom_x,
             nom_u,
             jac: vec![(a_h, b_h); t],
+            qp_dynamics_stale: false,
             active_rows: Vec::new(),
         })
     }
@@ -509,14 +514,26 @@ impl PredictiveFilter {
             self.nom_u[i] = u;
             self.nom_x[i + 1] = if jacobians {
                 let (next, a, b) = self.predictor.step_with_jacobians(&xi, &u);
-                dropped = dropped.max(self.layout.set_dynamics(i, &a, &b));
+                dropped = dropped.max(self.layout.dropped(i, &a, &b));
                 self.jac[i] = (a, b);
+                self.qp_dynamics_stale = true;
                 next
             } else {
                 self.predictor.step(&xi, &u)
             };
         }
         dropped
+    }
+
+    /// Writes the Jacobians of the current nominal into the QP's `A`, if it lags behind (only
+    /// Clarabel and the sparse violation check read `A`: most steps never need it).
+    fn sync_qp_dynamics(&mut self) {
+        if self.qp_dynamics_stale {
+            for (i, (a, b)) in self.jac.iter().enumerate() {
+                self.layout.set_dynamics(i, a, b);
+            }
+            self.qp_dynamics_stale = false;
+        }
     }
 
     /// Rolls the prediction model out from `x` with `u_des` first, then the backup with feedback
@@ -687,6 +704,7 @@ impl PredictiveFilter {
                     (sol.z, FilterStatus::SolvedByActiveSet)
                 }
                 None => {
+                    self.sync_qp_dynamics();
                     let updated = self.solver.update_A(&self.layout.A.nzval).is_ok()
                         && self.solver.update_q(&self.layout.q).is_ok()
                         && self.solver.update_b(&self.layout.b).is_ok();
@@ -727,6 +745,7 @@ impl PredictiveFilter {
             let (eq, ineq) = if dropped == 0.0 {
                 self.layout.violation_by_steps(z, &self.jac)
             } else {
+                self.sync_qp_dynamics();
                 self.layout.violation(z)
             };
             let ok = z.iter().all(|v| v.is_finite())

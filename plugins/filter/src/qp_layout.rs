@@ -325,9 +325,9 @@ impl QpLayout {
         self.rows.len()
     }
 
-    /// Writes the Jacobians of step `i` into `A` (in place). Entries outside the pattern must be
-    /// zero; returns the largest one dropped (0 if none). `A_0` is not part of the QP (`δx(0) = 0`).
-    pub(crate) fn set_dynamics(&mut self, i: usize, ad: &StateMatrix, bd: &InputMatrix) -> f64 {
+    /// Writes the Jacobians of step `i` into `A` (in place), their entries in the pattern (see
+    /// [`Self::dropped`] for the others). `A_0` is not part of the QP (`δx(0) = 0`).
+    pub(crate) fn set_dynamics(&mut self, i: usize, ad: &StateMatrix, bd: &InputMatrix) {
         let nz = &mut self.A.nzval;
         let (ad, bd) = (ad.as_slice(), bd.as_slice());
         if i >= 1 {
@@ -338,6 +338,12 @@ impl QpLayout {
         for (&slot, &k) in self.b_slot[i].iter().zip(&self.pattern.b_index) {
             nz[slot] = -self.sigma * bd[k];
         }
+    }
+
+    /// The largest entry of step `i`'s Jacobians outside the pattern, which `A` leaves out (0 if
+    /// none, the usual case; they should all be zero).
+    pub(crate) fn dropped(&self, i: usize, ad: &StateMatrix, bd: &InputMatrix) -> f64 {
+        let (ad, bd) = (ad.as_slice(), bd.as_slice());
         let a_out: &[usize] = if i >= 1 { &self.pattern.a_outside } else { &[] };
         let outside = || {
             let a = a_out.iter().map(|&k| ad[k]);
