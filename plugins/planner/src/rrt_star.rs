@@ -122,6 +122,34 @@ struct Node {
     children: Vec<u32>,
 }
 
+/// A candidate parent: the cost \[m\] of the new node through it and its index, packed so
+/// that the integer order is the order by `(cost.total_cmp, index)`, a total order (indices
+/// are distinct) that a plain unstable integer sort reproduces, with cheap comparisons.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+struct Candidate(u128);
+
+impl Candidate {
+    /// `f64::total_cmp`'s key (an involution on the bits) moved from `i64` to `u64` order.
+    fn order_bits(bits: u64) -> u64 {
+        let flip = ((bits as i64 >> 63) as u64) >> 1;
+        (bits ^ flip) ^ (1 << 63)
+    }
+
+    fn new(cost: f64, id: u32) -> Self {
+        Self((u128::from(Self::order_bits(cost.to_bits())) << 32) | u128::from(id))
+    }
+
+    /// The cost \[m\], bit for bit as given to [`Candidate::new`].
+    fn cost(self) -> f64 {
+        let key = (self.0 >> 32) as u64 ^ (1 << 63);
+        f64::from_bits(key ^ (((key as i64 >> 63) as u64) >> 1))
+    }
+
+    fn id(self) -> u32 {
+        self.0 as u32
+    }
+}
+
 const NO_PARENT: u32 = u32::MAX;
 /// With a warm-start incumbent of length `c`, tree paths are shortened once their cost is
 /// below `WARM_SHORTEN_SLACK c` (shortening typically gains 5-10 % on a tree path).
@@ -292,7 +320,7 @@ fn plan_seeded<R: Rng + ?Sized>(
         stats.first_solution_iteration = Some(0);
         stats.time_to_first_solution = Some(t0.elapsed());
     }
-    let mut candidates: Vec<(f64, u32)> = Vec::new();
+    let mut candidates: Vec<Candidate> = Vec::new();
     let mut stack: Vec<u32> = Vec::new();
     let mut iterations: u64 = 0;
 
@@ -348,23 +376,25 @@ fn plan_seeded<R: Rng + ?Sized>(
             for &q in tree.index.k_nearest(new, k) {
                 has_near |= q == near;
                 let node = &tree.nodes[q as usize];
-                candidates.push((node.cost + (node.pos - new).length(), q));
+                candidates.push(Candidate::new(node.cost + (node.pos - new).length(), q));
             }
             if !has_near {
-                candidates.push((tree.nodes[near as usize].cost + (near_pos - new).length(), near));
+                candidates
+                    .push(Candidate::new(tree.nodes[near as usize].cost + (near_pos - new).length(), near));
             }
-            candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            // By cost, then index.
+            candidates.sort_unstable();
             let Some(chosen) = candidates
                 .iter()
-                .position(|&(_, q)| edge_free(world, tree.nodes[q as usize].pos, new, &mut segment_checks))
+                .position(|c| edge_free(world, tree.nodes[c.id() as usize].pos, new, &mut segment_checks))
             else {
                 break 'sample;
             };
-            let (new_cost, parent) = candidates[chosen];
+            let (new_cost, parent) = (candidates[chosen].cost(), candidates[chosen].id());
             let id = tree.add(new, parent, new_cost);
 
             // Rewire the other neighbours through the new node.
-            for &(_, q) in candidates.iter().skip(chosen + 1).chain(&candidates[..chosen]) {
+            for q in candidates.iter().skip(chosen + 1).chain(&candidates[..chosen]).map(|c| c.id()) {
                 let qpos = tree.nodes[q as usize].pos;
                 let via = new_cost + (qpos - new).length();
                 if via < tree.nodes[q as usize].cost && edge_free(world, new, qpos, &mut segment_checks) {
@@ -419,5 +449,51 @@ fn plan_seeded<R: Rng + ?Sized>(
             Ok(Plan { path: p.into_iter().map(to_na).collect(), cost: len, stats })
         }
         None => Err(PlanError::NoPathWithinBudget { iterations, tree_size: tree.nodes.len() }),
+    }
+}
+
+#[cfg(test)]
+mod test {
+    use rand::rngs::ChaCha8Rng;
+    use rand::{RngExt, SeedableRng};
+
+    use super::Candidate;
+
+    #[test]
+    fn candidates_sort_by_total_cmp_cost_then_index_and_keep_their_bits() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::NAN,
+            -f64::NAN,
+        ];
+        for round in 0..200 {
+            let n = 1 + round % 40;
+            let pairs: Vec<(f64, u32)> = (0..n)
+                .map(|_| {
+                    let c = if rng.random::<f64>() < 0.2 {
+                        special[rng.random_range(0..special.len())]
+                    } else {
+                        // Few distinct costs, so that the index often breaks the tie.
+                        (rng.random_range(-3..8) as f64) * 0.37
+                    };
+                    (c, rng.random_range(0..50))
+                })
+                .collect();
+            let mut expected = pairs.clone();
+            expected.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let mut packed: Vec<Candidate> = pairs.iter().map(|&(c, q)| Candidate::new(c, q)).collect();
+            packed.sort_unstable();
+            let unpacked: Vec<(u64, u32)> = packed.iter().map(|c| (c.cost().to_bits(), c.id())).collect();
+            let expected: Vec<(u64, u32)> = expected.iter().map(|&(c, q)| (c.to_bits(), q)).collect();
+            assert_eq!(unpacked, expected);
+        }
     }
 }
