@@ -55,3 +55,56 @@ impl NodeIndex {
         &self.scratch
     }
 }
+
+#[cfg(test)]
+mod test {
+    use rand::rngs::ChaCha8Rng;
+    use rand::{RngExt, SeedableRng};
+
+    use super::*;
+
+    /// The definition: all nodes sorted by squared distance of their jittered key (summed in
+    /// kiddo's order x, y, z; ties by index), the first `k`.
+    fn brute_force(points: &[Vector], p: Vector, k: usize) -> Vec<u32> {
+        let mut d: Vec<(f64, u32)> = (0..points.len() as u32)
+            .map(|i| {
+                let e = p - (points[i as usize] + jitter(i));
+                (e.x * e.x + e.y * e.y + e.z * e.z, i)
+            })
+            .collect();
+        d.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut ids: Vec<u32> = d.into_iter().take(k).map(|(_, i)| i).collect();
+        ids.sort_unstable();
+        ids
+    }
+
+    /// A point in the paper-maze room, some on a coarse grid (shared coordinates, as when
+    /// steering along an axis) so that only the jitter separates them.
+    fn point(rng: &mut ChaCha8Rng) -> Vector {
+        let v = Vector::new(rng.random::<f64>() * 1.6 - 0.3, rng.random::<f64>() * 1.8 - 0.3, rng.random());
+        if rng.random::<f64>() < 0.3 { (v * 4.0).round() / 4.0 } else { v }
+    }
+
+    #[test]
+    fn k_nearest_is_the_brute_force_set() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for n in [1, 2, 5, 17, 31, 33, 64, 301, 1200] {
+            let points: Vec<Vector> = (0..n).map(|_| point(&mut rng)).collect();
+            let mut index = NodeIndex::new();
+            for (i, &q) in points.iter().enumerate() {
+                index.add(q, i as u32);
+            }
+            let k_rrt = (std::f64::consts::E * 4.0 / 3.0 * ((n + 1) as f64).ln()).ceil() as usize;
+            for _ in 0..30 {
+                let p =
+                    if rng.random::<f64>() < 0.2 { points[rng.random_range(0..n)] } else { point(&mut rng) };
+                for k in [1, 2, k_rrt.clamp(1, n), n] {
+                    let mut got = index.k_nearest(p, k).to_vec();
+                    got.sort_unstable();
+                    assert_eq!(got, brute_force(&points, p, k), "n {n}, k {k}, p {p:?}");
+                }
+                assert_eq!(index.nearest(p), brute_force(&points, p, 1)[0], "n {n}, p {p:?}");
+            }
+        }
+    }
+}
