@@ -72,6 +72,8 @@ pub(crate) struct DualActiveSet {
     /// Scratch: the candidate row, `N'a`, `L^-1 N'a`, `M^-1 N'a`, the primal direction.
     row: Vec<f64>,
     nta: Vec<f64>,
+    /// Scratch of the warm start: `N'v_0 - b_W`.
+    rhs: Vec<f64>,
     y: Vec<f64>,
     r: Vec<f64>,
     d: Vec<f64>,
@@ -234,6 +236,7 @@ impl DualActiveSet {
             is_active: vec![false; layout.rows.len()],
             row: vec![0.0; n],
             nta: Vec::new(),
+            rhs: Vec::new(),
             y: Vec::new(),
             r: Vec::new(),
             d: vec![0.0; n],
@@ -383,12 +386,17 @@ impl DualActiveSet {
             }
         }
         let n_eq = layout.n_eq;
+        // `N'v_0 - b_W`, row by row: it only loses the entries of the rows that leave.
+        self.rhs.clear();
+        for j in 0..self.active.len() {
+            let nj = &self.normals[j * self.n..];
+            self.rhs.push(dot(nj, &self.v0, self.len[j]) - layout.b[n_eq + self.active[j]]);
+        }
         while !self.active.is_empty() {
             // λ = M^-1 (N'v_0 - b_W)
             self.y.clear();
             for j in 0..self.active.len() {
-                let nj = &self.normals[j * self.n..];
-                let mut s = dot(nj, &self.v0, self.len[j]) - layout.b[n_eq + self.active[j]];
+                let mut s = self.rhs[j];
                 for c in 0..j {
                     s -= self.l(j, c) * self.y[c];
                 }
@@ -403,7 +411,10 @@ impl DualActiveSet {
             }
             self.lambda.copy_from_slice(&self.r);
             match most_negative.map(|m| m.0) {
-                Some(j) => self.remove(j),
+                Some(j) => {
+                    self.remove(j);
+                    self.rhs.remove(j);
+                }
                 None => break,
             }
         }
