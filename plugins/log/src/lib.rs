@@ -24,6 +24,7 @@
 //! [`finish_log`] on every exit path.
 #![warn(missing_docs)]
 
+mod background;
 mod error;
 pub mod foxglove;
 mod messages;

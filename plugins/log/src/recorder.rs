@@ -1,5 +1,6 @@
 //! The MCAP writer: a plain struct, no ECS.
 
+use crate::background::{self, Background};
 use crate::foxglove::{FrameTransform, Quaternion, Time, Vector3};
 use crate::messages::{EventMsg, RecordMsg, ReferenceMsg, StateMsg, ThrustMsg};
 use crate::scene::{self, PathLine};
@@ -10,7 +11,7 @@ use safeflight_core::{JournalEntry, Obstacle, Reference, Room, TelemetryPath};
 use safeflight_vehicle::{Input, State, StateIndex};
 use serde::Serialize;
 use std::borrow::Cow;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
@@ -84,7 +85,14 @@ struct DroneChannels {
 trait Sink: Write + Seek + Send + Sync {}
 impl<T: Write + Seek + Send + Sync> Sink for T {}
 
-type Writer = mcap::Writer<Box<dyn Sink>>;
+/// The schema and channel ids, assigned here (from 1, in order of registration, the same
+/// content keeping its id, as `mcap::Writer::add_schema` / `add_channel` would) so that
+/// registering never waits for the writer thread.
+#[derive(Default)]
+struct Registry {
+    schemas: HashMap<(String, Vec<u8>), u16>,
+    channels: HashMap<(u16, String), u16>,
+}
 
 #[derive(Default)]
 struct SchemaIds {
@@ -102,9 +110,14 @@ struct SchemaIds {
 /// nanoseconds (`log_time = publish_time`), so two runs of one seed give byte-identical files
 /// (compression runs single-threaded for that reason).
 ///
+/// The MCAP writer itself (chunking, zstd, the index) runs on a thread of its own: the caller
+/// only encodes the JSON messages into a batch (see `background`), and the file is the same,
+/// byte for byte, as if it were written in place.
+///
 /// A write error never panics: the first one is stored, later messages are skipped, and
 /// [`finish`](Self::finish) still indexes what was written and then returns the error. Dropping
-/// an unfinished recorder (an early return, a panic unwinding) finishes the file.
+/// an unfinished recorder (an early return, a panic unwinding) finishes the file (and waits
+/// for the writer thread).
 ///
 /// ```
 /// # use safeflight_log::{McapRecorder, RunInfo, LogSettings};
@@ -117,13 +130,14 @@ struct SchemaIds {
 /// ```
 ///
 /// ## Performance note
-/// A drone step (state, tf, reference, two controls) is five small JSON objects (~1.2 kB) and
-/// no allocation besides the compressor's; topic strings are formatted only at registration.
+/// A drone step (state, tf, reference, two controls) is five small JSON objects (~1.2 kB),
+/// encoded into the current 64 kB batch: one allocation per batch, and the compression runs on
+/// the writer thread; topic strings are formatted only at registration.
 pub struct McapRecorder {
     path: PathBuf,
-    writer: Option<Writer>,
-    error: Option<LogError>,
-    buf: Vec<u8>,
+    /// The writer thread; `None` once finished.
+    out: Option<Background>,
+    registry: Registry,
     channels: Vec<Channel>,
     schemas: SchemaIds,
     tf: usize,
@@ -157,17 +171,18 @@ impl McapRecorder {
     {
         settings.validate()?;
         let sink: Box<dyn Sink> = Box::new(writer);
-        let writer = mcap::WriteOptions::new()
+        let write_error = |source| LogError::Write { path: path.clone(), source };
+        let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .chunk_size(Some(settings.chunk_size_bytes))
             .compression_threads(0)
             .create(sink)
-            .map_err(|source| LogError::Write { path: path.clone(), source })?;
+            .map_err(write_error)?;
+        write_run_info(&mut writer, run).map_err(write_error)?;
         let mut rec = Self {
+            out: Some(Background::spawn(writer, path.clone())?),
             path,
-            writer: Some(writer),
-            error: None,
-            buf: Vec::with_capacity(4096),
+            registry: Registry::default(),
             channels: Vec::new(),
             schemas: SchemaIds::default(),
             tf: 0,
@@ -175,7 +190,6 @@ impl McapRecorder {
             events: 0,
             drones: Vec::new(),
         };
-        rec.write_run_info(run);
         let tf = rec.add_schema(names::FRAME_TRANSFORM, &schemas::frame_transform());
         let scene = rec.add_schema(names::SCENE_UPDATE, &schemas::scene_update());
         rec.schemas = SchemaIds {
@@ -187,10 +201,7 @@ impl McapRecorder {
         rec.tf = rec.add_channel(tf, TF_TOPIC.into());
         rec.scene = rec.add_channel(scene, SCENE_TOPIC.into());
         rec.events = rec.add_channel(rec.schemas.event, EVENTS_TOPIC.into());
-        match rec.error.take() {
-            Some(e) => Err(e),
-            None => Ok(rec),
-        }
+        Ok(rec)
     }
 
     /// The file written.
@@ -200,12 +211,14 @@ impl McapRecorder {
 
     /// Whether [`finish`](Self::finish) has run.
     pub fn is_finished(&self) -> bool {
-        self.writer.is_none()
+        self.out.is_none()
     }
 
-    /// The first write error so far, if any (reported again by [`finish`](Self::finish)).
-    pub fn error(&self) -> Option<&LogError> {
-        self.error.as_ref()
+    /// Whether a write (or encoding) error has happened so far; messages after it are skipped
+    /// and [`finish`](Self::finish) returns the first one. The writer thread reports an error
+    /// when it meets it, so this may lag the call that caused it.
+    pub fn has_failed(&self) -> bool {
+        self.out.as_ref().is_some_and(Background::failed)
     }
 
     /// The handle of drone `name`; registers its channels `/<name>/state`, `reference`, `u_des`,
@@ -247,7 +260,7 @@ impl McapRecorder {
             rotation: Quaternion::from_euler_zyx(state[a], state[a + 1], state[a + 2]),
         };
         let channel = &mut self.channels[self.tf];
-        write_message(&mut self.writer, &mut self.error, &mut self.buf, channel, &self.path, time_ns, &msg);
+        write_message(&mut self.out, channel, time_ns, &msg);
     }
 
     /// Writes `/<drone>/reference`.
@@ -332,125 +345,80 @@ impl McapRecorder {
             })
             .collect();
         scene::with_scene_update(time_ns, room, obstacles, &lines, |msg| {
-            let channel = &mut self.channels[self.scene];
-            write_message(
-                &mut self.writer,
-                &mut self.error,
-                &mut self.buf,
-                channel,
-                &self.path,
-                time_ns,
-                msg,
-            );
+            write_message(&mut self.out, &mut self.channels[self.scene], time_ns, msg);
         });
     }
 
-    /// Writes the summary and the index, flushes the file and returns its path; then reports the
-    /// first write error of the run, if any. Later calls return [`LogError::AlreadyFinished`].
+    /// Writes what is queued, the summary and the index, flushes the file and returns its path;
+    /// then reports the first write error of the run, if any. Waits for the writer thread.
+    /// Later calls return [`LogError::AlreadyFinished`].
     pub fn finish(&mut self) -> Result<PathBuf, LogError> {
-        let Some(mut writer) = self.writer.take() else {
+        let Some(mut out) = self.out.take() else {
             return Err(LogError::AlreadyFinished { path: self.path.clone() });
         };
-        let finished = writer.finish();
-        let flushed = writer.into_inner().flush();
-        if let Some(e) = self.error.take() {
-            return Err(e);
-        }
-        finished.map_err(|source| LogError::Write { path: self.path.clone(), source })?;
-        flushed.map_err(|source| LogError::Flush { path: self.path.clone(), source })?;
+        out.finish()?;
         Ok(self.path.clone())
     }
 
     fn write<T: Serialize>(&mut self, slot: usize, time_ns: u64, msg: &T) {
-        write_message(
-            &mut self.writer,
-            &mut self.error,
-            &mut self.buf,
-            &mut self.channels[slot],
-            &self.path,
-            time_ns,
-            msg,
-        );
-    }
-
-    fn write_run_info(&mut self, run: &RunInfo) {
-        let Some(writer) = self.writer.as_mut() else {
-            return;
-        };
-        let metadata = BTreeMap::from([
-            ("scenario".to_owned(), run.scenario_name.clone()),
-            ("seed".to_owned(), run.seed.to_string()),
-            ("version".to_owned(), run.program_version.clone()),
-            ("scenario_file".to_owned(), run.scenario_file_name.clone()),
-        ]);
-        let name =
-            if run.scenario_file_name.is_empty() { "scenario" } else { run.scenario_file_name.as_str() };
-        let result =
-            writer.write_metadata(&Metadata { name: METADATA_NAME.into(), metadata }).and_then(|()| {
-                writer.attach(&mcap::Attachment {
-                    log_time: 0,
-                    create_time: 0,
-                    name: name.into(),
-                    media_type: "text/plain".into(),
-                    data: Cow::Borrowed(run.scenario_text.as_bytes()),
-                })
-            });
-        self.keep_error(result);
+        write_message(&mut self.out, &mut self.channels[slot], time_ns, msg);
     }
 
     fn add_schema(&mut self, name: &str, schema: &serde_json::Value) -> u16 {
-        let Some(writer) = self.writer.as_mut() else {
-            return 0;
-        };
-        let result = writer.add_schema(name, SCHEMA_ENCODING, &schemas::to_bytes(schema));
-        self.keep_error(result).unwrap_or(0)
+        let data = schemas::to_bytes(schema);
+        let key = (name.to_owned(), data);
+        if let Some(&id) = self.registry.schemas.get(&key) {
+            return id;
+        }
+        let id = self.registry.schemas.len() as u16 + 1;
+        if let Some(out) = self.out.as_mut() {
+            out.add_schema(id, name, SCHEMA_ENCODING, key.1.clone());
+        }
+        self.registry.schemas.insert(key, id);
+        id
     }
 
     fn add_channel(&mut self, schema_id: u16, topic: String) -> usize {
-        let id = match self.writer.as_mut() {
-            Some(writer) => {
-                let result = writer.add_channel(schema_id, &topic, MESSAGE_ENCODING, &BTreeMap::new());
-                self.keep_error(result).unwrap_or(0)
-            }
-            None => 0,
-        };
+        let next = self.registry.channels.len() as u16 + 1;
+        let id = *self.registry.channels.entry((schema_id, topic.clone())).or_insert(next);
+        if id == next
+            && let Some(out) = self.out.as_mut()
+        {
+            out.add_channel(id, schema_id, &topic, MESSAGE_ENCODING);
+        }
         self.channels.push(Channel { id, sequence: 0, topic });
         self.channels.len() - 1
     }
-
-    fn keep_error<T>(&mut self, result: mcap::McapResult<T>) -> Option<T> {
-        match result {
-            Ok(v) => Some(v),
-            Err(source) => {
-                if self.error.is_none() {
-                    self.error = Some(LogError::Write { path: self.path.clone(), source });
-                }
-                None
-            }
-        }
-    }
 }
 
-/// Serialises `msg` into `buf` and writes it on `channel`; stores the first error, skips all
-/// writes after one.
-fn write_message<T: Serialize>(
-    writer: &mut Option<Writer>,
-    error: &mut Option<LogError>,
-    buf: &mut Vec<u8>,
-    channel: &mut Channel,
-    path: &Path,
-    time_ns: u64,
-    msg: &T,
-) {
-    let Some(writer) = writer.as_mut() else {
+/// The run's metadata record ([`METADATA_NAME`]) and the scenario text as an attachment.
+fn write_run_info(writer: &mut mcap::Writer<Box<dyn Sink>>, run: &RunInfo) -> mcap::McapResult<()> {
+    let metadata = BTreeMap::from([
+        ("scenario".to_owned(), run.scenario_name.clone()),
+        ("seed".to_owned(), run.seed.to_string()),
+        ("version".to_owned(), run.program_version.clone()),
+        ("scenario_file".to_owned(), run.scenario_file_name.clone()),
+    ]);
+    let name = if run.scenario_file_name.is_empty() { "scenario" } else { run.scenario_file_name.as_str() };
+    background::write_metadata(
+        writer,
+        &Metadata { name: METADATA_NAME.into(), metadata },
+        &mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: name.into(),
+            media_type: "text/plain".into(),
+            data: Cow::Borrowed(run.scenario_text.as_bytes()),
+        },
+    )
+}
+
+/// Serialises `msg` into the writer's batch, on `channel`; skips it once the log has failed.
+fn write_message<T: Serialize>(out: &mut Option<Background>, channel: &mut Channel, time_ns: u64, msg: &T) {
+    let Some(out) = out.as_mut() else {
         return;
     };
-    if error.is_some() {
-        return;
-    }
-    buf.clear();
-    if let Err(source) = serde_json::to_writer(&mut *buf, msg) {
-        *error = Some(LogError::Encode { topic: channel.topic.clone(), source });
+    if out.failed() {
         return;
     }
     let header = MessageHeader {
@@ -460,14 +428,15 @@ fn write_message<T: Serialize>(
         publish_time: time_ns,
     };
     channel.sequence = channel.sequence.wrapping_add(1);
-    if let Err(source) = writer.write_to_known_channel(&header, buf) {
-        *error = Some(LogError::Write { path: path.to_path_buf(), source });
-    }
+    out.write_message(&header, |buf| {
+        serde_json::to_writer(buf, msg)
+            .map_err(|source| LogError::Encode { topic: channel.topic.clone(), source })
+    });
 }
 
 impl Drop for McapRecorder {
     fn drop(&mut self) {
-        if self.writer.is_some() {
+        if self.out.is_some() {
             let _ = self.finish();
         }
     }
