@@ -39,7 +39,7 @@
 #![warn(missing_docs)]
 
 mod error;
-mod kdtree;
+mod node_index;
 mod paper_maze;
 mod rrt_star;
 mod sampling;

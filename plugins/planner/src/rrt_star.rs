@@ -26,7 +26,7 @@ use parry3d_f64::math::Vector;
 use rand::{Rng, RngExt};
 
 use crate::error::PlanError;
-use crate::kdtree::NodeIndex;
+use crate::node_index::NodeIndex;
 use crate::sampling::{InformedSet, uniform_in_box};
 use crate::shortcut::{path_length, reduce_vertices, shorten, shorten_reduced};
 use crate::stats::PlannerStats;
