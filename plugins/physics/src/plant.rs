@@ -56,6 +56,12 @@ struct DroneBody {
     frozen: bool,
 }
 
+/// Most moving drones for which [`Plant::step`] looks for steps that cannot have a contact: the
+/// test is pairwise, and with more drones it costs what the skipped passes save (callgrind of
+/// `bench-case`: 4 drones 461.7 M instructions with it, 461.4 M without; 16 drones 1820 M and
+/// 1802 M; one drone on paper_maze saves about 10 M).
+const IDLE_GATE_MAX_DRONES: usize = 1;
+
 /// The physics world: drones, obstacles and the room, stepped at the control rate.
 ///
 /// ## Performance note
@@ -275,6 +281,9 @@ impl Plant {
     /// prediction distance (or that close within the step), measured at the poses the step
     /// starts from, which are the current ones.
     fn no_solver_contact_possible(&self) -> bool {
+        if self.drones.iter().filter(|d| !d.frozen).count() > IDLE_GATE_MAX_DRONES {
+            return false;
+        }
         let ip = &self.world.integration_parameters;
         let (prediction, dt) = (ip.prediction_distance(), ip.dt);
         let ball = |d: &DroneBody| {

@@ -17,8 +17,10 @@
 //! the jitter makes practically impossible) may be broken differently than kiddo did.
 
 use std::collections::BinaryHeap;
+use std::num::NonZeroUsize;
 use std::sync::LazyLock;
 
+use kiddo::{MutableKdTree, SquaredEuclidean};
 use parry3d_f64::math::Vector;
 
 /// Below this many keys there is no grid: the queries scan all keys (cheaper for so few).
@@ -32,6 +34,15 @@ const REBUILD_FACTOR: usize = 3;
 const KEYS_PER_CELL: f64 = 2.0;
 /// Most cells per axis.
 const MAX_DIM: i32 = 48;
+/// The grid answers while the mean number of keys in a key's cell (`sum c^2 / n` over the
+/// cells) is at most this; above, the keys crowd into few cells (a tree packed into a small
+/// informed ellipsoid of a large room, say, which no grid fitted to the room resolves) and the
+/// k-d tree answers instead. A random fill at [`KEYS_PER_CELL`] gives about 3; paper_maze's
+/// trees stay mostly below 20, the 0.7 m hops of `bench --scaling` in their 8 m room reach
+/// 30-500. Chosen by instructions (callgrind) of both: 8, 16, 32, 64, 128 give 913, 904, 898,
+/// 898, 898 M for paper_maze and 1825, 1825, 1823, 1820, 1826 M for 16 drones (the grid alone:
+/// 896 and 1994 M, kiddo alone: 938 and 1941 M).
+const CROWDED: usize = 64;
 /// The cells within this Chebyshev radius (in cells) of the query's are visited in a
 /// precomputed order, nearest first.
 const NEAR: i32 = 2;
@@ -77,12 +88,14 @@ impl Cell {
         Self { keys: Vec::new(), lo: [f64::INFINITY; 3], hi: [f64::NEG_INFINITY; 3] }
     }
 
-    fn push(&mut self, key: Key) {
+    /// Adds `key`; returns the number of keys before it.
+    fn push(&mut self, key: Key) -> usize {
         for a in 0..3 {
             self.lo[a] = self.lo[a].min(key.p[a]);
             self.hi[a] = self.hi[a].max(key.p[a]);
         }
         self.keys.push(key);
+        self.keys.len() - 1
     }
 
     /// Squared distance \[m^2\] from `q` to the bounding box, computed like [`dist2`]: rounding
@@ -258,6 +271,8 @@ struct Grid {
     near: [Vec<(isize, f64)>; 8],
     /// Slack \[m\] on the distance bounds from the cell indices, for their rounding.
     margin: f64,
+    /// `sum c^2` over the cells' key counts `c` (see [`CROWDED`]).
+    crowding: usize,
 }
 
 impl Grid {
@@ -275,7 +290,7 @@ impl Grid {
             orders[o].iter().map(|&(d, b)| (delta(d), bound2(b))).collect()
         });
         let cells = (0..n_cells).map(|_| Cell::new()).collect();
-        let mut grid = Self { origin, h, inv_h: 1.0 / h, dims, padded, cells, near, margin };
+        let mut grid = Self { origin, h, inv_h: 1.0 / h, dims, padded, cells, near, margin, crowding: 0 };
         for &key in keys {
             grid.push(key);
         }
@@ -307,7 +322,14 @@ impl Grid {
 
     fn push(&mut self, key: Key) {
         let i = self.linear(self.locate(key.p).0);
-        self.cells[i].push(key);
+        let before = self.cells[i].push(key);
+        // (c + 1)^2 - c^2
+        self.crowding += 2 * before + 1;
+    }
+
+    /// Whether the keys crowd into few cells (see [`CROWDED`]).
+    fn crowded(&self, keys: usize) -> bool {
+        self.crowding > CROWDED * keys
     }
 
     /// The cell holding `p` (clamped to the grid) and the octant of `p` in it.
@@ -414,25 +436,43 @@ impl Grid {
 /// towards the goal along an axis-aligned line); it stays so that the results do not change.
 ///
 /// The grid is fitted to the keys at [`FIRST_GRID`] keys and refitted whenever their number
-/// has grown by [`REBUILD_FACTOR`] (amortised O(1) per key); nodes are never removed.
+/// has grown by [`REBUILD_FACTOR`] (amortised O(1) per key); nodes are never removed. A kiddo
+/// k-d tree holds the same keys and answers when the grid is [`CROWDED`]: both give the same
+/// neighbours (`node_index/test.rs`), so which one answers changes no result.
 pub(crate) struct NodeIndex {
     keys: Vec<Key>,
     /// `None` below [`FIRST_GRID`] keys (they are scanned).
     grid: Option<Grid>,
+    tree: MutableKdTree<f64, 3>,
     /// Number of keys at which the grid is (re)built next.
     rebuild_at: usize,
     buffer: Vec<Entry>,
     scratch: Vec<u32>,
 }
 
+/// Who answers a query.
+enum Answer<'a> {
+    Scan(&'a [Key]),
+    Grid(&'a Grid),
+    Tree(&'a MutableKdTree<f64, 3>),
+}
+
 impl NodeIndex {
     pub(crate) fn new() -> Self {
-        Self { keys: Vec::new(), grid: None, rebuild_at: FIRST_GRID, buffer: Vec::new(), scratch: Vec::new() }
+        Self {
+            keys: Vec::new(),
+            grid: None,
+            tree: MutableKdTree::default(),
+            rebuild_at: FIRST_GRID,
+            buffer: Vec::new(),
+            scratch: Vec::new(),
+        }
     }
 
     pub(crate) fn add(&mut self, p: Vector, item: u32) {
         let key = Key { p: (p + jitter(item)).to_array(), item };
         self.keys.push(key);
+        self.tree.add(&key.p, item).expect("k-d tree bucket split failed");
         if self.keys.len() >= self.rebuild_at {
             self.grid = Some(Grid::fit(&self.keys, &ORDERS));
             self.rebuild_at = self.keys.len() * REBUILD_FACTOR;
@@ -441,11 +481,11 @@ impl NodeIndex {
         }
     }
 
-    /// Offers the keys to `col`: those of the cells near `q` if there is a grid, else all.
-    fn search<C: Collector>(grid: &Option<Grid>, keys: &[Key], q: [f64; 3], col: &mut C) {
-        match grid {
-            Some(grid) => grid.search(q, col),
-            None => offer(keys, q, col),
+    fn answer(&self) -> Answer<'_> {
+        match &self.grid {
+            None => Answer::Scan(&self.keys),
+            Some(grid) if grid.crowded(self.keys.len()) => Answer::Tree(&self.tree),
+            Some(grid) => Answer::Grid(grid),
         }
     }
 
@@ -454,8 +494,15 @@ impl NodeIndex {
     /// Ties (two keys exactly as far, which the jitter makes practically impossible) go to the
     /// first one visited, not necessarily kiddo's pick.
     pub(crate) fn nearest(&self, p: Vector) -> u32 {
+        let q = p.to_array();
         let mut col = Nearest { d2: f64::INFINITY, item: u32::MAX };
-        Self::search(&self.grid, &self.keys, p.to_array(), &mut col);
+        match self.answer() {
+            Answer::Scan(keys) => offer(keys, q, &mut col),
+            Answer::Grid(grid) => grid.search(q, &mut col),
+            Answer::Tree(tree) => {
+                return tree.query(&q).nearest_one::<SquaredEuclidean<f64>>().execute().item;
+            }
+        }
         col.item
     }
 
@@ -465,15 +512,25 @@ impl NodeIndex {
     /// Ties at the k-th distance (practically impossible with the jitter) are broken by the
     /// visiting order, not necessarily as kiddo did.
     pub(crate) fn k_nearest(&mut self, p: Vector, k: usize) -> &[u32] {
+        let q = p.to_array();
         self.scratch.clear();
-        if k >= self.keys.len() {
-            self.scratch.extend(self.keys.iter().map(|key| key.item));
-        } else if k > 0 {
-            let mut col = KBest::new(k, std::mem::take(&mut self.buffer));
-            Self::search(&self.grid, &self.keys, p.to_array(), &mut col);
-            self.buffer = col.into_vec();
-            self.scratch.extend(self.buffer.iter().map(|e| e.1));
+        let Some(k) = NonZeroUsize::new(k).filter(|k| k.get() < self.keys.len()) else {
+            if k > 0 {
+                self.scratch.extend(self.keys.iter().map(|key| key.item));
+            }
+            return &self.scratch;
+        };
+        let mut col = KBest::new(k.get(), std::mem::take(&mut self.buffer));
+        match self.answer() {
+            Answer::Scan(keys) => offer(keys, q, &mut col),
+            Answer::Grid(grid) => grid.search(q, &mut col),
+            Answer::Tree(tree) => {
+                let near = tree.query(&q).nearest_n::<SquaredEuclidean<f64>>(k).unsorted().execute();
+                self.scratch.extend(near.iter().map(|r| r.item));
+            }
         }
+        self.buffer = col.into_vec();
+        self.scratch.extend(self.buffer.iter().map(|e| e.1));
         &self.scratch
     }
 }

@@ -104,8 +104,9 @@ fn falling_onto_an_obstacle_records_one_contact_with_its_name() {
 }
 
 /// Skipping the solver passes of the steps that cannot have a contact changes nothing: a
-/// tumbling drone bounces off the floor and the walls, a second one is frozen mid-air, and every
-/// state and contact is bit-identical to the plant that always runs the passes.
+/// tumbling drone bounces off the floor and the walls, a second one is frozen mid-air (from then
+/// on one drone moves, and the gate applies), and every state and contact is bit-identical to
+/// the plant that always runs the passes.
 #[test]
 fn skipping_idle_solver_passes_is_bit_identical_through_contacts() {
     let m = model();

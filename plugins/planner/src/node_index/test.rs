@@ -147,3 +147,31 @@ fn same_results_as_kiddo() {
         }
     }
 }
+
+/// A tree packed into a small ball of a large room (as informed sampling packs it), which the
+/// grid leaves to the k-d tree, and the growth that crosses from one to the other.
+#[test]
+fn crowded_trees_are_answered_by_the_tree_with_the_same_neighbours() {
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let mut points: Vec<Vector> = (0..80)
+        .map(|_| Vector::new(rng.random::<f64>() * 8.0, rng.random::<f64>() * 8.0, rng.random::<f64>() * 2.0))
+        .collect();
+    let centre = Vector::new(3.0, 4.0, 1.0);
+    let mut index = index_of(&points);
+    let mut answered_by_tree = false;
+    for i in 0..2000 {
+        let p = centre + Vector::new(rng.random(), rng.random(), rng.random()) * 0.05;
+        index.add(p, points.len() as u32);
+        points.push(p);
+        answered_by_tree |= matches!(index.answer(), Answer::Tree(_));
+        if i % 97 == 0 {
+            let q = if i % 2 == 0 { p } else { query(&mut rng, &points) };
+            check(&mut index, &points, q);
+        }
+    }
+    assert!(answered_by_tree, "the packed tree never crowded the grid");
+    for _ in 0..50 {
+        let q = centre + Vector::new(rng.random(), rng.random(), rng.random()) * 0.06;
+        check(&mut index, &points, q);
+    }
+}
