@@ -93,10 +93,35 @@ pub struct MissionTiming {
     pub real_time_factor: f64,
     /// Median CPU time of the step loop's thread \[s\] (`None` where Linux's
     /// `/proc/thread-self/schedstat` is missing): wall time minus the time the thread waited
-    /// for a core, so the load of other processes changes it much less.
+    /// for a core, so the load of other processes changes it much less (in 4 ms ticks on the
+    /// development VM).
     pub cpu_time_s: Option<f64>,
     /// Simulated over CPU time.
     pub cpu_real_time_factor: Option<f64>,
+    /// Median of [`yardstick_ms`] timed before each repetition: how fast the host was.
+    pub yardstick_ms: f64,
+}
+
+/// A fixed workload that is none of safeflight's code, timed next to the missions so that a
+/// slow host can be told from a slow build \[ms of wall time\]: a hundred products of two
+/// 96 x 96 matrices by plain loops (about 180 M floating-point operations). Wall time, because
+/// this VM's `/proc/thread-self/schedstat` counts CPU time in 4 ms ticks.
+pub fn yardstick_ms() -> f64 {
+    const N: usize = 96;
+    let a: Vec<f64> = (0..N * N).map(|k| ((k * 7919) % 1000) as f64 / 1000.0).collect();
+    let mut c = vec![0.0; N * N];
+    let started = std::time::Instant::now();
+    for _ in 0..100 {
+        for (i, row) in c.chunks_exact_mut(N).enumerate() {
+            for (k, &aik) in a[i * N..(i + 1) * N].iter().enumerate() {
+                for (c, b) in row.iter_mut().zip(&a[k * N..(k + 1) * N]) {
+                    *c += aik * b;
+                }
+            }
+        }
+        std::hint::black_box(&mut c);
+    }
+    started.elapsed().as_secs_f64() * 1e3
 }
 
 /// CPU time \[s\] the calling thread has run, from `/proc/thread-self/schedstat` (nanoseconds).
@@ -115,9 +140,10 @@ fn median(values: &mut [f64]) -> f64 {
 /// Runs a whole scenario `repetitions` times (no log, the filters on this thread) and reports
 /// the median wall and CPU times.
 pub fn time_mission(loaded: &LoadedScenario, repetitions: usize, no_filter: bool) -> MissionTiming {
-    let (mut walls, mut cpus) = (Vec::new(), Vec::new());
+    let (mut walls, mut cpus, mut yardsticks) = (Vec::new(), Vec::new(), Vec::new());
     let mut sim_time_s = 0.0;
     for _ in 0..repetitions {
+        yardsticks.push(yardstick_ms());
         let options = RunOptions { no_filter, threads: Some(1), ..Default::default() };
         let mut sim = Simulation::new(loaded.clone(), &options).expect("bench scenario builds");
         let cpu0 = thread_cpu_time_s();
@@ -146,6 +172,7 @@ pub fn time_mission(loaded: &LoadedScenario, repetitions: usize, no_filter: bool
         real_time_factor: sim_time_s / wall,
         cpu_time_s: cpu,
         cpu_real_time_factor: cpu.map(|c| sim_time_s / c),
+        yardstick_ms: median(&mut yardsticks),
     }
 }
 
@@ -213,7 +240,7 @@ pub fn to_text(r: &BenchReport) -> String {
         if let (Some(c), Some(f)) = (m.cpu_time_s, m.cpu_real_time_factor) {
             out += &format!(" ({c:.3} s CPU: {f:.0}x)");
         }
-        out += "\n";
+        out += &format!("; host yardstick {:.1} ms\n", m.yardstick_ms);
     }
     out
 }
