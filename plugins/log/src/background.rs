@@ -13,7 +13,7 @@
 //! [`Background::finish`] finishes the file as far as it can and returns the first error.
 
 use crate::LogError;
-use mcap::records::{MessageHeader, Metadata};
+use mcap::records::MessageHeader;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::PathBuf;
@@ -232,14 +232,4 @@ impl Background {
             }),
         }
     }
-}
-
-/// Metadata written before the thread starts (kept here so the recorder's creation stays short).
-pub(crate) fn write_metadata<W: Write + std::io::Seek>(
-    writer: &mut mcap::Writer<W>,
-    metadata: &Metadata,
-    attachment: &mcap::Attachment<'_>,
-) -> mcap::McapResult<()> {
-    writer.write_metadata(metadata)?;
-    writer.attach(attachment)
 }

@@ -1,6 +1,6 @@
 //! The MCAP writer: a plain struct, no ECS.
 
-use crate::background::{self, Background};
+use crate::background::Background;
 use crate::foxglove::{FrameTransform, Quaternion, Time, Vector3};
 use crate::messages::{EventMsg, RecordMsg, ReferenceMsg, StateMsg, ThrustMsg};
 use crate::scene::{self, PathLine};
@@ -400,17 +400,14 @@ fn write_run_info(writer: &mut mcap::Writer<Box<dyn Sink>>, run: &RunInfo) -> mc
         ("scenario_file".to_owned(), run.scenario_file_name.clone()),
     ]);
     let name = if run.scenario_file_name.is_empty() { "scenario" } else { run.scenario_file_name.as_str() };
-    background::write_metadata(
-        writer,
-        &Metadata { name: METADATA_NAME.into(), metadata },
-        &mcap::Attachment {
-            log_time: 0,
-            create_time: 0,
-            name: name.into(),
-            media_type: "text/plain".into(),
-            data: Cow::Borrowed(run.scenario_text.as_bytes()),
-        },
-    )
+    writer.write_metadata(&Metadata { name: METADATA_NAME.into(), metadata })?;
+    writer.attach(&mcap::Attachment {
+        log_time: 0,
+        create_time: 0,
+        name: name.into(),
+        media_type: "text/plain".into(),
+        data: Cow::Borrowed(run.scenario_text.as_bytes()),
+    })
 }
 
 /// Serialises `msg` into the writer's batch, on `channel`; skips it once the log has failed.
