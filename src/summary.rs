@@ -53,6 +53,8 @@ pub struct PlannerSummary {
     pub adopted: u64,
     /// Failed plans (the previous trajectory was kept).
     pub failures: u64,
+    /// Failed plans by reason.
+    pub failure_reasons: std::collections::BTreeMap<String, u64>,
     /// Wall time per plan (RRT* + trajectory) \[ms\].
     pub plan_ms: PlanTimes,
     /// Cost of the latest path \[m\].
@@ -68,6 +70,7 @@ impl PlannerSummary {
             replans: log.replans,
             adopted: log.adopted,
             failures: log.failures,
+            failure_reasons: log.failure_reasons.iter().map(|(k, v)| ((*k).to_owned(), *v)).collect(),
             plan_ms: PlanTimes { median, max: ms.last().copied().unwrap_or(0.0) },
             last_cost_m: log.last_cost_m,
         }
@@ -371,9 +374,15 @@ impl Summary {
                 let _ = writeln!(out, "  filter: off (bare LQR)");
             }
             if let Some(p) = &d.planner {
+                let reasons = if p.failure_reasons.is_empty() {
+                    String::new()
+                } else {
+                    let list: Vec<String> = p.failure_reasons.iter().map(|(k, v)| format!("{v} {k}")).collect();
+                    format!(": {}", list.join(", "))
+                };
                 let _ = writeln!(
                     out,
-                    "  planner: {} plans ({} adopted, {} failed), {:.1} ms median, {:.1} ms max; path {:.3} m",
+                    "  planner: {} plans ({} adopted), {} failed{reasons}; {:.1} ms median, {:.1} ms max; path {:.3} m",
                     p.replans, p.adopted, p.failures, p.plan_ms.median, p.plan_ms.max, p.last_cost_m
                 );
             }

@@ -97,6 +97,18 @@ pub enum PlanError {
     InvalidSettings(&'static str),
 }
 
+impl PlanError {
+    /// A short, stable name of the kind of failure (for counting failures by reason).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::NoPathWithinBudget { .. } => "no path within budget",
+            Self::InvalidStart(_) => "invalid start",
+            Self::InvalidGoal(_) => "invalid goal",
+            Self::InvalidSettings(_) => "invalid settings",
+        }
+    }
+}
+
 /// Why a trajectory could not be generated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TrajectoryError {
@@ -136,4 +148,17 @@ pub enum TrajectoryError {
         /// Why that sample is invalid (or "swept segment" for a capsule hit).
         reason: String,
     },
+}
+
+impl TrajectoryError {
+    /// A short, stable name of the kind of failure (for counting failures by reason).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::EmptyPath => "trajectory: empty path",
+            Self::InvalidInput(_) => "trajectory: invalid input",
+            Self::InitialSpeedTooHigh { .. } => "trajectory: initial speed above the limit",
+            Self::LimitsNotMet { .. } => "trajectory: limits not met",
+            Self::Collision { .. } => "trajectory: collides",
+        }
+    }
 }

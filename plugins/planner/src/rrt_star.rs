@@ -281,7 +281,30 @@ fn warm_seed(
     seed.windows(2).all(|e| edge_free(world, e[0], e[1], checks)).then_some(seed)
 }
 
+/// [`plan_warm`] from a start that may lie inside the margin: RRT* plans from the end of the
+/// way out ([`PlanningWorld::escape_from_margin`]), and the way out comes first in the path.
 fn plan_seeded<R: Rng + ?Sized>(
+    world: &PlanningWorld,
+    start: Vector3<f64>,
+    goal: Vector3<f64>,
+    settings: &PlannerSettings,
+    previous_path: &[Vector3<f64>],
+    rng: &mut R,
+) -> PlanOutcome {
+    settings.validate()?;
+    let Some(way) = world.escape_from_margin(to_glam(&start)).map_err(PlanError::InvalidStart)? else {
+        return plan_from(world, start, goal, settings, previous_path, rng);
+    };
+    let root = way[way.len() - 1];
+    let mut found = plan_from(world, to_na(root), goal, settings, previous_path, rng)?;
+    let lead = path_length(&way);
+    found.path.splice(0..0, way[..way.len() - 1].iter().map(|p| to_na(*p)));
+    found.cost += lead;
+    found.stats.final_cost += lead;
+    Ok(found)
+}
+
+fn plan_from<R: Rng + ?Sized>(
     world: &PlanningWorld,
     start: Vector3<f64>,
     goal: Vector3<f64>,

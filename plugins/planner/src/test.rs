@@ -481,3 +481,71 @@ fn warm_start_never_worse_than_previous_path() {
     let q = plan(&w, MAZE_START.into(), goal, &s, &mut rng).unwrap();
     assert_eq!(p.path, q.path);
 }
+
+/// A wall across the room with a 0.3 m wide, full-height slot at x in [0.85, 1.15], and a
+/// 0.02 m margin: inflation 0.09 m.
+fn narrow_gap_with_margin() -> PlanningWorld {
+    PlanningWorld::new(
+        Room { min: [0.0, 0.0, 0.0], max: [2.0, 2.0, 1.0] },
+        vec![
+            BoxObstacle::new("left", [0.425, 1.0, 0.5], [0.425, 0.05, 0.5]),
+            BoxObstacle::new("right", [1.575, 1.0, 0.5], [0.425, 0.05, 0.5]),
+        ],
+        0.07,
+        0.02,
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_start_inside_the_margin_is_planned_from_and_led_out_of_it() {
+    let w = narrow_gap_with_margin();
+    // 0.08 m from the wall `left` (face at y = 0.95): outside the vehicle's radius (0.07 m),
+    // inside the planner's inflation (0.09 m), moving along the wall.
+    let start = v(0.5, 0.95 - 0.08, 0.5);
+    let goal = v(1.0, 1.6, 0.5);
+    assert!(w.is_point_valid(start).is_err());
+    let settings = PlannerSettings::default().with_budget(Budget::Iterations(1500));
+    for seed in 0..5 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let p = plan(&w, start, goal, &settings, &mut rng).expect("a start outside the hard radius is planned from");
+        assert_eq!(p.path[0], start);
+        let len: f64 = p.path.windows(2).map(|e| (e[1] - e[0]).norm()).sum();
+        assert!((len - p.cost).abs() < 1e-9);
+        // The way out never comes closer than the start; everything after it keeps the inflation.
+        let first_free = p.path.iter().position(|q| w.is_point_valid(*q).is_ok()).unwrap();
+        assert!(first_free >= 1);
+        for (i, e) in p.path.windows(2).enumerate() {
+            let c = edge_clearance(&w, &e[0], &e[1]);
+            let need = if i < first_free { 0.08 } else { w.inflation() };
+            assert!(c >= need - 1e-6, "seed {seed}, edge {i}: clearance {c} < {need}");
+        }
+        let start_state = StartState::moving(start, v(0.2, 0.0, 0.0));
+        let limits = TrajectorySettings::new(0.5, 0.3);
+        let traj = Trajectory::new(&w, &p.path, &start_state, &limits).expect("a trajectory out of the margin");
+        let dt = 1e-3;
+        for k in 0..=((traj.duration() / dt) as usize) {
+            let t = k as f64 * dt;
+            let c = clearance(&w, &traj.sample(t).pos);
+            assert!(c >= w.robot_radius(), "seed {seed}: clearance {c} at {t} s");
+            if t > 2.0 {
+                assert!(c >= w.inflation() - 1e-9, "seed {seed}: still inside the margin at {t} s ({c} m)");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_start_within_the_vehicle_radius_is_refused_with_that_radius() {
+    let w = narrow_gap_with_margin();
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let e = plan(&w, v(0.5, 0.95 - 0.06, 0.5), v(1.0, 1.6, 0.5), &PlannerSettings::default(), &mut rng)
+        .unwrap_err();
+    match e {
+        PlanError::InvalidStart(InvalidReason::InObstacle { name, distance, required }) => {
+            assert_eq!(name, "left");
+            assert!((distance - 0.06).abs() < 1e-9 && required == 0.07, "{distance} {required}");
+        }
+        other => panic!("{other}"),
+    }
+}

@@ -192,6 +192,9 @@ struct Knot {
     curv: Vector3<f64>,
     /// Speed cap [m/s] (curvature, repairs, limit loop).
     cap: f64,
+    /// Whether the edge from this knot is part of the way out of the margin (checked at the
+    /// start's own clearance, not the inflation).
+    lead: bool,
 }
 
 /// One piece, with its edge and whether it lies on the edge.
@@ -214,7 +217,7 @@ fn knots(w: &[Vector3<f64>], s: &TrajectorySettings) -> Vec<Knot> {
     let n = w.len();
     (0..n)
         .map(|i| {
-            let mut k = Knot { pos: w[i], tangent: Vector3::zeros(), curv: Vector3::zeros(), cap: 0.0 };
+            let mut k = Knot { pos: w[i], tangent: Vector3::zeros(), curv: Vector3::zeros(), cap: 0.0, lead: false };
             if i == 0 || i + 1 == n {
                 if let Some(u) = unit(if i == 0 { w[(i + 1).min(n - 1)] - w[i] } else { w[i] - w[i - 1] }) {
                     k.tangent = u;
@@ -471,7 +474,26 @@ impl Trajectory {
                 w.push(*p);
             }
         }
-        if let Some(i) = w.windows(2).position(|e| !world.is_segment_valid(e[0], e[1])) {
+        // A start inside the margin (the filter may let the drone hold closer to a surface than
+        // the planner plans): the edges up to the first admissible point are its way out (see
+        // `PlanningWorld::escape_from_margin`), and the curve along them is checked against the
+        // vehicle's own radius: a moving start may have to brake towards the surface first.
+        let (lead, lead_radius) = if world.is_point_valid(w[0]).is_ok() {
+            (0, world.inflation())
+        } else {
+            let d0 = world.clearance(to_glam(&w[0]));
+            if !(d0 > world.robot_radius()) {
+                let reason = format!(
+                    "the start is {d0:.4} m from a surface, within the vehicle's radius {} m",
+                    world.robot_radius()
+                );
+                return Err(TrajectoryError::Collision { t: 0.0, position: w[0].into(), reason });
+            }
+            let first_free = w.iter().position(|p| world.is_point_valid(*p).is_ok()).unwrap_or(w.len() - 1);
+            (first_free, world.robot_radius())
+        };
+        let edge_radius = |i: usize| if i < lead { lead_radius } else { world.inflation() };
+        if let Some(i) = (0..w.len() - 1).find(|&i| !world.is_segment_valid_radius(w[i], w[i + 1], edge_radius(i))) {
             let reason = match world.is_point_valid(w[i + 1]).and(world.is_point_valid(w[i])) {
                 Err(r) => r.to_string(),
                 Ok(()) => "path edge collides".to_owned(),
@@ -487,14 +509,19 @@ impl Trajectory {
             // Moving at the goal: a stop-and-return piece.
             w.push(end);
         } else {
-            w = sparse_waypoints(world, &w);
+            let rest = sparse_waypoints(world, &w[lead..]);
+            w.truncate(lead);
+            w.extend(rest);
         }
         let mut k = knots(&w, s);
+        for q in &mut k[..lead] {
+            q.lead = true;
+        }
         let mut stretch0 = 1.0;
         let mut repairs = 0;
         loop {
             let pieces = Self::fit_limits(&mut k, start, &mut stretch0, s)?;
-            match Self::sweep(world, &pieces, s) {
+            match Self::sweep(world, &pieces, &k, lead_radius, s) {
                 None => {
                     let polys = pieces.into_iter().map(|p| p.poly).collect();
                     let waypoints = k.iter().map(|q| q.pos).collect();
@@ -650,13 +677,16 @@ impl Trajectory {
     fn sweep(
         world: &PlanningWorld,
         pieces: &[Piece],
+        knots: &[Knot],
+        lead_radius: f64,
         s: &TrajectorySettings,
     ) -> Option<(usize, f64, Vector3<f64>)> {
         for pc in pieces {
             let p = &pc.poly;
+            let clearance = if knots[pc.edge].lead { lead_radius } else { world.inflation() };
             if pc.straight {
                 let (a, b) = (p.eval(0.0, 0), p.eval(p.dur, 0));
-                if !world.segment_valid_radius(to_glam(&a), to_glam(&b), world.inflation()) {
+                if !world.segment_valid_radius(to_glam(&a), to_glam(&b), clearance) {
                     return Some((pc.edge, p.t0, a));
                 }
                 continue;
@@ -664,7 +694,7 @@ impl Trajectory {
             let a = 1.1 * pc.a_peak + 1e-6;
             let n = ((p.dur / SWEEP_STEP.max(s.check_dt)).ceil() as usize).max(2);
             let h = p.dur / n as f64;
-            let radius = world.inflation() + 3f64.sqrt() * a * h * h / 8.0;
+            let radius = clearance + 3f64.sqrt() * a * h * h / 8.0;
             let mut prev = p.eval(0.0, 0);
             for j in 1..=n {
                 let tau = h * j as f64;

@@ -20,36 +20,10 @@ use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy};
 use parry3d_f64::query::PointQuery;
 use parry3d_f64::shape::Cuboid;
-use serde::{Deserialize, Serialize};
+pub use safeflight_free_space::{BoxObstacle, Room};
+use safeflight_free_space::{Clearances, FreeSpace, segment_box_closer_than};
 
 use crate::error::{InvalidReason, WorldError};
-
-/// An axis-aligned box obstacle.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct BoxObstacle {
-    /// Name used in error messages (e.g. `wall_a`).
-    pub name: String,
-    /// Box centre \[m\], world frame.
-    pub center: [f64; 3],
-    /// Half extents along x, y, z \[m\], all > 0.
-    pub half_extents: [f64; 3],
-}
-
-impl BoxObstacle {
-    /// A box named `name` with centre `center` \[m\] and half extents `half_extents` \[m\].
-    pub fn new(name: impl Into<String>, center: [f64; 3], half_extents: [f64; 3]) -> Self {
-        Self { name: name.into(), center, half_extents }
-    }
-}
-
-/// The room: an axis-aligned box \[m\], world frame, z up.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Room {
-    /// Lower corner \[m\].
-    pub min: [f64; 3],
-    /// Upper corner \[m\].
-    pub max: [f64; 3],
-}
 
 /// Room, obstacles and robot sphere, with a BVH built once for collision queries.
 ///
@@ -85,70 +59,14 @@ impl Clone for PlanningWorld {
     }
 }
 
+/// Rounds of [`PlanningWorld::escape_from_margin`].
+const ESCAPE_ROUNDS: usize = 8;
+
+/// How far past the inflation a way out of the margin ends \[m\].
+pub(crate) const ESCAPE_EXTRA_M: f64 = 2e-3;
+
 /// Up to this many obstacles, segment checks scan the boxes linearly instead of the BVH.
 const LINEAR_SCAN_MAX: usize = 16;
-
-/// Whether the exact squared distance [m^2] between the segment `a b` and the box `[lo, hi]` is
-/// below `r2`.
-///
-/// `f(t) = sum_j dist_j(a_j + t (b_j - a_j))^2`, `dist_j(x) = max(lo_j - x, 0, x - hi_j)`, is
-/// convex and piecewise quadratic in `t in [0, 1]`, with breakpoints where a coordinate
-/// crosses a face plane. On each piece the active faces are fixed and the minimiser is in
-/// closed form; the minimum over the (at most seven) pieces is the exact distance. The answer
-/// is returned as soon as one candidate is below `r2` (the ends first).
-pub(crate) fn segment_box_closer_than(a: Vector, b: Vector, lo: Vector, hi: Vector, r2: f64) -> bool {
-    let f = |t: f64| {
-        let p = a + (b - a) * t;
-        let e = (lo - p).max(p - hi).max(Vector::ZERO);
-        e.length_squared()
-    };
-    if f(0.0) < r2 || f(1.0) < r2 {
-        return true;
-    }
-    let d = b - a;
-    let mut ts = [0.0f64; 8];
-    let mut n = 0;
-    ts[n] = 0.0;
-    n += 1;
-    for j in 0..3 {
-        if d[j] != 0.0 {
-            for bound in [lo[j], hi[j]] {
-                let t = (bound - a[j]) / d[j];
-                if t > 0.0 && t < 1.0 {
-                    ts[n] = t;
-                    n += 1;
-                }
-            }
-        }
-    }
-    ts[n] = 1.0;
-    n += 1;
-    ts[..n].sort_unstable_by(f64::total_cmp);
-    for k in 0..n - 1 {
-        let (t0, t1) = (ts[k], ts[k + 1]);
-        if t1 <= t0 {
-            continue;
-        }
-        let pm = a + d * (0.5 * (t0 + t1));
-        let (mut num, mut den) = (0.0, 0.0);
-        for j in 0..3 {
-            let bound = if pm[j] < lo[j] {
-                lo[j]
-            } else if pm[j] > hi[j] {
-                hi[j]
-            } else {
-                continue;
-            };
-            num -= d[j] * (a[j] - bound);
-            den += d[j] * d[j];
-        }
-        let t = if den > 0.0 { (num / den).clamp(t0, t1) } else { t0 };
-        if f(t) < r2 {
-            return true;
-        }
-    }
-    false
-}
 
 pub(crate) fn to_glam(v: &Vector3<f64>) -> Vector {
     Vector::new(v.x, v.y, v.z)
@@ -234,6 +152,12 @@ impl PlanningWorld {
             bvh,
             checks: AtomicU64::new(0),
         })
+    }
+
+    /// The configuration space of one vehicle in `space`: its collision radius and the
+    /// planner's margin from `clearances`.
+    pub fn from_free_space(space: &FreeSpace, clearances: &Clearances) -> Result<Self, WorldError> {
+        Self::new(*space.room(), space.obstacles().to_vec(), clearances.vehicle_radius_m, clearances.planner_margin_m)
     }
 
     /// The room box \[m\].
@@ -359,7 +283,7 @@ impl PlanningWorld {
             let (blo, bhi) = self.boxes[i];
             qlo.cmple(bhi).all()
                 && qhi.cmpge(blo).all()
-                && segment_box_closer_than(a, b, blo, bhi, radius * radius)
+                && segment_box_closer_than(a.to_array(), b.to_array(), blo.to_array(), bhi.to_array(), radius * radius)
         };
         if self.boxes.len() <= LINEAR_SCAN_MAX {
             return !(0..self.boxes.len()).any(hit);
@@ -367,6 +291,57 @@ impl PlanningWorld {
         let grow = Vector::splat((radius - self.inflation).max(0.0));
         let q = Aabb::new(a.min(b) - grow, a.max(b) + grow);
         !self.bvh.intersect_aabb(&q).any(|leaf| hit(leaf as usize))
+    }
+
+    /// Whether the sphere of `radius` \[m\] swept from `a` to `b` \[m\] touches nothing (exact,
+    /// as [`Self::is_segment_valid`], for another radius: e.g. the vehicle's own).
+    pub fn is_segment_valid_radius(&self, a: Vector3<f64>, b: Vector3<f64>, radius: f64) -> bool {
+        self.segment_valid_radius(to_glam(&a), to_glam(&b), radius)
+    }
+
+    /// Distance from the centre `p` \[m\] to the nearest surface (room face or obstacle box)
+    /// \[m\]: 0 inside a box, negative outside the room.
+    pub(crate) fn clearance(&self, p: Vector) -> f64 {
+        let (rlo, rhi) = (Vector::from_array(self.room.min), Vector::from_array(self.room.max));
+        let walls = (p - rlo).min(rhi - p).min_element();
+        self.boxes.iter().fold(walls, |d, &(lo, hi)| d.min((lo - p).max(p - hi).max(Vector::ZERO).length()))
+    }
+
+    /// The way out of the planner's margin from a start `p` that lies inside it: `Ok(None)` if
+    /// `p` is admissible already; otherwise points `p = e_0, .., e_k` with `e_k` admissible and
+    /// every edge clear by `min(clearance(p), radius + margin)`, so the way out never comes
+    /// closer to a surface than the start itself. A start within the vehicle's own radius of a
+    /// surface (a collision) has no way out: its reason is the error.
+    ///
+    /// Each point moves away from its nearest surface until it clears the inflation by
+    /// [`ESCAPE_EXTRA_M`] (a few rounds settle a corner between two surfaces).
+    pub(crate) fn escape_from_margin(&self, p: Vector) -> Result<Option<Vec<Vector>>, InvalidReason> {
+        let Err(reason) = self.point_valid(p) else { return Ok(None) };
+        let d0 = self.clearance(p);
+        if !(d0 > self.robot_radius) {
+            return Err(match reason {
+                InvalidReason::InObstacle { name, distance, .. } => {
+                    InvalidReason::InObstacle { name, distance, required: self.robot_radius }
+                }
+                other => other,
+            });
+        }
+        let radius = d0.min(self.inflation) * (1.0 - 1e-9);
+        let mut way = vec![p];
+        let mut q = p;
+        for _ in 0..ESCAPE_ROUNDS {
+            let Some((c, away)) = self.nearest_surface(q) else { break };
+            let next = q + away * (self.inflation - c).max(0.0) + away * ESCAPE_EXTRA_M;
+            if !self.segment_valid_radius(q, next, radius) {
+                break;
+            }
+            way.push(next);
+            q = next;
+            if self.point_valid(q).is_ok() {
+                return Ok(Some(way));
+            }
+        }
+        Err(reason)
     }
 
     /// Clearance of the centre `p` \[m\] (distance to the nearest obstacle box or room face) and

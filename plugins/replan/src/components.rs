@@ -48,6 +48,8 @@ pub struct PlannerLog {
     /// Plans that failed (no path in the budget, no valid trajectory); the previous
     /// trajectory was kept.
     pub failures: u64,
+    /// The failures by reason (`PlanError::kind`, `TrajectoryError::kind`).
+    pub failure_reasons: std::collections::BTreeMap<&'static str, u64>,
     /// Successful plans that replaced the trajectory being flown.
     pub adopted: u64,
     /// Wall time of each planning call \[ms\].

@@ -13,7 +13,8 @@ const PATH_RGBA: [f64; 4] = [0.1, 0.4, 1.0, 1.0];
 
 /// Plans every `replan_every_steps` steps (from step 0 on) and whenever a drone's plan has
 /// become invalid (no trajectory yet, or the drone is further than `max_tracking_error_m` from
-/// its reference, or the straight line from the drone to its reference is blocked).
+/// its reference, or the straight line from the drone to its reference is blocked for the
+/// vehicle's own radius: inside the planner's margin is not lost, the filter may hold it there).
 ///
 /// A regular replan starts at the current reference, so the new trajectory continues the old
 /// one in position, velocity and acceleration, and it is warm-started with the path being
@@ -73,7 +74,7 @@ fn replan_start(
     let here = x.fixed_rows::<3>(0).into_owned();
     let lost = flight.trajectory.is_none()
         || (here - reference.position).norm() > settings.max_tracking_error_m
-        || !flight.world.is_segment_valid(here, reference.position);
+        || !flight.world.is_segment_valid_radius(here, reference.position, flight.world.robot_radius());
     let due = step.is_multiple_of(settings.replan_every_steps.max(1));
     let arrived = (reference.position - flight.goal).norm() < 1e-9 && reference.velocity.norm() < 1e-9;
     // A drone that left its plan replans at once; otherwise every T steps, until it arrives.
@@ -92,8 +93,17 @@ fn replan_start(
     Some((start, lost))
 }
 
+/// Why a replan failed: the kind of failure (for counting) and its message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplanFailure {
+    /// `PlanError::kind` or `TrajectoryError::kind`.
+    pub kind: &'static str,
+    /// The whole message.
+    pub message: String,
+}
+
 /// A replan's result (the path and its trajectory, or why there is none) and its wall time \[ms\].
-type PlanResult = (Result<(Plan, Trajectory), String>, f64);
+type PlanResult = (Result<(Plan, Trajectory), ReplanFailure>, f64);
 
 /// Plans `flight` from `start` (pure but for the flight's RNG and log).
 fn plan_flight(
@@ -111,10 +121,10 @@ fn plan_flight(
         (&flight.path, &settings.warm_planner)
     };
     let outcome = plan_warm(&flight.world, start.pos, flight.goal, budget, previous, &mut flight.rng);
-    let result = outcome.map_err(|e| e.to_string()).and_then(|p| {
+    let result = outcome.map_err(|e| ReplanFailure { kind: e.kind(), message: e.to_string() }).and_then(|p| {
         Trajectory::new(&flight.world, &p.path, start, &flight.limits)
             .map(|tr| (p, tr))
-            .map_err(|e| e.to_string())
+            .map_err(|e| ReplanFailure { kind: e.kind(), message: e.to_string() })
     });
     let ms = started.elapsed().as_secs_f64() * 1e3;
     flight.log.plan_ms.push(ms);
@@ -132,7 +142,7 @@ fn apply_plan(
     telemetry: &mut Telemetry,
     start: &StartState,
     lost: bool,
-    result: Result<(Plan, Trajectory), String>,
+    result: Result<(Plan, Trajectory), ReplanFailure>,
     ms: f64,
 ) {
     let t = clock.time_s();
@@ -164,8 +174,10 @@ fn apply_plan(
                 flight.trajectory = Some((trajectory, t));
             }
         }
-        Err(reason) => {
+        Err(failure) => {
             flight.log.failures += 1;
+            *flight.log.failure_reasons.entry(failure.kind).or_default() += 1;
+            let reason = failure.message;
             telemetry.set_record("planner", clock.step, &[("found", 0.0), ("wall_plan_ms", ms)]);
             let kept = if flight.trajectory.is_some() {
                 "keeping the previous trajectory"
