@@ -8,11 +8,12 @@ use rand::SeedableRng;
 use safeflight_control::{Lqr, LqrControlPlugin, LqrController};
 use safeflight_core::{
     AppliedControl, Collisions, DesiredControl, Drone, DroneThreads, InitialState, MeasuredState,
-    MissionStatus, Obstacle, Reference, Room, SimCorePlugin, Telemetry, Vehicle,
+    MissionStatus, Obstacle, Reference, Room, SceneFreeSpace, SimCorePlugin, Telemetry, Vehicle,
 };
 use safeflight_filter::{
     CostKind, DisturbanceBounds, FilterSettings, Linearisation, PredictiveFilter, StateBounds,
 };
+use safeflight_free_space::{BoxObstacle, Clearances, FreeSpace};
 use safeflight_log::{LogSettings, McapLogPlugin, RunInfo};
 use safeflight_mission::{
     AngleBounds, CollisionPolicy, FlightStats, Goal, Mission, MissionPlugin, RouteFollower, Waypoint,
@@ -68,6 +69,17 @@ pub enum SetupError {
         /// The cause.
         source: safeflight_filter::FilterError,
     },
+    /// The filter's and the planner's clearances contradict each other.
+    #[error("drone `{drone}`: {source}")]
+    Clearance {
+        /// The drone.
+        drone: String,
+        /// The cause.
+        source: safeflight_free_space::ClearanceError,
+    },
+    /// The room or an obstacle is invalid.
+    #[error("{0}")]
+    Geometry(safeflight_free_space::GeometryError),
     /// The log could not be created.
     #[error("cannot create the log: {0}")]
     Log(#[from] safeflight_log::LogError),
@@ -95,6 +107,8 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
     let mut app = App::empty();
     app.add_plugins(SimCorePlugin { dt_s: dt });
     app.insert_resource(Room { min: v3(&s.room.min), max: v3(&s.room.max) });
+    let space = free_space(s).map_err(SetupError::Geometry)?;
+    app.insert_resource(SceneFreeSpace(space.clone()));
     app.insert_resource(AngleBounds {
         roll_rad: s.angle_bounds_rad.roll,
         pitch_rad: s.angle_bounds_rad.pitch,
@@ -187,7 +201,7 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
         };
         let flight = match &d.mission {
             MissionSpec::PlanTo(p) => Some(
-                planned_flight(s, p, &model, index, seed, gravity, d.start_yaw_rad)
+                planned_flight(s, &space, p, &model, index, seed, gravity, d.start_yaw_rad)
                     .map_err(|source| SetupError::World { drone: d.name.clone(), source })?,
             ),
             MissionSpec::Waypoints(_) => None,
@@ -207,6 +221,11 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
             let settings = filter_settings(s, dt);
             let filter = PredictiveFilter::new(vehicle_model.clone(), settings)
                 .map_err(|source| SetupError::Filter { drone: d.name.clone(), source })?;
+            if matches!(d.mission, MissionSpec::PlanTo(_)) {
+                clearances(s, vehicle_model.params.collision_radius_m)
+                    .check_tracking(filter.tracking_tube_m())
+                    .map_err(|source| SetupError::Clearance { drone: d.name.clone(), source })?;
+            }
             entity.insert((SafetyFilter::new(filter), FilterStats::new(s.control_rate_hz)));
         }
     }
@@ -215,27 +234,41 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
     Ok(app)
 }
 
-/// The configuration space of a sphere of `radius` \[m\] in a scenario's room, with the planner's
-/// safety margin.
+/// The free space of a scenario: its room and obstacles, in scenario order.
+pub fn free_space(
+    s: &crate::scenario::Scenario,
+) -> Result<Arc<FreeSpace>, safeflight_free_space::GeometryError> {
+    let obstacles =
+        s.obstacles.iter().map(|o| BoxObstacle::new(o.name.clone(), o.center, o.half_extents)).collect();
+    FreeSpace::new(safeflight_free_space::Room { min: s.room.min, max: s.room.max }, obstacles).map(Arc::new)
+}
+
+/// A vehicle's clearances in a scenario: its collision radius `radius` \[m\], the filter's
+/// clearance and the planner's margin.
+pub fn clearances(s: &crate::scenario::Scenario, radius: f64) -> Clearances {
+    Clearances {
+        vehicle_radius_m: radius,
+        filter_clearance_m: s.filter.clearance_m,
+        planner_margin_m: s.planner.safety_margin_m,
+    }
+}
+
+/// The configuration space of a vehicle of collision radius `radius` \[m\] in a scenario's
+/// free space, with the planner's safety margin.
 pub fn planning_world(
     s: &crate::scenario::Scenario,
+    space: &FreeSpace,
     radius: f64,
 ) -> Result<PlanningWorld, safeflight_planner::WorldError> {
-    PlanningWorld::new(
-        safeflight_planner::Room { min: s.room.min, max: s.room.max },
-        s.obstacles
-            .iter()
-            .map(|o| safeflight_planner::BoxObstacle::new(o.name.clone(), o.center, o.half_extents))
-            .collect(),
-        radius,
-        s.planner.safety_margin_m,
-    )
+    PlanningWorld::from_free_space(space, &clearances(s, radius))
 }
 
 /// The planning state of a `PlanTo` drone: its configuration space, trajectory limits and
 /// random stream.
+#[allow(clippy::too_many_arguments)]
 fn planned_flight(
     s: &crate::scenario::Scenario,
+    space: &FreeSpace,
     p: &crate::scenario::PlanToSpec,
     model: &QuadrotorModel,
     index: usize,
@@ -243,7 +276,7 @@ fn planned_flight(
     gravity: f64,
     yaw: f64,
 ) -> Result<PlannedFlight, safeflight_planner::WorldError> {
-    let world = planning_world(s, model.params.collision_radius_m)?;
+    let world = planning_world(s, space, model.params.collision_radius_m)?;
     let tilt = s.angle_bounds_rad.roll.min(s.angle_bounds_rad.pitch);
     let a_max = p.max_accel_mps2.unwrap_or(0.6 * gravity * tilt.tan());
     let mut limits = TrajectorySettings::new(p.max_speed_mps, a_max);
@@ -322,4 +355,49 @@ pub fn replan_settings(s: &crate::scenario::Scenario) -> ReplanSettings {
 /// Number of control steps of a run of `duration_s` at `rate_hz`.
 pub fn step_count(duration_s: f64, rate_hz: f64) -> u64 {
     (duration_s * rate_hz - 1e-9).ceil().max(0.0) as u64
+}
+
+/// What `safeflight check` prints about a scenario whose run was built: its size, and per
+/// drone the clearances the plant, the filter and the planner keep and how they relate.
+pub fn check_report(loaded: &LoadedScenario, app: &App) -> String {
+    use std::fmt::Write;
+    let s = &loaded.scenario;
+    let mut out =
+        format!("{}: ok ({} drone(s), {} obstacle(s))\n", loaded.origin, s.drones.len(), s.obstacles.len());
+    let world = app.world();
+    let mut drones: Vec<_> = world
+        .iter_entities()
+        .filter_map(|e| Some((e.get::<Drone>()?, e.get::<Vehicle>()?, e.get::<SafetyFilter>())))
+        .collect();
+    drones.sort_by_key(|(d, ..)| d.index);
+    for (d, v, filter) in drones {
+        let c = clearances(s, v.0.params.collision_radius_m);
+        let planned = matches!(s.drones[d.index].mission, MissionSpec::PlanTo(_));
+        let _ = write!(out, "  {}: vehicle radius {} m", d.name, c.vehicle_radius_m);
+        if planned {
+            let _ = write!(out, "; planner radius {:.4} m", c.planner_radius());
+        }
+        match filter {
+            Some(f) => {
+                let _ = write!(
+                    out,
+                    "; filter radius {:.4} m, tracking tube {:.5} m",
+                    f.0.clearance_radius(),
+                    f.0.tracking_tube_m()
+                );
+                if planned {
+                    let _ = write!(
+                        out,
+                        " (planner margin {} m >= filter clearance {} m + tube)",
+                        c.planner_margin_m, c.filter_clearance_m
+                    );
+                }
+                let _ = writeln!(out);
+            }
+            None => {
+                let _ = writeln!(out, "; no filter");
+            }
+        }
+    }
+    out
 }

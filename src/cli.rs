@@ -269,16 +269,18 @@ fn compare(scenario: Option<&str>, out: &std::path::Path, seed: Option<u64>) -> 
     }
 }
 
+/// Loads each scenario and builds its run exactly as `run` would (without a log), so that
+/// `check` refuses what `run` refuses; prints what was checked.
 fn check(files: &[String]) -> ExitCode {
     let mut ok = true;
     for f in files {
-        match LoadedScenario::from_arg(f) {
-            Ok(l) => emit(&format!(
-                "{}: ok ({} drone(s), {} obstacle(s))\n",
-                l.origin,
-                l.scenario.drones.len(),
-                l.scenario.obstacles.len()
-            )),
+        let report = LoadedScenario::from_arg(f).map_err(|e| e.to_string()).and_then(|l| {
+            let app = crate::app::build_app(&l, &RunOptions::default())
+                .map_err(|e| format!("{}: {e}", l.origin))?;
+            Ok(crate::app::check_report(&l, &app))
+        });
+        match report {
+            Ok(text) => emit(&text),
             Err(e) => {
                 eprintln!("error: {e}");
                 ok = false;

@@ -51,8 +51,10 @@ pub fn plan_scenario(loaded: &LoadedScenario, budget: Option<Budget>, seed: Opti
             let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(0x91a2_0000 + i as u64);
             let started = std::time::Instant::now();
-            let outcome =
-                planning_world(s, v.collision_radius_m).map_err(|e| e.to_string()).and_then(|world| {
+            let outcome = crate::app::free_space(s)
+                .map_err(|e| e.to_string())
+                .and_then(|space| planning_world(s, &space, v.collision_radius_m).map_err(|e| e.to_string()))
+                .and_then(|world| {
                     plan(&world, d.start.into(), goal.into(), &settings, &mut rng).map_err(|e| e.to_string())
                 });
             let planning_time_ms = started.elapsed().as_secs_f64() * 1e3;

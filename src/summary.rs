@@ -377,7 +377,8 @@ impl Summary {
                 let reasons = if p.failure_reasons.is_empty() {
                     String::new()
                 } else {
-                    let list: Vec<String> = p.failure_reasons.iter().map(|(k, v)| format!("{v} {k}")).collect();
+                    let list: Vec<String> =
+                        p.failure_reasons.iter().map(|(k, v)| format!("{v} {k}")).collect();
                     format!(": {}", list.join(", "))
                 };
                 let _ = writeln!(

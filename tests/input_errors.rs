@@ -82,6 +82,22 @@ fn semantic_errors_name_the_field_and_the_allowed_range() {
             "drones[0].vehicle",
             "unknown vehicle",
         ),
+        // 0.072 m from the box: outside the vehicle's radius, inside the filter's clearance.
+        (
+            with("duration_s: 2.0,", "duration_s: 2.0, filter: (enabled: true),")
+                .replace("start: (0.0, 0.0, 1.0)", "start: (0.328, 0.5, 0.5)"),
+            "drones[0].start",
+            "0.0720 m from obstacle `box`, closer than the 0.0750 m it needs (the vehicle's radius 0.07 m plus the filter's clearance 0.005 m)",
+        ),
+        (
+            with(
+                "mission: Waypoints((waypoints: [(position: (-0.5, 0.0, 1.0))])))],",
+                "mission: Waypoints((waypoints: [(position: (-0.5, 0.0, 1.0))]))),
+                 (name: \"cf2\", start: (0.1, 0.0, 1.0), mission: Waypoints((waypoints: [(position: (0.0, -0.5, 1.0))])))],",
+            ),
+            "drones[1].start",
+            "0.1000 m from the start of `drones[0]` (cf1), closer than the 0.1400 m two drones need",
+        ),
     ];
     for (text, field, allowed) in cases {
         let e = error_of(&text);

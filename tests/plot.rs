@@ -70,7 +70,12 @@ fn filtered_log(dir: &Path) -> PathBuf {
         center: Vector3::new(0.25, 0.4, 0.45),
         half_extents: Vector3::new(0.55, 0.025, 0.55),
     };
-    let path_at = |points: Vec<Vector3<f64>>| TelemetryPath { step: 0, points, rgba: [0.1, 0.4, 1.0, 1.0] };
+    let path_at = |points: Vec<Vector3<f64>>| TelemetryPath {
+        step: 0,
+        points,
+        rgba: [0.1, 0.4, 1.0, 1.0],
+        ..Default::default()
+    };
     let first =
         path_at(vec![Vector3::new(0.0, 0.0, 0.3), Vector3::new(1.0, 0.2, 0.4), Vector3::new(1.0, 1.2, 0.5)]);
     let second = path_at(vec![Vector3::new(0.9, 0.2, 0.4), Vector3::new(1.0, 1.2, 0.5)]);

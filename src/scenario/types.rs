@@ -221,7 +221,9 @@ pub struct PlannerSpec {
     pub iterations: u64,
     /// RRT* iterations of a regular replan, warm-started with the path being flown.
     pub warm_iterations: u64,
-    /// Clearance kept from every surface on top of the vehicle's radius \[m\].
+    /// Clearance kept from every surface on top of the vehicle's radius \[m\]. With the filter
+    /// on it must be at least the filter's clearance plus its tracking tube (`safeflight check`
+    /// prints both): 0.04 m covers the default filter under a 2 mN disturbance box.
     pub safety_margin_m: f64,
     /// Probability of sampling the goal.
     pub goal_bias: f64,
@@ -237,7 +239,7 @@ impl Default for PlannerSpec {
             replan_every_steps: 20,
             iterations: 1500,
             warm_iterations: 300,
-            safety_margin_m: 0.02,
+            safety_margin_m: 0.04,
             goal_bias: 0.05,
             range_m: None,
             max_tracking_error_m: 0.25,

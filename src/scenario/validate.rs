@@ -30,31 +30,29 @@ fn fmt3(v: &Vec3) -> String {
     format!("({}, {}, {})", v[0], v[1], v[2])
 }
 
-/// Where a sphere of `radius` at `p` conflicts with the room or an obstacle, if anywhere.
-fn placement_problem(s: &Scenario, p: &Vec3, radius: f64) -> Option<String> {
-    const AXES: [&str; 3] = ["x", "y", "z"];
-    for i in 0..3 {
-        let (lo, hi) = (s.room.min[i] + radius, s.room.max[i] - radius);
-        if p[i] < lo || p[i] > hi {
-            return Some(format!(
-                "= {}: outside the room: {} must lie in [{lo:.4}, {hi:.4}] (the room shrunk by the vehicle's radius {radius} m)",
-                fmt3(p),
-                AXES[i]
-            ));
-        }
+/// Where a sphere of `radius` at `p` conflicts with the room or an obstacle, if anywhere;
+/// `what` says where the radius comes from.
+fn placement_problem(s: &Scenario, p: &Vec3, radius: f64, what: &str) -> Option<String> {
+    // Validated before: a finite room and obstacles with positive extents.
+    let space = crate::app::free_space(s).ok()?;
+    let c = space.sphere_conflict(&(*p).into(), radius)?;
+    Some(format!("= {}: {c} ({what})", fmt3(p)))
+}
+
+/// The radius a drone's start and waypoints must keep from every surface, and where it comes
+/// from: the vehicle's, plus the filter's clearance when the filter is on.
+fn hold_radius(s: &Scenario, vehicle_radius: f64) -> (f64, String) {
+    if s.filter.enabled {
+        (
+            vehicle_radius + s.filter.clearance_m,
+            format!(
+                "the vehicle's radius {vehicle_radius} m plus the filter's clearance {} m",
+                s.filter.clearance_m
+            ),
+        )
+    } else {
+        (vehicle_radius, format!("the vehicle's radius {vehicle_radius} m"))
     }
-    for o in &s.obstacles {
-        let (c, h) = (&o.center, &o.half_extents);
-        let d2: f64 = (0..3).map(|i| ((p[i] - c[i]).abs() - h[i]).max(0.0).powi(2)).sum();
-        if d2 < radius * radius {
-            return Some(format!(
-                "= {}: inside obstacle `{}` (a sphere of the vehicle's radius {radius} m there touches it)",
-                fmt3(p),
-                o.name
-            ));
-        }
-    }
-    None
 }
 
 /// Checks everything that parsing cannot.
@@ -111,10 +109,26 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
             return Err((format!("{f}.name"), format!("= \"{}\": drone names must be unique", d.name)));
         }
         let r = v.collision_radius_m;
+        let (hold, why) = hold_radius(s, r);
         finite3(&format!("{f}.start"), &d.start)?;
         finite(&format!("{f}.start_yaw_rad"), d.start_yaw_rad)?;
-        if let Some(problem) = placement_problem(s, &d.start, r) {
+        if let Some(problem) = placement_problem(s, &d.start, hold, &why) {
             return Err((format!("{f}.start"), problem));
+        }
+        for (j, (other, ov)) in s.drones[..k].iter().zip(vehicles).enumerate() {
+            let gap = (0..3).map(|i| (d.start[i] - other.start[i]).powi(2)).sum::<f64>().sqrt();
+            let need = hold + ov.collision_radius_m;
+            if gap < need {
+                return Err((
+                    format!("{f}.start"),
+                    format!(
+                        "= {}: {gap:.4} m from the start of `drones[{j}]` ({}), closer than the {need:.4} m two drones need ({why}, plus the other's radius {} m)",
+                        fmt3(&d.start),
+                        other.name,
+                        ov.collision_radius_m
+                    ),
+                ));
+            }
         }
         match &d.mission {
             MissionSpec::Waypoints(w) => {
@@ -133,7 +147,7 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
                         finite(&format!("{f}.yaw_rad"), y)?;
                     }
                     non_negative(&format!("{f}.hold_s"), wp.hold_s)?;
-                    if let Some(problem) = placement_problem(s, &wp.position, r) {
+                    if let Some(problem) = placement_problem(s, &wp.position, hold, &why) {
                         return Err((format!("{f}.position"), problem));
                     }
                 }
@@ -141,11 +155,12 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
             MissionSpec::PlanTo(p) => {
                 let f = format!("{f}.mission.PlanTo");
                 finite3(&format!("{f}.goal"), &p.goal)?;
-                if let Some(problem) = placement_problem(s, &p.goal, r + s.planner.safety_margin_m) {
-                    return Err((
-                        format!("{f}.goal"),
-                        format!("{problem} (with the planner's safety margin)"),
-                    ));
+                let why = format!(
+                    "the vehicle's radius {r} m plus the planner's margin {} m",
+                    s.planner.safety_margin_m
+                );
+                if let Some(problem) = placement_problem(s, &p.goal, r + s.planner.safety_margin_m, &why) {
+                    return Err((format!("{f}.goal"), problem));
                 }
                 positive(&format!("{f}.goal_radius_m"), p.goal_radius_m)?;
                 non_negative(&format!("{f}.hold_s"), p.hold_s)?;

@@ -136,3 +136,27 @@ impl Room {
         (0..3).all(|i| p[i] - radius >= self.min[i] && p[i] + radius <= self.max[i])
     }
 }
+
+/// The run's free space (room, obstacles), built once from the scenario and shared by every
+/// plugin that needs it (the safety filter, the log); see `safeflight_free_space`.
+#[derive(Resource, Clone, Debug)]
+pub struct SceneFreeSpace(pub std::sync::Arc<safeflight_free_space::FreeSpace>);
+
+impl SceneFreeSpace {
+    /// The free space of the `room` and the `obstacles` (in the given order); `None` when the
+    /// geometry is invalid (non-finite, empty room, non-positive extents).
+    pub fn from_parts<'a>(room: &Room, obstacles: impl IntoIterator<Item = &'a Obstacle>) -> Option<Self> {
+        let room = safeflight_free_space::Room { min: room.min.into(), max: room.max.into() };
+        let boxes = obstacles
+            .into_iter()
+            .map(|o| {
+                safeflight_free_space::BoxObstacle::new(
+                    o.name.clone(),
+                    o.center.into(),
+                    o.half_extents.into(),
+                )
+            })
+            .collect();
+        safeflight_free_space::FreeSpace::new(room, boxes).ok().map(|s| Self(std::sync::Arc::new(s)))
+    }
+}

@@ -17,12 +17,12 @@ mod threads;
 pub use clock::{RunState, SimClock};
 pub use components::{
     AppliedControl, CollisionRecord, Collisions, DesiredControl, Drone, InitialState, MeasuredState,
-    MissionPhase, MissionStatus, Obstacle, Reference, Room, Vehicle,
+    MissionPhase, MissionStatus, Obstacle, Reference, Room, SceneFreeSpace, Vehicle,
 };
 pub use journal::{Journal, JournalEntry, Severity};
 pub use plugin::SimCorePlugin;
 pub use schedule::{SimStep, SimSystems};
-pub use telemetry::{Telemetry, TelemetryPath, TelemetryRecord};
+pub use telemetry::{PathKind, Telemetry, TelemetryPath, TelemetryRecord};
 pub use threads::{DroneThreads, map_in_groups};
 
 /// Everything a plugin or a test usually needs.

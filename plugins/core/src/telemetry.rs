@@ -16,13 +16,26 @@ pub struct TelemetryRecord {
     pub fields: Vec<(&'static str, f64)>,
 }
 
-/// A named polyline in the world frame (a planned path, a predicted plan).
+/// How the points of a [`TelemetryPath`] are joined.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PathKind {
+    /// One polyline through all the points.
+    #[default]
+    Strip,
+    /// Separate segments: points `2k` and `2k + 1`.
+    Segments,
+}
+
+/// A named polyline in the world frame (a planned path, a predicted plan), or a set of segments
+/// (a corridor's outline).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TelemetryPath {
     /// Step at which the path was last written.
     pub step: u64,
     /// Points \[m\], world frame.
     pub points: Vec<Vector3<f64>>,
+    /// How the points are joined.
+    pub kind: PathKind,
     /// Colour `[r, g, b, a]` in 0..1.
     pub rgba: [f64; 4],
 }
@@ -53,6 +66,18 @@ impl Telemetry {
 
     /// Writes (or overwrites) the polyline `name` at `step`.
     pub fn set_path(&mut self, name: &'static str, step: u64, points: &[Vector3<f64>], rgba: [f64; 4]) {
+        self.set_lines(name, step, PathKind::Strip, points, rgba);
+    }
+
+    /// Writes (or overwrites) the path `name` at `step`, joined as `kind`.
+    pub fn set_lines(
+        &mut self,
+        name: &'static str,
+        step: u64,
+        kind: PathKind,
+        points: &[Vector3<f64>],
+        rgba: [f64; 4],
+    ) {
         let path = match self.paths.iter_mut().find(|(n, _)| *n == name) {
             Some((_, p)) => p,
             None => {
@@ -61,6 +86,7 @@ impl Telemetry {
             }
         };
         path.step = step;
+        path.kind = kind;
         path.rgba = rgba;
         path.points.clear();
         path.points.extend_from_slice(points);

@@ -9,7 +9,8 @@
 //! `FILTER_BENCH_ONLY="LTV, T=80"` runs only the case with that label.
 
 use safeflight_filter::{
-    Aabb, CostKind, FilterRequest, FilterSettings, Linearisation, PredictiveFilter, discrete_lqr_gain,
+    CostKind, FilterRequest, FilterSettings, FreeSpace, Linearisation, PredictiveFilter, Room,
+    discrete_lqr_gain,
 };
 use safeflight_vehicle::{QuadrotorModel, State, VehicleParams, wrap_angle};
 use std::sync::Arc;
@@ -66,7 +67,8 @@ fn run(label: &str, motion: Motion, settings: FilterSettings) {
     let build = Instant::now();
     let mut filter = PredictiveFilter::new(model.clone(), settings).unwrap();
     let build_ms = build.elapsed().as_secs_f64() * 1e3;
-    let region = Aabb::new([-3.0, -3.0, 0.07].into(), [3.0, 3.0, 2.9].into());
+    let space =
+        FreeSpace::new(Room { min: [-3.07, -3.07, 0.0], max: [3.07, 3.07, 2.97] }, Vec::new()).unwrap();
     let mut x = State::zeros();
     x[2] = 1.0;
     let (mut step_us, mut qp_step_us, mut clarabel_us) = (Vec::new(), Vec::new(), Vec::new());
@@ -80,7 +82,7 @@ fn run(label: &str, motion: Motion, settings: FilterSettings) {
         e[8] = wrap_angle(e[8]);
         let u_des = model.clamp_input(&(model.hover_input() - k * e));
         let o =
-            filter.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x_ref, free_region: &region });
+            filter.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x_ref, free_space: &space });
         step_us.push(o.solve_time_us);
         if o.qp_solved {
             qp_steps += 1;

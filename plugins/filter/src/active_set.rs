@@ -89,7 +89,7 @@ pub(crate) struct DualActiveSet {
 fn prefix_len(layout: &QpLayout, k: usize) -> usize {
     match layout.rows[k] {
         Row::InputUpper { i, m } | Row::InputLower { i, m } => layout.u_col(i) + m + 1,
-        Row::StateUpper { i, .. } | Row::StateLower { i, .. } => layout.u_col(i),
+        Row::StateUpper { i, .. } | Row::StateLower { i, .. } | Row::Plane { i, .. } => layout.u_col(i),
     }
 }
 
@@ -173,18 +173,26 @@ fn closed_suffixes(a: &[[f64; N_STATES]; N_STATES]) -> [bool; 3] {
 /// suffix that holds `c` (the same numbers, fewer products).
 fn condensed_row(layout: &QpLayout, steps: &[StepRows], closed: [bool; 3], k: usize, out: &mut [f64]) {
     out.iter_mut().for_each(|v| *v = 0.0);
-    let (i, c, sign, input) = match layout.rows[k] {
-        Row::InputUpper { i, m } => (i, m, 1.0, true),
-        Row::InputLower { i, m } => (i, m, -1.0, true),
-        Row::StateUpper { i, c } => (i, c, 1.0, false),
-        Row::StateLower { i, c } => (i, c, -1.0, false),
-    };
-    if input {
-        out[layout.u_col(i) + c] = sign;
-        return;
-    }
     let mut w = [0.0; N_STATES];
-    w[c] = sign;
+    let (i, c) = match layout.rows[k] {
+        Row::InputUpper { i, m } | Row::InputLower { i, m } => {
+            out[layout.u_col(i) + m] =
+                if matches!(layout.rows[k], Row::InputUpper { .. }) { 1.0 } else { -1.0 };
+            return;
+        }
+        Row::StateUpper { i, c } => {
+            w[c] = 1.0;
+            (i, c)
+        }
+        Row::StateLower { i, c } => {
+            w[c] = -1.0;
+            (i, c)
+        }
+        Row::Plane { i, .. } => {
+            w[..3].copy_from_slice(&layout.planes[k - layout.first_plane].a);
+            (i, 0)
+        }
+    };
     let suffix = (0..3).rev().find(|&n| closed[n] && SUFFIXES[n] <= c).map_or(0, |n| SUFFIXES[n]);
     match suffix {
         9 => backward::<9>(layout, &steps[..i], w, out),
@@ -535,6 +543,14 @@ impl DualActiveSet {
             // `sign` is ±1: the product is `z` or `-z` exactly.
             let viol = sign * z[col] - bk;
             if viol > worst && !active {
+                worst = viol;
+                best = Some((k, viol));
+            }
+        }
+        for j in 0..layout.planes.len() {
+            let k = layout.first_plane + j;
+            let viol = layout.plane_value(z, j) - b[k];
+            if viol > worst && !self.is_active[k] {
                 worst = viol;
                 best = Some((k, viol));
             }

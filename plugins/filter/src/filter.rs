@@ -10,8 +10,10 @@
 //!      x(i|k) in C ⊖ s(i),  u(i|k) in U ⊖ |K| s(i)                          (tube, i = 1..T-1)
 //!      x(T|k) in S_T ⊖ s(T)
 //! ```
-//! `C`: |roll|, |pitch|, |yaw| bounds (optional rate and velocity bounds) and the sphere centre in
-//! the free box `B(k)` of [`crate::free_box`]; `U`: motor thrust bounds; `S_T`: the near-hover box
+//! `C`: |roll|, |pitch|, |yaw| bounds (optional rate and velocity bounds) and the sphere (radius
+//! plus `clearance_m`) in the free space: the room bounds and, at each step, the separating planes
+//! of a safe corridor around the nominal position (see `position`); `U`: motor thrust bounds;
+//! `S_T`: the near-hover box
 //! of [`crate::TerminalSetSettings`], certified admissible under the terminal LQR at construction
 //! (see [`crate::tube`]). `(x̄, ū)` is the nominal: the last certified plan shifted by one step and
 //! tracked with the ancillary LQR `K` from `x(k)`, rolled out on the nonlinear RK4 model (LTV,
@@ -60,9 +62,9 @@
 
 use crate::active_set::DualActiveSet;
 use crate::backup::Plan;
-use crate::free_space::Aabb;
 use crate::lqr::{Gain, discrete_lqr_gain};
 use crate::outcome::{FallbackKind, FilterOutcome, FilterStatus};
+use crate::position::PositionConstraints;
 use crate::predictor::{InputMatrix, Predictor, StateMatrix};
 use crate::qp_layout::{CostData, QpLayout, Row, StepPattern};
 use crate::settings::{CostKind, FilterSettings, SettingsError};
@@ -72,7 +74,8 @@ use clarabel::solver::{
     ZeroConeT,
 };
 use nalgebra::SVector;
-use safeflight_vehicle::{Input, N_STATES, ParamError, QuadrotorModel, State, StateExt, StateIndex};
+use safeflight_free_space::{BoxObstacle, FreeSpace, Room, StepCorridor};
+use safeflight_vehicle::{Input, N_STATES, ParamError, QuadrotorModel, State, StateIndex};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -102,9 +105,9 @@ pub struct FilterRequest<'a> {
     pub u_des: &'a Input,
     /// The controller's reference state (only the multi-step cost uses it).
     pub reference: &'a State,
-    /// Where the sphere centre may be \[m\], world frame: an obstacle-free box already shrunk by
-    /// the robot radius (see [`crate::free_box`] and [`PredictiveFilter::centre_region`]).
-    pub free_region: &'a Aabb,
+    /// The room and the obstacles: the sphere of the vehicle's radius plus `clearance_m` must
+    /// stay inside and off them.
+    pub free_space: &'a FreeSpace,
 }
 
 /// The predictive safety filter of one drone. Build once, call [`PredictiveFilter::step`] every
@@ -133,6 +136,8 @@ pub struct PredictiveFilter {
     qp_lo: Vec<State>,
     qp_hi: Vec<State>,
     layout: QpLayout,
+    /// The room and the corridors along the horizon.
+    position: PositionConstraints,
     solver: DefaultSolver<f64>,
     plan: Option<Plan>,
     certified_once: bool,
@@ -143,7 +148,8 @@ pub struct PredictiveFilter {
     jac: Vec<(StateMatrix, InputMatrix)>,
     /// Whether `layout.A` lags behind `jac` (see [`PredictiveFilter::sync_qp_dynamics`]).
     qp_dynamics_stale: bool,
-    active_rows: Vec<Row>,
+    /// The last accepted active set, with the obstacle behind each plane row.
+    active_rows: Vec<(Row, Option<u32>)>,
     active_set: DualActiveSet,
     /// Active-set steps of the current filter step.
     active_set_steps: u32,
@@ -342,19 +348,35 @@ impl PredictiveFilter {
             reg: settings.tail_proximal_weight,
         };
         let sigma = 0.5 * (pmax - pmin);
-        let mut layout = QpLayout::new(t, inter, sigma, pattern, cost);
+        let mut layout = QpLayout::new(t, inter, settings.corridor.max_planes, sigma, pattern, cost);
+        let radius = model.params.collision_radius_m + settings.clearance_m;
+        let mut position =
+            PositionConstraints::new(radius, settings.corridor, &tube.state, &dx, settings.position_margin_m);
 
-        // Representative numbers for Clarabel's equilibration: hover at the origin in a 2 m box.
+        // Representative numbers for Clarabel's equilibration: hover at the origin of an empty
+        // 2 m room.
         for i in 0..t {
             layout.set_dynamics(i, &a_h, &b_h);
         }
         let nom_x = vec![State::zeros(); t + 1];
         let nom_u = vec![u_hover; t];
-        let region = Aabb::new(nalgebra::Vector3::repeat(-1.0), nalgebra::Vector3::repeat(1.0));
         let predictor = Predictor::new(settings.linearisation, model.clone(), dt);
         let mut filter_lo = base_lo.clone();
         let mut filter_hi = base_hi.clone();
-        fill_positions(&mut filter_lo, &mut filter_hi, &tube, &dx, &margins, &region);
+        let room = FreeSpace::new(
+            Room { min: [-1.0 - radius; 3], max: [1.0 + radius; 3] },
+            Vec::<BoxObstacle>::new(),
+        )
+        .expect("a valid room");
+        position.fill_room_bounds(&room, &mut filter_lo, &mut filter_hi);
+        let (mut qp_lo, mut qp_hi) = (filter_lo.clone(), filter_hi.clone());
+        position.set_corridors(
+            &room,
+            &nom_x,
+            &mut layout,
+            (&filter_lo, &filter_hi),
+            (&mut qp_lo, &mut qp_hi),
+        );
         layout.set_vectors(
             &nom_x,
             &nom_u,
@@ -400,13 +422,14 @@ impl PredictiveFilter {
             base_hi,
             u_lo,
             u_hi,
-            qp_lo: filter_lo.clone(),
-            qp_hi: filter_hi.clone(),
+            qp_lo,
+            qp_hi,
             x_lo: filter_lo,
             x_hi: filter_hi,
             active_set: DualActiveSet::new(&layout),
             active_set_steps: 0,
             layout,
+            position,
             solver,
             plan: None,
             certified_once: false,
@@ -453,19 +476,31 @@ impl PredictiveFilter {
         self.certified_once
     }
 
-    /// Predicted positions of the current plan from now on \[m\] (free-box growth targets).
-    pub fn plan_positions(&self) -> Vec<nalgebra::Vector3<f64>> {
-        match &self.plan {
-            Some(p) => p.states.iter().skip(p.cursor.min(p.states.len() - 1)).map(|x| x.position()).collect(),
-            None => Vec::new(),
-        }
+    /// The radius the filter keeps around the sphere's centre, the vehicle's collision radius
+    /// plus `clearance_m` \[m\].
+    pub fn clearance_radius(&self) -> f64 {
+        self.position.radius()
     }
 
-    /// The room and obstacles seen by the sphere centre: obstacles inflated and the room shrunk
-    /// by `collision_radius_m + clearance_m` \[m\].
-    pub fn centre_region(&self, room: &Aabb, obstacles: &[Aabb]) -> (Aabb, Vec<Aabb>) {
-        let r = self.model.params.collision_radius_m + self.settings.clearance_m;
-        (room.inflated(-r), obstacles.iter().map(|o| o.inflated(r)).collect())
+    /// The safe corridors of the last QP, one per step `1..=T` of the horizon, built around that
+    /// QP's nominal (empty planes and a zero box before the first QP).
+    pub fn corridors(&self) -> &[StepCorridor] {
+        self.position.corridors()
+    }
+
+    /// How far, in the worst direction, the filter keeps the end of a certified plan from the
+    /// corridor's walls beyond its clearance radius \[m\]: the Euclidean norm of the per-axis
+    /// tightening at `T` (the disturbance tube, the terminal law's position excursion and the
+    /// margin), which is what a plane with normal `n` is tightened by at most
+    /// (`sum_c |n_c| t_c <= |t|`). A drone can hover at any reference the planner plans when
+    /// `planner_margin >= clearance_m + tracking_tube_m` (see
+    /// `safeflight_free_space::Clearances::check_tracking`).
+    pub fn tracking_tube_m(&self) -> f64 {
+        let t = self.settings.horizon;
+        let per_axis = nalgebra::Vector3::from_fn(|c, _| {
+            self.tube.state[t][c] + self.terminal_excursion[c] + self.settings.position_margin_m
+        });
+        per_axis.norm()
     }
 
     /// The hover-holding LQR input at `x` for the hold state `hold` (clamped to U) \[N\].
@@ -473,16 +508,21 @@ impl PredictiveFilter {
         self.model.clamp_input(&Plan::hold(hold).input(0, x, &self.k, &self.u_hover))
     }
 
-    fn fill_step_bounds(&mut self, region: &Aabb) {
+    fn fill_step_bounds(&mut self, space: &FreeSpace) {
         self.x_lo.copy_from_slice(&self.base_lo);
         self.x_hi.copy_from_slice(&self.base_hi);
-        fill_positions(
-            &mut self.x_lo,
-            &mut self.x_hi,
-            &self.tube,
-            &self.terminal_excursion,
-            &self.margins,
-            region,
+        self.position.fill_room_bounds(space, &mut self.x_lo, &mut self.x_hi);
+    }
+
+    /// Builds the corridors around the current nominal into the QP (positions of
+    /// `qp_lo`/`qp_hi`, plane rows).
+    fn set_corridors(&mut self, space: &FreeSpace) {
+        self.position.set_corridors(
+            space,
+            &self.nom_x,
+            &mut self.layout,
+            (&self.x_lo, &self.x_hi),
+            (&mut self.qp_lo, &mut self.qp_hi),
         );
     }
 
@@ -539,7 +579,7 @@ impl PredictiveFilter {
     /// Rolls the prediction model out from `x` with `u_des` first, then the backup with feedback
     /// (as [`Self::rollout`]), stopping at the first input or state outside the tightened
     /// constraints: whether the whole rollout is safe (then `nom_x`/`nom_u` hold it).
-    fn desired_rollout_is_safe(&mut self, x: &State, u_des: &Input) -> bool {
+    fn desired_rollout_is_safe(&mut self, space: &FreeSpace, x: &State, u_des: &Input) -> bool {
         let plan = self.plan.take().expect("plan exists during a step");
         self.nom_x[0] = *x;
         let mut safe = true;
@@ -562,7 +602,7 @@ impl PredictiveFilter {
             }
         }
         self.plan = Some(plan);
-        safe
+        safe && self.position.rollout_clear(space, &self.nom_x, true)
     }
 
     /// Whether the current rollout satisfies every tightened constraint and S_T, the state bounds
@@ -584,13 +624,20 @@ impl PredictiveFilter {
             })
     }
 
+    /// Whether the current rollout is certified: [`Self::rollout_is_safe_with_margins`] and the
+    /// exact clearance of every obstacle.
+    fn rollout_is_certified(&mut self, space: &FreeSpace) -> bool {
+        self.rollout_is_safe_with_margins() && self.position.rollout_clear(space, &self.nom_x, false)
+    }
+
     /// After a plan failed its re-check: moves each violated state bound of the next QP inwards
     /// by the linearisation error seen there (rollout minus QP prediction, less the margin the
     /// check allows), times [`BACK_OFF_GAIN`]. The check itself keeps the true bounds
     /// (`x_lo`/`x_hi`): a backed-off QP is only more conservative, never less safe.
     fn back_off(&mut self, qp: &Plan) {
+        // Positions are not backed off: the next QP's corridors are built around the rollout.
         for i in 1..=self.settings.horizon {
-            for c in 0..N_STATES {
+            for c in 3..N_STATES {
                 let (r, q, w) = (self.nom_x[i][c], qp.states[i][c], self.margins[c]);
                 if r > self.x_hi[i][c] + w {
                     self.qp_hi[i][c] -= BACK_OFF_GAIN * (r - q - w).max(0.0);
@@ -607,8 +654,18 @@ impl PredictiveFilter {
     fn shifted_active_rows(&self) -> Vec<usize> {
         let t = self.settings.horizon;
         let mut out = Vec::new();
-        for row in &self.active_rows {
-            let shifted = match *row {
+        for &(row, obstacle) in &self.active_rows {
+            if let (Row::Plane { i, .. }, Some(o)) = (row, obstacle) {
+                // The plane against the same obstacle one step earlier (and at T, at T).
+                if i >= 2 {
+                    out.extend(self.position.plane_row_for(&self.layout, i - 1, o));
+                }
+                if i == t {
+                    out.extend(self.position.plane_row_for(&self.layout, t, o));
+                }
+                continue;
+            }
+            let shifted = match row {
                 Row::InputUpper { i, m } if i >= 1 => Some(Row::InputUpper { i: i - 1, m }),
                 Row::InputLower { i, m } if i >= 1 => Some(Row::InputLower { i: i - 1, m }),
                 Row::StateUpper { i, c } if i >= 2 => Some(Row::StateUpper { i: i - 1, c }),
@@ -618,8 +675,8 @@ impl PredictiveFilter {
             if let Some(k) = shifted.and_then(|r| self.layout.row_index(&r)) {
                 out.push(k);
             }
-            if matches!(*row, Row::StateUpper { i, .. } | Row::StateLower { i, .. } if i == t) {
-                out.extend(self.layout.row_index(row));
+            if matches!(row, Row::StateUpper { i, .. } | Row::StateLower { i, .. } if i == t) {
+                out.extend(self.layout.row_index(&row));
             }
         }
         out.sort_unstable();
@@ -641,8 +698,7 @@ impl PredictiveFilter {
         let u_des = req.u_des;
         let finite = x.iter().all(|v| v.is_finite())
             && u_des.iter().all(|v| v.is_finite())
-            && req.reference.iter().all(|v| v.is_finite())
-            && req.free_region.min.iter().chain(req.free_region.max.iter()).all(|v| v.is_finite());
+            && req.reference.iter().all(|v| v.is_finite());
         if self.plan.is_none() {
             let hold = if x.iter().all(|v| v.is_finite()) { *x } else { State::zeros() };
             self.plan = Some(Plan::hold(&hold));
@@ -650,7 +706,7 @@ impl PredictiveFilter {
         let mut outcome = if !finite {
             self.fallback(x, u_des, FilterStatus::NonFiniteInput, 0, 0, started)
         } else {
-            self.fill_step_bounds(req.free_region);
+            self.fill_step_bounds(req.free_space);
             self.certify_or_solve(req, started)
         };
         if let Some(p) = &mut self.plan {
@@ -663,7 +719,8 @@ impl PredictiveFilter {
     fn certify_or_solve(&mut self, req: &FilterRequest<'_>, started: Instant) -> FilterOutcome {
         let x = req.state;
         let u_des = req.u_des;
-        if self.settings.certify_desired_first && self.desired_rollout_is_safe(x, u_des) {
+        let space = req.free_space;
+        if self.settings.certify_desired_first && self.desired_rollout_is_safe(space, x, u_des) {
             self.accept_nominal_as_plan();
             return self.outcome(*u_des, u_des, FilterStatus::DesiredCertified, 0, 0, None, started);
         }
@@ -671,6 +728,7 @@ impl PredictiveFilter {
         self.qp_hi.copy_from_slice(&self.x_hi);
         // Nominal: the backup (shifted plan with feedback).
         let mut dropped = self.rollout(None, x, None, true);
+        self.set_corridors(space);
         let mut iterations = 0;
         let mut active_now: Vec<usize> = Vec::new();
         let mut clarabel_used = false;
@@ -763,15 +821,19 @@ impl PredictiveFilter {
             // Verify on the prediction model itself (a plain rollout); if that fails, the same
             // rollout with Jacobians is the next nominal (sequential QP).
             self.rollout(Some(&qp_plan), x, None, false);
-            let verified = self.rollout_is_safe_with_margins();
+            let verified = self.rollout_is_certified(space);
             if !verified && solve < self.settings.max_qp_solves {
                 self.back_off(&qp_plan);
                 dropped = self.rollout(Some(&qp_plan), x, None, true);
+                self.set_corridors(space);
             }
             if verified {
                 let u_safe = self.nom_u[0];
                 self.accept_nominal_as_plan();
-                self.active_rows = active_now.iter().map(|&k| self.layout.rows[k]).collect();
+                self.active_rows = active_now
+                    .iter()
+                    .map(|&k| (self.layout.rows[k], self.position.row_obstacle(&self.layout, k)))
+                    .collect();
                 let mut out = self.outcome(u_safe, u_des, status, iterations, solve, None, started);
                 if !clarabel_used {
                     out.qp_time_us = 0.0;
@@ -848,26 +910,6 @@ impl PredictiveFilter {
             qp_time_us: if qp_solved { self.solver.solution.solve_time * 1e6 } else { 0.0 },
             fallback,
             predicted,
-        }
-    }
-}
-
-/// Position bounds along the horizon: the free region tightened by the tube (and, at `T`, by the
-/// terminal law's excursion).
-fn fill_positions(
-    lo: &mut [State],
-    hi: &mut [State],
-    tube: &Tube,
-    terminal: &State,
-    margins: &State,
-    region: &Aabb,
-) {
-    let t = lo.len() - 1;
-    for i in 1..=t {
-        for c in 0..3 {
-            let shrink = tube.state[i][c] + margins[c] + if i == t { terminal[c] } else { 0.0 };
-            lo[i][c] = region.min[c] + shrink;
-            hi[i][c] = region.max[c] - shrink;
         }
     }
 }

@@ -6,25 +6,27 @@
 //! Every control step the filter receives the measured state `x(k)` and the controller's input
 //! `u_des(k)` and returns `u_safe(k)`: the first input of a plan that keeps the predicted state
 //! inside the constraint set C (attitude bounds, optional rate and velocity bounds, the robot
-//! sphere inside an obstacle-free box) and the inputs inside the motor bounds U for `T` steps,
+//! sphere in the free space) and the inputs inside the motor bounds U for `T` steps,
 //! and ends in a terminal set S_T around hover, minimising `||u_des - u(0)||^2`
-//! (see [`filter`] for the QP and the step, [`tube`] for robustness and the terminal set,
-//! [`free_space`] for the position constraint). When nothing can be certified, the last
+//! (see [`filter`] for the QP and the step, [`tube`] for robustness and the terminal set; the
+//! position constraint follows the way through the free space with a safe corridor per step,
+//! see `safeflight_free_space`). When nothing can be certified, the last
 //! certified plan's next input (with LQR feedback) is applied, then an LQR hover hold; `u_des`
 //! is never applied uncertified.
 //!
 //! ```
 //! use std::sync::Arc;
-//! use safeflight_filter::{Aabb, FilterRequest, FilterSettings, PredictiveFilter};
+//! use safeflight_filter::{BoxObstacle, FilterRequest, FilterSettings, FreeSpace, PredictiveFilter, Room};
 //! use safeflight_vehicle::{QuadrotorModel, State, VehicleParams};
 //! let model = Arc::new(QuadrotorModel::new(VehicleParams::crazyflie2()));
 //! let mut filter = PredictiveFilter::new(model.clone(), FilterSettings::default()).unwrap();
 //! let mut x = State::zeros();
 //! x[2] = 1.0;
-//! let region = Aabb::new([-1.0, -1.0, 0.1].into(), [1.0, 1.0, 2.0].into());
+//! let room = Room { min: [-1.0, -1.0, 0.0], max: [1.0, 1.0, 2.0] };
+//! let space = FreeSpace::new(room, vec![BoxObstacle::new("pillar", [0.6, 0.0, 1.0], [0.1, 0.1, 1.0])]).unwrap();
 //! // Full thrust on motors 1 and 2: a violent roll the filter must refuse.
 //! let u_des = model.hover_input() + nalgebra::Vector4::new(0.05, 0.05, -0.03, -0.03);
-//! let out = filter.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x, free_region: &region });
+//! let out = filter.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x, free_space: &space });
 //! assert!(out.status.is_certified() && out.intervened);
 //! ```
 //!
@@ -53,18 +55,18 @@
 mod active_set;
 mod backup;
 pub mod filter;
-pub mod free_space;
 pub mod lqr;
 mod outcome;
+mod position;
 mod predictor;
 mod qp_layout;
 mod settings;
 pub mod tube;
 
 pub use filter::{FilterError, FilterRequest, PredictiveFilter};
-pub use free_space::{Aabb, FreeSpaceError, free_box};
 pub use lqr::{Gain, LqrError, discrete_lqr_gain};
 pub use outcome::{FallbackKind, FilterOutcome, FilterStatus};
+pub use safeflight_free_space::{Aabb, BoxObstacle, CorridorSettings, FreeSpace, Room, StepCorridor};
 pub use settings::{
     CostKind, DisturbanceBounds, FilterSettings, Linearisation, SettingsError, StateBounds,
     TerminalSetSettings,
@@ -73,6 +75,6 @@ pub use settings::{
 /// Everything an app usually needs.
 pub mod prelude {
     pub use crate::{
-        Aabb, CostKind, DisturbanceBounds, FilterSettings, Linearisation, PredictiveFilter, StateBounds,
+        CostKind, DisturbanceBounds, FilterSettings, FreeSpace, Linearisation, PredictiveFilter, StateBounds,
     };
 }

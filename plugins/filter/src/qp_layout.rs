@@ -16,6 +16,9 @@
 //! - inputs: `u_lo(i) <= ū(i) + σ ũ(i) <= u_hi(i)` (U tightened by the tube);
 //! - states: `x_lo(i) <= x̄(i) + δx(i) <= x_hi(i)` for the constrained components at
 //!   `i = 1..T-1` (angles, position, optional rates and velocity) and all twelve at `i = T` (S_T);
+//! - corridor planes: `a_ij'(p̄(i) + δp(i)) <= β_ij`, `j < P`, at `i = 1..=T` (the separating
+//!   half-spaces of the step's safe corridor, see `safeflight_free_space::corridor`; a slot
+//!   without a plane lies 1 m beyond the upper x bound). Their normals change every step, in place;
 //! - cost (divided by `σ²`, i.e. in units of the scaled input):
 //!   `1/2 ||ũ(0) - (u_des - ū(0))/σ||^2` (paper's eq. 7, the minimiser is the same in newtons), plus
 //!   for the multi-step kind `1/2 sum_{1<=j<M} decay^j ||ũ(j) + K_c δx(j)/σ + c_j||^2` with
@@ -40,10 +43,36 @@ const NX: usize = N_STATES;
 /// The bound an inequality row carries.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub(crate) enum Row {
-    InputUpper { i: usize, m: usize },
-    InputLower { i: usize, m: usize },
-    StateUpper { i: usize, c: usize },
-    StateLower { i: usize, c: usize },
+    InputUpper {
+        i: usize,
+        m: usize,
+    },
+    InputLower {
+        i: usize,
+        m: usize,
+    },
+    StateUpper {
+        i: usize,
+        c: usize,
+    },
+    StateLower {
+        i: usize,
+        c: usize,
+    },
+    /// Corridor plane `slot` of step `i`: `a'p(i) <= β` on the position.
+    Plane {
+        i: usize,
+        slot: usize,
+    },
+}
+
+/// One corridor plane of the QP, in absolute terms: `a'p <= beta` on a step's position \[m\].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct PlaneRow {
+    /// Row normal (the corridor's half-space normal, negated).
+    pub a: [f64; 3],
+    /// Bound \[m\].
+    pub beta: f64,
 }
 
 /// A triplet list that remembers where each pushed entry lands in the CSC arrays.
@@ -163,8 +192,17 @@ pub(crate) struct QpLayout {
     a_slot: Vec<Vec<usize>>,
     b_slot: Vec<Vec<usize>>,
     pub rows: Vec<Row>,
-    /// Each inequality row as `sign z[col]` (its only entry in `A`): `(col, sign)`.
+    /// Each single-entry inequality row (all but the planes, which come last) as `sign z[col]`
+    /// (its only entry in `A`): `(col, sign)`.
     pub row_entry: Vec<(usize, f64)>,
+    /// Corridor planes per step (`P`).
+    pub planes_per_step: usize,
+    /// Index of the first plane row among the inequality rows.
+    pub first_plane: usize,
+    /// The planes, `P` per step for `i = 1..=T`, in row order.
+    pub planes: Vec<PlaneRow>,
+    /// Where each plane's three entries live in `A.nzval`.
+    plane_slot: Vec<[usize; 3]>,
     row_index: std::collections::HashMap<Row, usize>,
     /// `diag(P)` over the inputs when P has no other entries (first-input cost).
     pub u_diag: Option<Vec<f64>>,
@@ -183,9 +221,16 @@ impl QpLayout {
         NU * self.t + NX * (i - 1)
     }
 
-    /// Builds the pattern for horizon `t`, the intermediate constrained components `inter`, the
-    /// input scale `sigma` \[N\] and the cost.
-    pub(crate) fn new(t: usize, inter: Vec<usize>, sigma: f64, pattern: StepPattern, cost: CostData) -> Self {
+    /// Builds the pattern for horizon `t`, the intermediate constrained components `inter`,
+    /// `planes_per_step` corridor planes a step, the input scale `sigma` \[N\] and the cost.
+    pub(crate) fn new(
+        t: usize,
+        inter: Vec<usize>,
+        planes_per_step: usize,
+        sigma: f64,
+        pattern: StepPattern,
+        cost: CostData,
+    ) -> Self {
         let n_var = (NU + NX) * t;
         let n_eq = NX * t;
         let mut layout = Self {
@@ -203,6 +248,10 @@ impl QpLayout {
             b_slot: Vec::new(),
             rows: Vec::new(),
             row_entry: Vec::new(),
+            planes_per_step,
+            first_plane: 0,
+            planes: Vec::new(),
+            plane_slot: Vec::new(),
             row_index: std::collections::HashMap::new(),
             u_diag: None,
             cost,
@@ -271,6 +320,12 @@ impl QpLayout {
                 rows.push(Row::StateLower { i, c });
             }
         }
+        let first_plane = rows.len();
+        for i in 1..=t {
+            for slot in 0..self.planes_per_step {
+                rows.push(Row::Plane { i, slot });
+            }
+        }
         let m_total = self.n_eq + rows.len();
         let mut a = Triplets::new(m_total, self.n_var);
         let mut a_ids = vec![Vec::new(); t];
@@ -292,20 +347,33 @@ impl QpLayout {
                 b_ids[i].push(a.push(r0 + r, uc + m, 0.0));
             }
         }
-        let row_entry: Vec<(usize, f64)> = rows
+        let row_entry: Vec<(usize, f64)> = rows[..first_plane]
             .iter()
             .map(|row| match *row {
                 Row::InputUpper { i, m } => (self.u_col(i) + m, 1.0),
                 Row::InputLower { i, m } => (self.u_col(i) + m, -1.0),
                 Row::StateUpper { i, c } => (self.x_col(i) + c, 1.0),
                 Row::StateLower { i, c } => (self.x_col(i) + c, -1.0),
+                Row::Plane { .. } => unreachable!("planes come last"),
             })
             .collect();
         for (k, &(col, sign)) in row_entry.iter().enumerate() {
             a.push(self.n_eq + k, col, sign);
         }
+        let plane_ids: Vec<[usize; 3]> = rows[first_plane..]
+            .iter()
+            .enumerate()
+            .map(|(j, row)| {
+                let Row::Plane { i, .. } = *row else { unreachable!("planes come last") };
+                let (r, xc) = (self.n_eq + first_plane + j, self.x_col(i));
+                [a.push(r, xc, 1.0), a.push(r, xc + 1, 0.0), a.push(r, xc + 2, 0.0)]
+            })
+            .collect();
         // `I` sits in the columns of δx(i+1) and `-A_i` in those of δx(i): no collision.
         let (mat, slot) = a.build();
+        self.plane_slot = plane_ids.into_iter().map(|ids| ids.map(|id| slot[id])).collect();
+        self.planes = vec![PlaneRow { a: [1.0, 0.0, 0.0], beta: 0.0 }; rows.len() - first_plane];
+        self.first_plane = first_plane;
         self.a_slot = a_ids.into_iter().map(|ids| ids.into_iter().map(|id| slot[id]).collect()).collect();
         self.b_slot = b_ids.into_iter().map(|ids| ids.into_iter().map(|id| slot[id]).collect()).collect();
         self.A = mat;
@@ -353,6 +421,21 @@ impl QpLayout {
         if outside().all(|v| v == 0.0) { 0.0 } else { outside().fold(0.0, |m, v| m.max(v.abs())) }
     }
 
+    /// Plane row `j` (`0..T P`, in row order: step `1 + j / P`, slot `j % P`).
+    pub(crate) fn plane_step(&self, j: usize) -> usize {
+        1 + j / self.planes_per_step
+    }
+
+    /// Sets the corridor plane `slot` of step `i` (written into `A` in place; `b` by
+    /// [`Self::set_vectors`]).
+    pub(crate) fn set_plane(&mut self, i: usize, slot: usize, plane: PlaneRow) {
+        let j = (i - 1) * self.planes_per_step + slot;
+        self.planes[j] = plane;
+        for (c, &k) in self.plane_slot[j].iter().enumerate() {
+            self.A.nzval[k] = plane.a[c];
+        }
+    }
+
     /// Fills `b` from the nominal trajectory and the (tightened) bounds, and `q` from the cost.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn set_vectors(
@@ -377,6 +460,10 @@ impl QpLayout {
                 Row::InputLower { i, m } => (u_nom[i][m] - u_lo[i][m]) / s,
                 Row::StateUpper { i, c } => x_hi[i][c] - x_nom[i][c],
                 Row::StateLower { i, c } => x_nom[i][c] - x_lo[i][c],
+                Row::Plane { i, .. } => {
+                    let pl = &self.planes[k - self.first_plane];
+                    pl.beta - (0..3).map(|c| pl.a[c] * x_nom[i][c]).sum::<f64>()
+                }
             };
         }
         self.q.iter_mut().for_each(|v| *v = 0.0);
@@ -455,7 +542,16 @@ impl QpLayout {
             .zip(b_ineq)
             .map(|(&(col, sign), b)| (0.0 + sign * z[col] - b).max(0.0))
             .fold(0.0, f64::max);
-        (eq, ineq)
+        let planes = (0..self.planes.len())
+            .map(|j| (self.plane_value(z, j) - b_ineq[self.first_plane + j]).max(0.0))
+            .fold(0.0, f64::max);
+        (eq, ineq.max(planes))
+    }
+
+    /// `a_j'δp(i)` of plane row `j` at `z`, summed in the order of the sparse product.
+    pub(crate) fn plane_value(&self, z: &[f64], j: usize) -> f64 {
+        let (a, xc) = (&self.planes[j].a, self.x_col(self.plane_step(j)));
+        0.0 + a[0] * z[xc] + a[1] * z[xc + 1] + a[2] * z[xc + 2]
     }
 
     /// Input of step `i` of the solution `z` \[N\].

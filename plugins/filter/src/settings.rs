@@ -120,6 +120,9 @@ pub struct FilterSettings {
     pub rate_margin_radps: f64,
     /// Extra clearance kept between the robot sphere and obstacles \[m\] (on top of the radius).
     pub clearance_m: f64,
+    /// How the per-step safe corridors of the position constraint are built (separating planes
+    /// per step, trust cube).
+    pub corridor: safeflight_free_space::CorridorSettings,
     /// QPs per step at most: after a QP, its plan is rolled out on the prediction model (the
     /// nonlinear model for the LTV kind) and must satisfy C with at most `angle_margin_rad` of
     /// angle error; if not, the dynamics are re-linearised around that rollout and the QP is
@@ -170,10 +173,11 @@ impl Default for FilterSettings {
             certify_desired_first: true,
             intervention_tol_n: 1e-6,
             angle_margin_rad: 1e-4,
-            position_margin_m: 1e-3,
+            position_margin_m: 5e-4,
             velocity_margin_mps: 2e-3,
             rate_margin_radps: 1e-2,
             clearance_m: 0.005,
+            corridor: safeflight_free_space::CorridorSettings { max_planes: 6, trust_radius_m: 0.3 },
             max_qp_solves: 3,
             active_set_shortcut: true,
             active_set_max_iter: 100,
@@ -287,6 +291,9 @@ impl FilterSettings {
         nonneg("angle_margin_rad", self.angle_margin_rad)?;
         nonneg("clearance_m", self.clearance_m)?;
         nonneg("position_margin_m", self.position_margin_m)?;
+        let planes = self.corridor.max_planes;
+        check("corridor.max_planes", planes as f64, planes <= 64, "must be in 0..=64")?;
+        pos("corridor.trust_radius_m", self.corridor.trust_radius_m)?;
         nonneg("velocity_margin_mps", self.velocity_margin_mps)?;
         nonneg("rate_margin_radps", self.rate_margin_radps)?;
         check(

@@ -13,13 +13,13 @@ fn active_set_shortcut_matches_clarabel_along_a_closed_loop_run() {
     let slow = FilterSettings { active_set_shortcut: false, ..fast.clone() };
     let mut a = PredictiveFilter::new(m.clone(), fast).unwrap();
     let mut b = PredictiveFilter::new(m.clone(), slow).unwrap();
-    let region = Aabb::new([-3.0, -3.0, 0.1].into(), [3.0, 3.0, 2.9].into());
+    let space = open_space();
     let mut x = hover_at([0.0, 0.0, 1.0].into());
     let (mut compared, mut worst) = (0, 0.0f64);
     for s in 0..300 {
         let x_ref = step_reference(s as f64 * DT);
         let u_des = lqr_input(&m, &k, &x, &x_ref);
-        let req = FilterRequest { state: &x, u_des: &u_des, reference: &x_ref, free_region: &region };
+        let req = FilterRequest { state: &x, u_des: &u_des, reference: &x_ref, free_space: &space };
         let oa = a.step(&req);
         let ob = b.step(&req);
         if oa.status == FilterStatus::SolvedByActiveSet && ob.status == FilterStatus::Solved {

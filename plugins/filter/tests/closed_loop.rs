@@ -3,6 +3,7 @@
 
 mod common;
 use common::*;
+use nalgebra::Vector3;
 use safeflight_filter::*;
 use safeflight_vehicle::StateExt;
 
@@ -117,4 +118,39 @@ fn wall_between_drone_and_reference_is_not_hit() {
     assert!(closest >= r_robot - 1e-6, "sphere penetrated the wall: {closest}");
     assert!(closest < r_robot + 0.1, "the drone should have come close to the wall: {closest}");
     assert!(r.outcomes.iter().any(|o| o.intervened));
+}
+
+/// Two boxes offset in x and y whose nearest corners leave a diagonal gap `extra` \[m\] wider
+/// than the filter's sphere (radius + clearance), and the way through it: start, goal.
+fn diagonal_gap(extra: f64, radius: f64) -> (Vec<Aabb>, Vector3<f64>, Vector3<f64>) {
+    let s = (2.0 * radius + extra) / 2.0 / 2f64.sqrt();
+    let a = Aabb::new([-s - 1.0, -s - 1.0, 0.0].into(), [-s, -s, 3.0].into());
+    let b = Aabb::new([s, s, 0.0].into(), [s + 1.0, s + 1.0, 3.0].into());
+    let dir = Vector3::new(1.0, -1.0, 0.0).normalize();
+    let mid = Vector3::new(0.0, 0.0, 1.0);
+    (vec![a, b], mid - dir * 0.6, mid + dir * 0.6)
+}
+
+#[test]
+fn a_diagonal_gap_two_centimetres_wider_than_the_sphere_is_flown_through() {
+    let m = model();
+    let mut f = PredictiveFilter::new(m.clone(), FilterSettings::default()).unwrap();
+    let radius = f.clearance_radius();
+    let (boxes, start, goal) = diagonal_gap(0.06, radius);
+    // The reference moves through the gap at 0.2 m/s and stops on the far side.
+    let reference = move |t: f64| hover_at(start + (goal - start) * (t * 0.2 / 1.2).min(1.0));
+    let r = run(&m, Some(&mut f), hover_at(start), &reference, &boxes, 10.0, None);
+    report("diagonal gap", &r);
+    let closest = r
+        .states
+        .iter()
+        .map(|x| boxes.iter().map(|b| b.distance(&x.position())).fold(f64::MAX, f64::min))
+        .fold(f64::MAX, f64::min);
+    let end = r.states.last().unwrap().position();
+    println!("closest approach {closest:.4} m (filter radius {radius}), end {end:?}");
+    assert!(closest >= radius - 1e-6, "the sphere came within {closest} m of a box");
+    assert!((end - goal).norm() < 0.05, "the drone did not get through: {end:?}");
+    assert!(r.outcomes.iter().all(|o| o.fallback.is_none()), "a fallback on the way");
+    let a = r.max_angles();
+    assert!(a[0] <= 0.2 + ANGLE_TOL && a[1] <= 0.05 + ANGLE_TOL && a[2] <= 0.2 + ANGLE_TOL, "{a:?}");
 }

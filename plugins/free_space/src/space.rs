@@ -102,19 +102,17 @@ pub struct Conflict {
 
 impl std::fmt::Display for Conflict {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let what = match self.surface {
-            Surface::Obstacle(_) => "obstacle",
-            Surface::Room(_) => "room wall",
-        };
-        if self.distance_m <= 0.0 {
-            let place = if matches!(self.surface, Surface::Room(_)) { "outside" } else { "inside" };
-            write!(f, "{place} {what} `{}`", self.name)
-        } else {
-            write!(
-                f,
-                "{:.4} m from {what} `{}`, closer than the {:.4} m it needs",
-                self.distance_m, self.name, self.required_m
-            )
+        match (self.surface, self.distance_m <= 0.0) {
+            (Surface::Room(_), true) => write!(f, "outside the room (beyond its wall `{}`)", self.name),
+            (Surface::Obstacle(_), true) => write!(f, "inside obstacle `{}`", self.name),
+            (surface, false) => {
+                let what = if matches!(surface, Surface::Room(_)) { "the room's wall" } else { "obstacle" };
+                write!(
+                    f,
+                    "{:.4} m from {what} `{}`, closer than the {:.4} m it needs",
+                    self.distance_m, self.name, self.required_m
+                )
+            }
         }
     }
 }

@@ -7,7 +7,7 @@ use crate::foxglove::{
     SceneEntity, SceneUpdate, Time, Vector3,
 };
 use nalgebra::Vector3 as NaVector3;
-use safeflight_core::{Obstacle, Room, TelemetryPath};
+use safeflight_core::{Obstacle, PathKind, Room, TelemetryPath};
 
 /// A path to draw and its entity id (`<drone>/<path name>`).
 pub(crate) struct PathLine<'a> {
@@ -37,9 +37,12 @@ pub(crate) fn with_scene_update<R>(
         .iter()
         .zip(&path_points)
         .map(|(p, points)| LinePrimitive {
-            kind: LineType::LineStrip,
+            kind: match p.path.kind {
+                PathKind::Strip => LineType::LineStrip,
+                PathKind::Segments => LineType::LineList,
+            },
             pose: Pose::IDENTITY,
-            thickness: 0.02,
+            thickness: if p.path.kind == PathKind::Segments { 0.005 } else { 0.02 },
             scale_invariant: false,
             points,
             color: Color::from_rgba(p.path.rgba),

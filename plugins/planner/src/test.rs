@@ -508,7 +508,8 @@ fn a_start_inside_the_margin_is_planned_from_and_led_out_of_it() {
     let settings = PlannerSettings::default().with_budget(Budget::Iterations(1500));
     for seed in 0..5 {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let p = plan(&w, start, goal, &settings, &mut rng).expect("a start outside the hard radius is planned from");
+        let p = plan(&w, start, goal, &settings, &mut rng)
+            .expect("a start outside the hard radius is planned from");
         assert_eq!(p.path[0], start);
         let len: f64 = p.path.windows(2).map(|e| (e[1] - e[0]).norm()).sum();
         assert!((len - p.cost).abs() < 1e-9);
@@ -522,7 +523,8 @@ fn a_start_inside_the_margin_is_planned_from_and_led_out_of_it() {
         }
         let start_state = StartState::moving(start, v(0.2, 0.0, 0.0));
         let limits = TrajectorySettings::new(0.5, 0.3);
-        let traj = Trajectory::new(&w, &p.path, &start_state, &limits).expect("a trajectory out of the margin");
+        let traj =
+            Trajectory::new(&w, &p.path, &start_state, &limits).expect("a trajectory out of the margin");
         let dt = 1e-3;
         for k in 0..=((traj.duration() / dt) as usize) {
             let t = k as f64 * dt;

@@ -217,7 +217,8 @@ fn knots(w: &[Vector3<f64>], s: &TrajectorySettings) -> Vec<Knot> {
     let n = w.len();
     (0..n)
         .map(|i| {
-            let mut k = Knot { pos: w[i], tangent: Vector3::zeros(), curv: Vector3::zeros(), cap: 0.0, lead: false };
+            let mut k =
+                Knot { pos: w[i], tangent: Vector3::zeros(), curv: Vector3::zeros(), cap: 0.0, lead: false };
             if i == 0 || i + 1 == n {
                 if let Some(u) = unit(if i == 0 { w[(i + 1).min(n - 1)] - w[i] } else { w[i] - w[i - 1] }) {
                     k.tangent = u;
@@ -482,7 +483,7 @@ impl Trajectory {
             (0, world.inflation())
         } else {
             let d0 = world.clearance(to_glam(&w[0]));
-            if !(d0 > world.robot_radius()) {
+            if d0.is_nan() || d0 <= world.robot_radius() {
                 let reason = format!(
                     "the start is {d0:.4} m from a surface, within the vehicle's radius {} m",
                     world.robot_radius()
@@ -493,7 +494,9 @@ impl Trajectory {
             (first_free, world.robot_radius())
         };
         let edge_radius = |i: usize| if i < lead { lead_radius } else { world.inflation() };
-        if let Some(i) = (0..w.len() - 1).find(|&i| !world.is_segment_valid_radius(w[i], w[i + 1], edge_radius(i))) {
+        if let Some(i) =
+            (0..w.len() - 1).find(|&i| !world.is_segment_valid_radius(w[i], w[i + 1], edge_radius(i)))
+        {
             let reason = match world.is_point_valid(w[i + 1]).and(world.is_point_valid(w[i])) {
                 Err(r) => r.to_string(),
                 Ok(()) => "path edge collides".to_owned(),

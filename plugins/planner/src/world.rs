@@ -157,7 +157,12 @@ impl PlanningWorld {
     /// The configuration space of one vehicle in `space`: its collision radius and the
     /// planner's margin from `clearances`.
     pub fn from_free_space(space: &FreeSpace, clearances: &Clearances) -> Result<Self, WorldError> {
-        Self::new(*space.room(), space.obstacles().to_vec(), clearances.vehicle_radius_m, clearances.planner_margin_m)
+        Self::new(
+            *space.room(),
+            space.obstacles().to_vec(),
+            clearances.vehicle_radius_m,
+            clearances.planner_margin_m,
+        )
     }
 
     /// The room box \[m\].
@@ -283,7 +288,13 @@ impl PlanningWorld {
             let (blo, bhi) = self.boxes[i];
             qlo.cmple(bhi).all()
                 && qhi.cmpge(blo).all()
-                && segment_box_closer_than(a.to_array(), b.to_array(), blo.to_array(), bhi.to_array(), radius * radius)
+                && segment_box_closer_than(
+                    a.to_array(),
+                    b.to_array(),
+                    blo.to_array(),
+                    bhi.to_array(),
+                    radius * radius,
+                )
         };
         if self.boxes.len() <= LINEAR_SCAN_MAX {
             return !(0..self.boxes.len()).any(hit);
@@ -318,7 +329,7 @@ impl PlanningWorld {
     pub(crate) fn escape_from_margin(&self, p: Vector) -> Result<Option<Vec<Vector>>, InvalidReason> {
         let Err(reason) = self.point_valid(p) else { return Ok(None) };
         let d0 = self.clearance(p);
-        if !(d0 > self.robot_radius) {
+        if d0.is_nan() || d0 <= self.robot_radius {
             return Err(match reason {
                 InvalidReason::InObstacle { name, distance, .. } => {
                     InvalidReason::InObstacle { name, distance, required: self.robot_radius }

@@ -121,11 +121,12 @@ fn plan_flight(
         (&flight.path, &settings.warm_planner)
     };
     let outcome = plan_warm(&flight.world, start.pos, flight.goal, budget, previous, &mut flight.rng);
-    let result = outcome.map_err(|e| ReplanFailure { kind: e.kind(), message: e.to_string() }).and_then(|p| {
-        Trajectory::new(&flight.world, &p.path, start, &flight.limits)
-            .map(|tr| (p, tr))
-            .map_err(|e| ReplanFailure { kind: e.kind(), message: e.to_string() })
-    });
+    let result =
+        outcome.map_err(|e| ReplanFailure { kind: e.kind(), message: e.to_string() }).and_then(|p| {
+            Trajectory::new(&flight.world, &p.path, start, &flight.limits)
+                .map(|tr| (p, tr))
+                .map_err(|e| ReplanFailure { kind: e.kind(), message: e.to_string() })
+        });
     let ms = started.elapsed().as_secs_f64() * 1e3;
     flight.log.plan_ms.push(ms);
     (result, ms)

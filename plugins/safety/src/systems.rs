@@ -4,40 +4,53 @@ use crate::{FilterStats, SafetyFilter};
 use bevy_ecs::prelude::*;
 use nalgebra::Vector3;
 use safeflight_core::{
-    AppliedControl, DesiredControl, Drone, DroneThreads, Journal, MeasuredState, Obstacle, Reference, Room,
-    Severity, SimClock, Telemetry, map_in_groups,
+    AppliedControl, DesiredControl, Drone, DroneThreads, Journal, MeasuredState, Obstacle, PathKind,
+    Reference, Room, SceneFreeSpace, Severity, SimClock, Telemetry, map_in_groups,
 };
-use safeflight_filter::{Aabb, FallbackKind, FilterRequest, FreeSpaceError, PredictiveFilter, free_box};
+use safeflight_filter::{FallbackKind, FilterRequest, FreeSpace, PredictiveFilter, StepCorridor};
 use safeflight_vehicle::{Input, State, StateExt};
+use std::sync::Arc;
 
-/// How far a free-box face moves per growth round \[m\].
-const GROWTH_STEP_M: f64 = 0.1;
+/// Colour of the corridor's planes in the scene.
+const CORRIDOR_RGBA: [f64; 4] = [0.2, 0.8, 0.4, 0.8];
 
-/// What [`filter_controls`] keeps between steps: the obstacles as boxes sorted by name (rebuilt
-/// only when an obstacle was added, changed or removed, not once a step) and reused buffers.
+/// Half side of the square drawn for a corridor plane \[m\].
+const PLANE_MARK_HALF_M: f64 = 0.04;
+
+/// What [`filter_controls`] keeps between steps: the free space derived from the [`Room`] and
+/// the [`Obstacle`]s when the app has no [`SceneFreeSpace`] (rebuilt only when an obstacle was
+/// added, changed or removed), and reused buffers.
 #[derive(Default)]
 pub struct FilterBuffers {
-    obstacles: Vec<Aabb>,
+    derived: Option<Arc<FreeSpace>>,
+    derived_from: usize,
     jobs: Vec<Job>,
     points: Vec<Vector3<f64>>,
 }
 
 impl FilterBuffers {
-    /// Brings the obstacle boxes up to date with `obstacles`.
-    fn update_obstacles(&mut self, obstacles: &Query<Ref<Obstacle>>) {
-        if obstacles.iter().len() == self.obstacles.len() && !obstacles.iter().any(|o| o.is_changed()) {
-            return;
+    /// The free space of this step: the app's [`SceneFreeSpace`], else one derived from the
+    /// room and the obstacle entities (sorted by name; a 2 km box when there is no room).
+    fn free_space(
+        &mut self,
+        scene: Option<&SceneFreeSpace>,
+        room: Option<&Room>,
+        obstacles: &Query<Ref<Obstacle>>,
+    ) -> Option<Arc<FreeSpace>> {
+        if let Some(s) = scene {
+            return Some(s.0.clone());
         }
-        let mut named: Vec<(&str, Aabb)> = obstacles
-            .iter()
-            .map(|o| {
-                let o = o.into_inner();
-                (o.name.as_str(), Aabb::from_center_half_extents(&o.center, &o.half_extents))
-            })
-            .collect();
-        named.sort_by(|a, b| a.0.cmp(b.0));
-        self.obstacles.clear();
-        self.obstacles.extend(named.into_iter().map(|(_, b)| b));
+        let stale = self.derived.is_none()
+            || obstacles.iter().len() != self.derived_from
+            || obstacles.iter().any(|o| o.is_changed());
+        if stale {
+            let fallback = Room { min: Vector3::repeat(-1e3), max: Vector3::repeat(1e3) };
+            let mut named: Vec<&Obstacle> = obstacles.iter().map(|o| o.into_inner()).collect();
+            named.sort_by(|a, b| a.name.cmp(&b.name));
+            self.derived = SceneFreeSpace::from_parts(room.unwrap_or(&fallback), named).map(|s| s.0);
+            self.derived_from = obstacles.iter().len();
+        }
+        self.derived.clone()
     }
 }
 
@@ -46,11 +59,41 @@ pub struct Job {
     x: State,
     u_des: Input,
     x_ref: State,
-    region: Aabb,
 }
 
-/// For every drone with a [`SafetyFilter`] (in `Drone::index` order): computes the free box around
-/// it from the [`Obstacle`]s and the [`Room`], runs the filter on its [`MeasuredState`],
+/// Segments outlining the corridor planes of a few steps of the horizon (a quarter, a half,
+/// three quarters, the end): for each plane a small square on its boundary, around the foot of
+/// the step's nominal position.
+fn corridor_marks(corridors: &[StepCorridor], out: &mut Vec<Vector3<f64>>) {
+    out.clear();
+    let t = corridors.len();
+    for i in [t / 4, t / 2, 3 * t / 4, t].into_iter().filter(|&i| i >= 1) {
+        let c = &corridors[i - 1];
+        for h in &c.planes {
+            let foot = c.center - h.normal * h.slack(&c.center);
+            let u =
+                h.normal.cross(&if h.normal.z.abs() < 0.9 { Vector3::z() } else { Vector3::x() }).normalize();
+            let v = h.normal.cross(&u);
+            let corners = [u + v, u - v, -u - v, -u + v].map(|d| foot + d * PLANE_MARK_HALF_M);
+            for k in 0..4 {
+                out.push(corners[k]);
+                out.push(corners[(k + 1) % 4]);
+            }
+        }
+    }
+}
+
+/// Where the filter reads the free space from: the app's [`SceneFreeSpace`], or else the
+/// [`Room`] and the [`Obstacle`] entities.
+#[derive(bevy_ecs::system::SystemParam)]
+pub struct SceneParams<'w, 's> {
+    scene: Option<Res<'w, SceneFreeSpace>>,
+    room: Option<Res<'w, Room>>,
+    obstacles: Query<'w, 's, Ref<'static, Obstacle>>,
+}
+
+/// For every drone with a [`SafetyFilter`] (in `Drone::index` order): runs the filter in the
+/// free space ([`SceneParams`]) on its [`MeasuredState`],
 /// [`DesiredControl`] and [`Reference`], writes [`AppliedControl`] (u_safe), updates
 /// [`FilterStats`], publishes the `filter` record and the `predicted_plan` path into its
 /// [`Telemetry`] and journals fallbacks (on each change of status). With [`DroneThreads`] > 1
@@ -61,10 +104,9 @@ pub struct Job {
 #[allow(clippy::type_complexity)]
 pub fn filter_controls(
     clock: Res<SimClock>,
-    room: Option<Res<Room>>,
+    scene: SceneParams,
     threads: Option<Res<DroneThreads>>,
     mut journal: Option<ResMut<Journal>>,
-    obstacles: Query<Ref<Obstacle>>,
     mut buffers: Local<FilterBuffers>,
     mut drones: Query<(
         &Drone,
@@ -77,45 +119,29 @@ pub fn filter_controls(
         Option<&mut Telemetry>,
     )>,
 ) {
-    let room_box = match &room {
-        Some(r) => Aabb::new(r.min, r.max),
-        None => Aabb::new(Vector3::repeat(-1e3), Vector3::repeat(1e3)),
-    };
-    buffers.update_obstacles(&obstacles);
-    let FilterBuffers { obstacles: obstacle_boxes, jobs, points } = &mut *buffers;
+    let space = buffers
+        .free_space(scene.scene.as_deref(), scene.room.as_deref(), &scene.obstacles)
+        .unwrap_or_else(|| {
+            // Invalid geometry (the scenario check refuses it): a room nothing fits in, so that every
+            // drone falls back to its certified backup, counted, rather than flying unfiltered.
+            if let Some(j) = journal.as_deref_mut() {
+                let msg = String::from("filter: invalid room or obstacles; every drone falls back");
+                j.push(clock.step, clock.time_s(), None, Severity::Error, msg);
+            }
+            let nothing = safeflight_filter::Room { min: [0.0; 3], max: [1e-9; 3] };
+            Arc::new(FreeSpace::new(nothing, Vec::new()).expect("a valid tiny room"))
+        });
+    let FilterBuffers { jobs, points, .. } = &mut *buffers;
     let mut items: Vec<_> = drones.iter_mut().collect();
     items.sort_by_key(|item| item.0.index);
     let (step, time_s) = (clock.step, clock.time_s());
 
-    // 1. Each drone's problem: its state, command, reference and free box.
+    // 1. Each drone's problem: its state, command and reference.
     jobs.clear();
-    for (drone, measured, desired, reference, filter, ..) in &items {
+    for (_, measured, desired, reference, ..) in &items {
         let x = measured.0;
-        let (room_c, obstacles_c) = filter.0.centre_region(&room_box, obstacle_boxes);
-        let mut targets = filter.0.plan_positions();
         let x_ref = reference.map(|r| r.to_state()).unwrap_or(x);
-        targets.push(x_ref.position());
-        let position = x.position();
-        let region = match free_box(&position, &targets, &obstacles_c, &room_c, GROWTH_STEP_M) {
-            Ok(b) => b,
-            Err(e) => {
-                if let Some(j) = journal.as_deref_mut() {
-                    let what = match e {
-                        FreeSpaceError::StartInObstacle { .. } => "inside an inflated obstacle",
-                        FreeSpaceError::StartOutsideRoom { .. } => "outside the shrunk room",
-                    };
-                    j.push(
-                        step,
-                        time_s,
-                        Some(&drone.name),
-                        Severity::Warning,
-                        format!("filter: drone {what}: {e}"),
-                    );
-                }
-                Aabb::point(&position)
-            }
-        };
-        jobs.push(Job { x, u_des: desired.0, x_ref, region });
+        jobs.push(Job { x, u_des: desired.0, x_ref });
     }
 
     // 2. Solve: independent per drone, so contiguous groups may run on several threads.
@@ -126,13 +152,13 @@ pub fn filter_controls(
             state: &job.x,
             u_des: &job.u_des,
             reference: &job.x_ref,
-            free_region: &job.region,
+            free_space: &space,
         })
     });
     drop(work);
 
     // 3. Apply in index order.
-    for ((drone, _, _, _, _, stats, applied, telemetry), out) in items.iter_mut().zip(outcomes) {
+    for ((drone, _, _, _, filter, stats, applied, telemetry), out) in items.iter_mut().zip(outcomes) {
         let previous = stats.last_status;
         applied.0 = out.u_safe;
         stats.record(&out);
@@ -170,6 +196,10 @@ pub fn filter_controls(
             points.clear();
             points.extend(out.predicted.iter().map(|s| s.position()));
             tel.set_path("predicted_plan", step, points, [1.0, 0.4, 0.0, 1.0]);
+            if out.qp_solved {
+                corridor_marks(filter.0.corridors(), points);
+                tel.set_lines("corridor", step, PathKind::Segments, points, CORRIDOR_RGBA);
+            }
         }
     }
 }

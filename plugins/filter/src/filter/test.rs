@@ -2,7 +2,7 @@
 //! match an independent dense ADMM solver on a small instance.
 
 use super::*;
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector};
 use safeflight_vehicle::VehicleParams;
 
 fn model() -> Arc<QuadrotorModel> {
@@ -49,15 +49,19 @@ fn filter(t: usize) -> PredictiveFilter {
     PredictiveFilter::new(model(), settings).unwrap()
 }
 
-fn region() -> Aabb {
-    Aabb::new(Vector3::new(-1.5, -1.5, 0.2), Vector3::new(1.5, 1.5, 2.0))
+/// An empty room whose centres at the default clearance radius (0.075 m) may be anywhere in
+/// `[-1.5, 1.5]^2 x [0.2, 2]`.
+fn space() -> FreeSpace {
+    let r = 0.075;
+    FreeSpace::new(Room { min: [-1.5 - r, -1.5 - r, 0.2 - r], max: [1.5 + r, 1.5 + r, 2.0 + r] }, Vec::new())
+        .unwrap()
 }
 
 #[test]
 fn clarabel_solutions_satisfy_kkt() {
     let mut f = filter(20);
     for (x, u_des) in recorded() {
-        let o = f.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x, free_region: &region() });
+        let o = f.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x, free_space: &space() });
         assert!(matches!(o.status, FilterStatus::Solved | FilterStatus::NotVerified), "{:?}", o.status);
         assert!(o.intervention_n > 1e-3, "the recorded problems should need an intervention");
         let (p, a) = (dense(&f.layout.P), dense(&f.layout.A));
@@ -115,7 +119,7 @@ fn admm(
 fn clarabel_matches_an_independent_admm_solver_on_a_small_instance() {
     let mut f = filter(4);
     for (x, u_des) in recorded() {
-        let o = f.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x, free_region: &region() });
+        let o = f.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x, free_space: &space() });
         if !o.qp_solved || !matches!(o.status, FilterStatus::Solved | FilterStatus::NotVerified) {
             continue;
         }
@@ -145,7 +149,7 @@ fn clarabel_matches_an_independent_admm_solver_on_a_small_instance() {
 fn dual_active_set_matches_clarabel_on_recorded_problems() {
     let mut f = filter(20);
     for (x, u_des) in recorded() {
-        f.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x, free_region: &region() });
+        f.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x, free_space: &space() });
         let clarabel = f.solver.solution.x.clone();
         let terminal: Vec<usize> = (0..f.layout.n_ineq())
             .filter(|&k| {

@@ -7,9 +7,10 @@ use rand::rngs::ChaCha8Rng;
 use rand::{RngExt, SeedableRng};
 use safeflight_filter::tube::disturbance_input;
 use safeflight_filter::{
-    Aabb, FilterOutcome, FilterRequest, Gain, PredictiveFilter, discrete_lqr_gain, free_box,
+    Aabb, BoxObstacle, FilterOutcome, FilterRequest, FreeSpace, Gain, PredictiveFilter, Room,
+    discrete_lqr_gain,
 };
-use safeflight_vehicle::{Input, QuadrotorModel, State, StateExt, VehicleParams, wrap_angle};
+use safeflight_vehicle::{Input, QuadrotorModel, State, VehicleParams, wrap_angle};
 use std::sync::Arc;
 
 pub const DT: f64 = 0.02;
@@ -69,8 +70,32 @@ pub fn plant_step(model: &QuadrotorModel, x: &State, u: &Input, w: &[f64; 6]) ->
     x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (DT / 6.0)
 }
 
-pub fn room() -> Aabb {
-    Aabb::new(Vector3::new(-3.0, -3.0, 0.0), Vector3::new(3.0, 3.0, 3.0))
+pub fn room() -> Room {
+    Room { min: [-3.0, -3.0, 0.0], max: [3.0, 3.0, 3.0] }
+}
+
+/// The test room with the obstacle boxes `obstacles`.
+pub fn space_with(obstacles: &[Aabb]) -> FreeSpace {
+    let boxes = obstacles
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            BoxObstacle::new(
+                format!("box{i}"),
+                ((b.min + b.max) / 2.0).into(),
+                ((b.max - b.min) / 2.0).into(),
+            )
+        })
+        .collect();
+    FreeSpace::new(room(), boxes).unwrap()
+}
+
+/// An empty room whose centres at the filter's default clearance radius (0.075 m) may be
+/// anywhere in `[-2, 2] x [-2, 2] x [0.1, 2.5]`.
+pub fn open_space() -> FreeSpace {
+    let r = 0.075;
+    FreeSpace::new(Room { min: [-2.0 - r, -2.0 - r, 0.1 - r], max: [2.0 + r, 2.0 + r, 2.5 + r] }, Vec::new())
+        .unwrap()
 }
 
 /// Result of a closed-loop run.
@@ -127,6 +152,7 @@ pub fn run(
     mut disturbance: Option<&mut Disturbance>,
 ) -> Run {
     let k = controller_gain(model);
+    let space = space_with(obstacles);
     let steps = (duration_s / DT).round() as usize;
     let mut x = x0;
     let mut out = Run { states: vec![x], applied: Vec::new(), desired: Vec::new(), outcomes: Vec::new() };
@@ -136,16 +162,11 @@ pub fn run(
         let u_des = lqr_input(model, &k, &x, &x_ref);
         let u = match filter.as_deref_mut() {
             Some(f) => {
-                let (room_c, obs_c) = f.centre_region(&room(), obstacles);
-                let mut targets = f.plan_positions();
-                targets.push(x_ref.position());
-                let region = free_box(&x.position(), &targets, &obs_c, &room_c, 0.1)
-                    .unwrap_or(Aabb::point(&x.position()));
                 let o = f.step(&FilterRequest {
                     state: &x,
                     u_des: &u_des,
                     reference: &x_ref,
-                    free_region: &region,
+                    free_space: &space,
                 });
                 let u = o.u_safe;
                 out.outcomes.push(o);
