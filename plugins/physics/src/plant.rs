@@ -44,6 +44,24 @@ pub struct ContactStart {
 /// Gap below which two shapes are in contact \[m\].
 pub const CONTACT_TOLERANCE_M: f64 = 1e-4;
 
+/// The largest impulse (normal or friction) [N s] the solver applied through a contact pair in
+/// the last rapier step.
+///
+/// rapier keeps speculative contacts up to its prediction distance (2 cm) from a surface, but
+/// its solver gives a separated point an impulse only when the bodies would otherwise cross
+/// within the step, and its position correction may push a body that touched back out to a
+/// positive gap within the same step. So a contact is a gap below [`CONTACT_TOLERANCE_M`] *or*
+/// any non-zero impulse: no force reaches a drone that the plant does not count.
+fn applied_impulse(pair: &ContactPair) -> f64 {
+    let PairContacts::Rigid(rigid) = &pair.contacts else { return 0.0 };
+    rigid
+        .solver_manifolds()
+        .iter()
+        .flat_map(|m| &m.points)
+        .map(|p| p.data.impulse.abs().max(p.data.tangent_impulse.abs().max()))
+        .fold(0.0, f64::max)
+}
+
 struct DroneBody {
     body: RigidBodyHandle,
     collider: ColliderHandle,
@@ -326,7 +344,7 @@ impl Plant {
                 let gap =
                     rapier3d_f64::parry::query::distance(me.position(), me.shape(), c.position(), c.shape())
                         .map_or(f64::INFINITY, |d| d.distance);
-                if gap <= CONTACT_TOLERANCE_M {
+                if gap <= CONTACT_TOLERANCE_M || applied_impulse(pair) > 0.0 {
                     self.touching_now.push(c.user_data as u32);
                 }
             }

@@ -149,3 +149,59 @@ fn skipping_idle_solver_passes_is_bit_identical_through_contacts() {
         assert_eq!((bits(&s.0), bits(&s.1)), (bits(&r.0), bits(&r.1)), "step {k}");
     }
 }
+
+/// A drone flying along a wall 0.2-5 mm from it, drifting towards it (or away) at various
+/// speeds, spinning or not, with 1 to 10 physics substeps: whenever its state departs from the
+/// same flight in the same plant without the wall, a contact with the wall was counted at or
+/// before that step.
+#[test]
+fn no_force_reaches_a_drone_grazing_a_wall_without_a_counted_contact() {
+    let m = model();
+    let r = m.params.collision_radius_m;
+    let (mut departures, mut cases) = (0, 0);
+    for substeps in [1, 2, 10] {
+        for gap_mm in [0.2, 2.0, 3.0, 4.0, 5.0] {
+            for towards in [-0.05, 0.0, 0.01, 0.05, 0.2, 0.5, 1.0] {
+                for spin in [0.0, 0.8, 5.0] {
+                    cases += 1;
+                    let settings = PlantSettings { substeps, ..Default::default() };
+                    let (mut walled, mut free) = (Plant::new(settings.clone()), Plant::new(settings));
+                    for p in [&mut walled, &mut free] {
+                        p.add_room(Vector3::new(-2.0, -2.0, -0.1), Vector3::new(2.0, 2.0, 3.0));
+                    }
+                    // The wall's face at y = 0.5.
+                    walled.add_obstacle("wall", Vector3::new(0.0, 0.6, 1.0), Vector3::new(1.9, 0.1, 1.0));
+                    let mut x = hover_state(1.0);
+                    x[0] = -1.0;
+                    x[1] = 0.5 - r - gap_mm * 1e-3;
+                    x[3] = 0.3;
+                    x[4] = towards;
+                    x[9] = spin;
+                    x[11] = -0.5 * spin;
+                    let a = walled.add_drone("cf1", m.clone(), &x, None);
+                    let b = free.add_drone("cf1", m.clone(), &x, None);
+                    let mut contact_seen = false;
+                    for step in 0..25 {
+                        walled.set_command(a, &m.hover_input());
+                        free.set_command(b, &m.hover_input());
+                        contact_seen |= walled.step(0.02).iter().any(|c| c.with == "wall");
+                        free.step(0.02);
+                        let (xa, xb) = (walled.state(a), free.state(b));
+                        let rates = (xa.fixed_rows::<3>(9) - xb.fixed_rows::<3>(9)).amax();
+                        let velocity = (xa.fixed_rows::<3>(3) - xb.fixed_rows::<3>(3)).amax();
+                        if rates > 0.0 || velocity > 0.0 {
+                            assert!(
+                                contact_seen,
+                                "{substeps} substeps, gap {gap_mm} mm, {towards} m/s towards the wall, spin {spin}, step {step}: rates off by {rates:.3e} rad/s, velocity by {velocity:.3e} m/s, and no contact counted"
+                            );
+                            departures += 1;
+                            break;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // The fast drifts do reach the wall: the test sees real contacts, not only free flight.
+    assert!(departures > 20, "{departures} of {cases} cases touched the wall");
+}
