@@ -1,4 +1,4 @@
-//! The command line: `safeflight run | check | plan | compare | plot | bench | scenarios`.
+//! The command line: `safeflight run | check | generate | plan | compare | plot | bench | scenarios`.
 //!
 //! The doc comments of the argument structs are clap's `--help` text, written for a terminal
 //! (`[s]`, `<scenario>`), not as rustdoc markup.
@@ -84,6 +84,24 @@ pub enum Command {
     },
     /// List the built-in scenarios.
     Scenarios,
+    /// Write a seeded, solvable world of a family as a scenario file (stdout, or --out).
+    Generate {
+        /// The family.
+        family: crate::generate::Family,
+        /// Seed of the world (the same seed gives the same file).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Pillars (forest), walls (slalom) or boxes (clutter) (default: 40, 5, 25).
+        #[arg(long, alias = "pillars", alias = "walls", alias = "boxes")]
+        count: Option<usize>,
+        /// Smallest gap between obstacles on the way [m] (default: the planner's inflated
+        /// diameter plus 3 cm, 0.25 m).
+        #[arg(long)]
+        min_gap: Option<f64>,
+        /// Write the scenario here instead of stdout.
+        #[arg(long, value_name = "FILE.ron")]
+        out: Option<PathBuf>,
+    },
     /// Measure step times on this machine (build with --release).
     Bench {
         /// Repetitions of each measurement (the median is over all of them).
@@ -95,6 +113,10 @@ pub enum Command {
         /// Also time many drones in one world (1, 4, 16, 64), each with its own plan and filter.
         #[arg(long)]
         scaling: bool,
+        /// Instead: fly the generated worlds (every family, seeds 1..=N), filtered and bare, and
+        /// print how they did.
+        #[arg(long, value_name = "N", conflicts_with = "scaling")]
+        worlds: Option<u64>,
     },
     /// One case of `bench --scaling`, run in its own process so that its peak memory is its
     /// own; prints the result as JSON (used by `bench --scaling`, not meant to be typed).
@@ -145,7 +167,48 @@ pub fn main_with(cli: Cli) -> ExitCode {
     match cli.command.unwrap_or(Command::Run(RunArgs::default())) {
         Command::Run(args) => run(args),
         Command::Check { files } => check(&files),
-        Command::Bench { repetitions, json, scaling } => {
+        Command::Generate { family, seed, count, min_gap, out } => {
+            let options = crate::generate::GenerateOptions { family, seed, count, min_gap_m: min_gap };
+            match crate::generate::generate(&options) {
+                Ok(text) => match out {
+                    Some(path) => match std::fs::write(&path, text) {
+                        Ok(()) => ExitCode::SUCCESS,
+                        Err(e) => {
+                            eprintln!("error: cannot write {}: {e}", path.display());
+                            ExitCode::from(EXIT_FAILURE)
+                        }
+                    },
+                    None => {
+                        emit(&text);
+                        ExitCode::SUCCESS
+                    }
+                },
+                Err(e @ crate::generate::GenerateError::Option { .. }) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(EXIT_BAD_INPUT)
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(EXIT_BAD_INPUT)
+                }
+            }
+        }
+        Command::Bench { worlds: Some(n), json, .. } => {
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let families = crate::generate::Family::ALL;
+            eprintln!(
+                "flying {} generated worlds, filtered and bare, on {cores} threads",
+                families.len() as u64 * n
+            );
+            let runs = crate::generate::suite::fly_all(&families, 1..=n.max(1), cores);
+            if json {
+                emit(&(serde_json::to_string_pretty(&runs).expect("serialises") + "\n"));
+            } else {
+                emit(&crate::generate::suite::table(&runs));
+            }
+            ExitCode::SUCCESS
+        }
+        Command::Bench { repetitions, json, scaling, .. } => {
             let report = crate::bench::run_suite(repetitions.max(1));
             let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
             let points = if scaling {

@@ -1,0 +1,248 @@
+//! The generated-world suite: every family, a range of seeds, each world flown with the filter
+//! and with the bare LQR, and the table of how they did (`safeflight bench --worlds`, and a
+//! handful of them in the tests).
+
+use super::{Family, GenerateOptions, generate};
+use crate::app::RunOptions;
+use crate::scenario::LoadedScenario;
+use crate::simulation::Simulation;
+use serde::Serialize;
+use std::fmt::Write;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Duration;
+
+/// One flight of the suite.
+#[derive(Clone, Debug, Serialize)]
+pub struct WorldRun {
+    /// The family.
+    pub family: &'static str,
+    /// The world's seed.
+    pub seed: u64,
+    /// Whether the filter was on.
+    pub filtered: bool,
+    /// When the drone first reached its goal \[s\], if it did.
+    pub time_to_goal_s: Option<f64>,
+    /// Collisions.
+    pub collisions: usize,
+    /// Steps with any angle bound exceeded.
+    pub violation_steps: u64,
+    /// Filter fallbacks (the last certified plan's next input, or a hover hold).
+    pub fallbacks: u64,
+    /// Fallback steps before any plan was certified.
+    pub uncertified_steps: u64,
+    /// Replans that failed.
+    pub replan_failures: u64,
+    /// Why the run ended.
+    pub end: String,
+    /// The filter's step times \[us\] (wall clock; empty for the bare LQR).
+    #[serde(skip)]
+    pub filter_step_us: Vec<f64>,
+    /// An error that kept the world from being generated or flown.
+    pub error: Option<String>,
+}
+
+impl WorldRun {
+    /// What went wrong, in a few words, if the drone did not arrive safely.
+    pub fn miss(&self) -> Option<String> {
+        let mut why = Vec::new();
+        if let Some(e) = &self.error {
+            why.push(e.clone());
+        }
+        if self.time_to_goal_s.is_none() && self.error.is_none() {
+            why.push(format!("did not reach the goal ({})", self.end));
+        }
+        if self.collisions > 0 {
+            why.push(format!("{} collision(s)", self.collisions));
+        }
+        if self.filtered && self.violation_steps > 0 {
+            why.push(format!("{} steps over an angle bound", self.violation_steps));
+        }
+        if self.uncertified_steps > 0 {
+            why.push(format!("{} uncertified steps", self.uncertified_steps));
+        }
+        (!why.is_empty()).then(|| why.join(", "))
+    }
+}
+
+/// Flies one world of `family` and `seed`, filtered or bare.
+pub fn fly(family: Family, seed: u64, filtered: bool) -> WorldRun {
+    let mut run = WorldRun {
+        family: family.name(),
+        seed,
+        filtered,
+        time_to_goal_s: None,
+        collisions: 0,
+        violation_steps: 0,
+        fallbacks: 0,
+        uncertified_steps: 0,
+        replan_failures: 0,
+        end: String::new(),
+        filter_step_us: Vec::new(),
+        error: None,
+    };
+    let options = GenerateOptions { family, seed, count: None, min_gap_m: None };
+    let loaded = generate(&options).map_err(|e| e.to_string()).and_then(|text| {
+        LoadedScenario::from_text(&text, &format!("{}-{seed}", family.name()), None)
+            .map_err(|e| e.to_string())
+    });
+    let loaded = match loaded {
+        Ok(l) => l,
+        Err(e) => {
+            run.error = Some(e);
+            return run;
+        }
+    };
+    let run_options = RunOptions { no_filter: !filtered, threads: Some(1), ..Default::default() };
+    let mut sim = match Simulation::new(loaded, &run_options) {
+        Ok(sim) => sim,
+        Err(e) => {
+            run.error = Some(e.to_string());
+            return run;
+        }
+    };
+    let summary = sim.run(&AtomicBool::new(false), Duration::from_secs(3600), &mut |_| {});
+    let d = &summary.drones[0];
+    run.time_to_goal_s = d.time_to_goal_s;
+    run.collisions = d.collisions;
+    run.violation_steps = d.violation_steps;
+    run.end = summary.end.clone();
+    run.replan_failures = d.planner.as_ref().map_or(0, |p| p.failures);
+    if let Some(f) = &d.filter {
+        run.fallbacks = f.fallbacks;
+        run.uncertified_steps = f.uncertified_steps;
+    }
+    let world = sim.app_mut().world_mut();
+    let mut stats = world.query::<&safeflight_safety::FilterStats>();
+    run.filter_step_us = stats.iter(world).flat_map(|s| s.solve_times_us.iter().copied()).collect();
+    run
+}
+
+/// Flies every family over `seeds`, filtered and bare, on `threads` threads (the runs are
+/// independent; the results come back in a fixed order whatever the thread count).
+pub fn fly_all(families: &[Family], seeds: std::ops::RangeInclusive<u64>, threads: usize) -> Vec<WorldRun> {
+    let jobs: Vec<(Family, u64, bool)> = families
+        .iter()
+        .flat_map(|&f| seeds.clone().flat_map(move |s| [(f, s, true), (f, s, false)]))
+        .collect();
+    let results: Mutex<Vec<Option<WorldRun>>> = Mutex::new(vec![None; jobs.len()]);
+    let next = AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        for _ in 0..threads.max(1) {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&(family, seed, filtered)) = jobs.get(i) else { break };
+                    let run = fly(family, seed, filtered);
+                    results.lock().expect("no panic while holding the lock")[i] = Some(run);
+                }
+            });
+        }
+    });
+    results.into_inner().expect("threads joined").into_iter().map(|r| r.expect("every job ran")).collect()
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    v.sort_by(f64::total_cmp);
+    (!v.is_empty()).then(|| v[v.len() / 2])
+}
+
+fn quantile(mut v: Vec<f64>, p: f64) -> Option<f64> {
+    v.sort_by(f64::total_cmp);
+    (!v.is_empty()).then(|| v[((v.len() - 1) as f64 * p).round() as usize])
+}
+
+/// The suite's table: per family, filtered against bare on the same worlds; the misses with
+/// their causes; the filter's step time in the forest.
+pub fn table(runs: &[WorldRun]) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{:<8} {:>6} {:>6} {:>15} {:>7} {:>10} {:>11} {:>11} {:>9} {:>8}",
+        "family",
+        "goal",
+        "bare",
+        "median time [s]",
+        "ratio",
+        "collisions",
+        "over bound",
+        "uncertified",
+        "fallbacks",
+        "replans"
+    );
+    let _ = writeln!(
+        out,
+        "{:<8} {:>6} {:>6} {:>15} {:>7} {:>10} {:>11} {:>11} {:>9} {:>8}",
+        "", "", "", "filt / bare", "median", "filt/bare", "filt/bare", "", "", "failed"
+    );
+    let mut families: Vec<&str> = runs.iter().map(|r| r.family).collect();
+    families.dedup();
+    let (mut all_f, mut all_b, mut ratios_all) = (Vec::new(), Vec::new(), Vec::new());
+    for fam in families {
+        let f: Vec<&WorldRun> = runs.iter().filter(|r| r.family == fam && r.filtered).collect();
+        let b: Vec<&WorldRun> = runs.iter().filter(|r| r.family == fam && !r.filtered).collect();
+        let reached = |v: &[&WorldRun]| v.iter().filter(|r| r.time_to_goal_s.is_some()).count();
+        let times = |v: &[&WorldRun]| median(v.iter().filter_map(|r| r.time_to_goal_s).collect());
+        let ratios: Vec<f64> = f
+            .iter()
+            .filter_map(|rf| {
+                let rb = b.iter().find(|rb| rb.seed == rf.seed)?;
+                Some(rf.time_to_goal_s? / rb.time_to_goal_s?)
+            })
+            .collect();
+        ratios_all.extend(ratios.iter().copied());
+        let sum = |v: &[&WorldRun], g: fn(&WorldRun) -> u64| v.iter().map(|r| g(r)).sum::<u64>();
+        let fmt_t = |t: Option<f64>| t.map_or("-".to_owned(), |t| format!("{t:.1}"));
+        let _ = writeln!(
+            out,
+            "{:<8} {:>6} {:>6} {:>15} {:>7} {:>10} {:>11} {:>11} {:>9} {:>8}",
+            fam,
+            format!("{}/{}", reached(&f), f.len()),
+            format!("{}/{}", reached(&b), b.len()),
+            format!("{} / {}", fmt_t(times(&f)), fmt_t(times(&b))),
+            median(ratios).map_or("-".into(), |r| format!("{r:.2}")),
+            format!("{}/{}", sum(&f, |r| r.collisions as u64), sum(&b, |r| r.collisions as u64)),
+            format!("{}/{}", sum(&f, |r| r.violation_steps), sum(&b, |r| r.violation_steps)),
+            sum(&f, |r| r.uncertified_steps),
+            sum(&f, |r| r.fallbacks),
+            sum(&f, |r| r.replan_failures),
+        );
+        all_f.extend(f);
+        all_b.extend(b);
+    }
+    let reached = all_f.iter().filter(|r| r.time_to_goal_s.is_some()).count();
+    let _ = writeln!(
+        out,
+        "all: goal {reached} of {} filtered ({:.1} %), {} of {} bare; median time ratio {}; {} collisions, {} steps over a bound, {} uncertified steps filtered",
+        all_f.len(),
+        100.0 * reached as f64 / all_f.len().max(1) as f64,
+        all_b.iter().filter(|r| r.time_to_goal_s.is_some()).count(),
+        all_b.len(),
+        median(ratios_all).map_or("-".into(), |r| format!("{r:.2}")),
+        all_f.iter().map(|r| r.collisions).sum::<usize>(),
+        all_f.iter().map(|r| r.violation_steps).sum::<u64>(),
+        all_f.iter().map(|r| r.uncertified_steps).sum::<u64>(),
+    );
+    let misses: Vec<String> = all_f
+        .iter()
+        .filter_map(|r| r.miss().map(|m| format!("  {} seed {} (filtered): {m}", r.family, r.seed)))
+        .collect();
+    if misses.is_empty() {
+        let _ = writeln!(out, "misses: none");
+    } else {
+        let _ = writeln!(out, "misses:");
+        for m in misses {
+            let _ = writeln!(out, "{m}");
+        }
+    }
+    let forest: Vec<f64> =
+        runs.iter().filter(|r| r.family == "forest").flat_map(|r| r.filter_step_us.iter().copied()).collect();
+    if let (Some(m), Some(p99)) = (quantile(forest.clone(), 0.5), quantile(forest.clone(), 0.99)) {
+        let _ = writeln!(
+            out,
+            "filter step in the forest: median {m:.0} us, p99 {p99:.0} us over {} steps (wall clock)",
+            forest.len()
+        );
+    }
+    out
+}
