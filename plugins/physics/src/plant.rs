@@ -108,6 +108,12 @@ impl Plant {
         // rapier's benchmark counters are on by default; nothing reads them, and keeping them
         // costs a walk over every solver color bucket per step (the simulation is unchanged).
         world.physics_pipeline.counters.disable();
+        // rapier reuses ("recycles") a pair's contact points while the bodies move less than 5 cm
+        // relative to each other. A drone sliding over the top of a beam keeps the top face's
+        // contact after it has passed the edge, and the stale plane pushes it up at a true gap of
+        // several millimetres (seen: 5.7 mm). Contacts are recomputed every step instead: the
+        // solver then only acts on the exact geometry, which the contact accounting checks.
+        world.integration_parameters.contact_recycling = false;
         let ip = &world.integration_parameters;
         let solver_passes = (ip.num_internal_pgs_iterations, ip.num_internal_stabilization_iterations);
         Self {

@@ -1,4 +1,5 @@
 use super::*;
+use safeflight_free_space::Aabb;
 use safeflight_vehicle::VehicleParams;
 
 fn model() -> Arc<QuadrotorModel> {
@@ -204,4 +205,48 @@ fn no_force_reaches_a_drone_grazing_a_wall_without_a_counted_contact() {
     }
     // The fast drifts do reach the wall: the test sees real contacts, not only free flight.
     assert!(departures > 20, "{departures} of {cases} cases touched the wall");
+}
+
+/// A drone sliding 3-6 mm over the top of a beam and descending once past its edge never
+/// touches it: it flies exactly as without the beam (rapier's recycled contacts once pushed it
+/// up past the edge, at a true gap of 5.7 mm).
+#[test]
+fn a_drone_passing_the_edge_of_a_beam_feels_no_stale_contact() {
+    let m = model();
+    let r = m.params.collision_radius_m;
+    let descend = m.hover_input() * 0.9;
+    for gap_mm in [3.0, 4.5, 6.0] {
+        for substeps in [1, 10] {
+            let settings = PlantSettings { substeps, ..Default::default() };
+            let (mut beamed, mut free) = (Plant::new(settings.clone()), Plant::new(settings));
+            for p in [&mut beamed, &mut free] {
+                p.add_room(Vector3::new(-2.0, -2.0, -0.1), Vector3::new(2.0, 2.0, 3.0));
+            }
+            // The beam's top face at z = 1.0, its edge at x = 0.
+            let beam = Aabb::new(Vector3::new(-0.4, -1.5, 0.6), Vector3::new(0.0, 1.5, 1.0));
+            beamed.add_obstacle("beam", (beam.min + beam.max) / 2.0, (beam.max - beam.min) / 2.0);
+            let mut x = hover_state(1.0 + r + gap_mm * 1e-3);
+            x[0] = -0.06;
+            x[3] = 0.25;
+            let a = beamed.add_drone("cf1", m.clone(), &x, None);
+            let b = free.add_drone("cf1", m.clone(), &x, None);
+            for step in 0..30 {
+                let past_edge = free.state(b)[0] > 0.0;
+                let u = if past_edge { descend } else { m.hover_input() };
+                beamed.set_command(a, &u);
+                free.set_command(b, &u);
+                let contacts = beamed.step(0.02);
+                free.step(0.02);
+                let (xa, xb) = (beamed.state(a), free.state(b));
+                let gap = beam.distance(&xb.fixed_rows::<3>(0).into_owned()) - r;
+                assert!(gap > 1e-3, "the free flight itself comes within {gap} m of the beam");
+                assert!(contacts.is_empty(), "{gap_mm} mm, {substeps} substeps, step {step}: {contacts:?}");
+                let pushed = (xa - xb).amax();
+                assert!(
+                    pushed == 0.0,
+                    "{gap_mm} mm, {substeps} substeps, step {step}: pushed by {pushed:.3e} at a gap of {gap:.4} m"
+                );
+            }
+        }
+    }
 }
