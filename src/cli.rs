@@ -21,6 +21,8 @@ const EXIT_INTERRUPTED: u8 = 130;
 const EXIT_BAD_INPUT: u8 = 2;
 /// Exit status of an internal failure.
 const EXIT_FAILURE: u8 = 1;
+/// Seeds of the paper maze flown by `bench --worlds`.
+const PAPER_MAZE_SEEDS: u64 = 60;
 
 /// Headless simulator of safe kinodynamic motion planning for quadrotors.
 #[derive(Parser, Debug)]
@@ -195,12 +197,16 @@ pub fn main_with(cli: Cli) -> ExitCode {
         }
         Command::Bench { worlds: Some(n), json, .. } => {
             let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            let families = crate::generate::Family::ALL;
+            use crate::generate::suite::WorldSource;
+            let n = n.max(1);
+            let mut sources: Vec<_> =
+                crate::generate::Family::ALL.iter().map(|&f| (WorldSource::Generated(f), 1..=n)).collect();
+            sources.push((WorldSource::PaperMaze, 1..=PAPER_MAZE_SEEDS));
             eprintln!(
-                "flying {} generated worlds, filtered and bare, on {cores} threads",
-                families.len() as u64 * n
+                "flying {} generated worlds and paper_maze seeds 1..={PAPER_MAZE_SEEDS}, each filtered and bare, on {cores} threads",
+                5 * n
             );
-            let runs = crate::generate::suite::fly_all(&families, 1..=n.max(1), cores);
+            let runs = crate::generate::suite::fly_all(&sources, cores);
             if json {
                 emit(&(serde_json::to_string_pretty(&runs).expect("serialises") + "\n"));
             } else {

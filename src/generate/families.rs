@@ -60,12 +60,12 @@ impl Family {
     }
 
     /// Draws a world with `count` obstacles and gaps of at least `min_gap` \[m\].
-    pub(crate) fn draw(self, rng: &mut ChaCha8Rng, count: usize, min_gap: f64) -> World {
+    pub(crate) fn draw(self, rng: &mut ChaCha8Rng, count: usize, min_gap: f64) -> Result<World, String> {
         match self {
             Family::Forest => forest(rng, count, min_gap),
-            Family::Window => window(rng, min_gap),
-            Family::Slalom => slalom(rng, count, min_gap),
-            Family::Maze => maze(rng, min_gap),
+            Family::Window => Ok(window(rng, min_gap)),
+            Family::Slalom => Ok(slalom(rng, count, min_gap)),
+            Family::Maze => Ok(maze(rng, min_gap)),
             Family::Clutter => clutter(rng, count, min_gap),
         }
     }
@@ -81,7 +81,7 @@ fn point_gap(p: &[f64; 3], c: &[f64; 3], h: &[f64; 3]) -> f64 {
     box_gap(p, &[0.0; 3], c, h)
 }
 
-fn forest(rng: &mut ChaCha8Rng, count: usize, min_gap: f64) -> World {
+fn forest(rng: &mut ChaCha8Rng, count: usize, min_gap: f64) -> Result<World, String> {
     let (start, goal) = ([0.0, 0.0, 0.6], [5.0, 0.0, 0.6]);
     let half = [0.08, 0.08, 0.6];
     let keep_clear = min_gap.max(0.3);
@@ -99,12 +99,18 @@ fn forest(rng: &mut ChaCha8Rng, count: usize, min_gap: f64) -> World {
             pillars.push(c);
         }
     }
+    if pillars.len() < count {
+        return Err(format!(
+            "only {} of {count} pillars fit with gaps of at least {min_gap} m",
+            pillars.len()
+        ));
+    }
     let closest = pillars
         .iter()
         .enumerate()
         .flat_map(|(i, a)| pillars[i + 1..].iter().map(move |b| box_gap(a, &half, b, &half)))
         .fold(f64::INFINITY, f64::min);
-    World {
+    Ok(World {
         room: ([-0.5, -1.5, 0.0], [5.5, 1.5, 1.2]),
         obstacles: pillars.iter().enumerate().map(|(i, c)| (format!("pillar_{i}"), *c, half)).collect(),
         start,
@@ -114,7 +120,7 @@ fn forest(rng: &mut ChaCha8Rng, count: usize, min_gap: f64) -> World {
             "A forest of {} pillars of 0.16 m square; the closest two are {closest:.3} m apart (at least {min_gap:.3})",
             pillars.len()
         ),
-    }
+    })
 }
 
 fn window(rng: &mut ChaCha8Rng, min_gap: f64) -> World {
@@ -203,7 +209,7 @@ fn maze(rng: &mut ChaCha8Rng, min_gap: f64) -> World {
     }
 }
 
-fn clutter(rng: &mut ChaCha8Rng, count: usize, min_gap: f64) -> World {
+fn clutter(rng: &mut ChaCha8Rng, count: usize, min_gap: f64) -> Result<World, String> {
     let (start, goal) = ([0.0, 0.0, 1.0], [4.0, 0.0, 1.0]);
     let (lo, hi) = ([-0.5, -1.5, 0.0], [4.5, 1.5, 2.0]);
     let keep_clear = min_gap.max(0.3);
@@ -228,7 +234,10 @@ fn clutter(rng: &mut ChaCha8Rng, count: usize, min_gap: f64) -> World {
             boxes.push((c, h));
         }
     }
-    World {
+    if boxes.len() < count {
+        return Err(format!("only {} of {count} boxes fit with gaps of at least {min_gap} m", boxes.len()));
+    }
+    Ok(World {
         room: (lo, hi),
         obstacles: boxes.iter().enumerate().map(|(i, (c, h))| (format!("box_{i}"), *c, *h)).collect(),
         start,
@@ -238,5 +247,5 @@ fn clutter(rng: &mut ChaCha8Rng, count: usize, min_gap: f64) -> World {
             "A clutter of {} boxes, gaps between them closed or at least {min_gap:.3} m",
             boxes.len()
         ),
-    }
+    })
 }

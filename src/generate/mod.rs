@@ -118,8 +118,13 @@ pub fn generate(options: &GenerateOptions) -> Result<String, GenerateError> {
     for attempt in 0..ATTEMPTS {
         let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
         rng.set_stream(0x6e6e_0000 + attempt);
-        let world = options.family.draw(&mut rng, count, min_gap);
-        let text = scenario_text(options, &world, attempt);
+        let text = match options.family.draw(&mut rng, count, min_gap) {
+            Ok(world) => scenario_text(options, &world, attempt),
+            Err(e) => {
+                reason = e;
+                continue;
+            }
+        };
         match check_solvable(&text, options.seed) {
             Ok(()) => return Ok(text),
             Err(e) => reason = e,

@@ -65,10 +65,48 @@ impl WorldRun {
     }
 }
 
+/// Where a world of the suite comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WorldSource {
+    /// Generated, of this family.
+    Generated(Family),
+    /// The built-in paper maze (the seed changes its disturbance and planner streams).
+    PaperMaze,
+}
+
+impl WorldSource {
+    /// The name in the table.
+    pub fn name(self) -> &'static str {
+        match self {
+            WorldSource::Generated(f) => f.name(),
+            WorldSource::PaperMaze => "paper_maze",
+        }
+    }
+
+    fn load(self, seed: u64) -> Result<LoadedScenario, String> {
+        match self {
+            WorldSource::Generated(family) => {
+                let options = GenerateOptions { family, seed, count: None, min_gap_m: None };
+                let text = generate(&options).map_err(|e| e.to_string())?;
+                LoadedScenario::from_text(&text, &format!("{}-{seed}", family.name()), None)
+                    .map_err(|e| e.to_string())
+            }
+            WorldSource::PaperMaze => {
+                LoadedScenario::builtin("paper_maze").expect("a built-in scenario").map_err(|e| e.to_string())
+            }
+        }
+    }
+}
+
 /// Flies one world of `family` and `seed`, filtered or bare.
 pub fn fly(family: Family, seed: u64, filtered: bool) -> WorldRun {
+    fly_source(WorldSource::Generated(family), seed, filtered)
+}
+
+/// Flies one world of `source` with `seed`, filtered or bare.
+pub fn fly_source(source: WorldSource, seed: u64, filtered: bool) -> WorldRun {
     let mut run = WorldRun {
-        family: family.name(),
+        family: source.name(),
         seed,
         filtered,
         time_to_goal_s: None,
@@ -81,11 +119,7 @@ pub fn fly(family: Family, seed: u64, filtered: bool) -> WorldRun {
         filter_step_us: Vec::new(),
         error: None,
     };
-    let options = GenerateOptions { family, seed, count: None, min_gap_m: None };
-    let loaded = generate(&options).map_err(|e| e.to_string()).and_then(|text| {
-        LoadedScenario::from_text(&text, &format!("{}-{seed}", family.name()), None)
-            .map_err(|e| e.to_string())
-    });
+    let loaded = source.load(seed);
     let loaded = match loaded {
         Ok(l) => l,
         Err(e) => {
@@ -93,7 +127,8 @@ pub fn fly(family: Family, seed: u64, filtered: bool) -> WorldRun {
             return run;
         }
     };
-    let run_options = RunOptions { no_filter: !filtered, threads: Some(1), ..Default::default() };
+    let run_options =
+        RunOptions { seed: Some(seed), no_filter: !filtered, threads: Some(1), ..Default::default() };
     let mut sim = match Simulation::new(loaded, &run_options) {
         Ok(sim) => sim,
         Err(e) => {
@@ -118,12 +153,12 @@ pub fn fly(family: Family, seed: u64, filtered: bool) -> WorldRun {
     run
 }
 
-/// Flies every family over `seeds`, filtered and bare, on `threads` threads (the runs are
+/// Flies every source over its seeds, filtered and bare, on `threads` threads (the runs are
 /// independent; the results come back in a fixed order whatever the thread count).
-pub fn fly_all(families: &[Family], seeds: std::ops::RangeInclusive<u64>, threads: usize) -> Vec<WorldRun> {
-    let jobs: Vec<(Family, u64, bool)> = families
+pub fn fly_all(sources: &[(WorldSource, std::ops::RangeInclusive<u64>)], threads: usize) -> Vec<WorldRun> {
+    let jobs: Vec<(WorldSource, u64, bool)> = sources
         .iter()
-        .flat_map(|&f| seeds.clone().flat_map(move |s| [(f, s, true), (f, s, false)]))
+        .flat_map(|(src, seeds)| seeds.clone().flat_map(move |s| [(*src, s, true), (*src, s, false)]))
         .collect();
     let results: Mutex<Vec<Option<WorldRun>>> = Mutex::new(vec![None; jobs.len()]);
     let next = AtomicUsize::new(0);
@@ -132,8 +167,8 @@ pub fn fly_all(families: &[Family], seeds: std::ops::RangeInclusive<u64>, thread
             scope.spawn(|| {
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&(family, seed, filtered)) = jobs.get(i) else { break };
-                    let run = fly(family, seed, filtered);
+                    let Some(&(source, seed, filtered)) = jobs.get(i) else { break };
+                    let run = fly_source(source, seed, filtered);
                     results.lock().expect("no panic while holding the lock")[i] = Some(run);
                 }
             });
@@ -178,6 +213,7 @@ pub fn table(runs: &[WorldRun]) -> String {
     let mut families: Vec<&str> = runs.iter().map(|r| r.family).collect();
     families.dedup();
     let (mut all_f, mut all_b, mut ratios_all) = (Vec::new(), Vec::new(), Vec::new());
+    let mut misses: Vec<String> = Vec::new();
     for fam in families {
         let f: Vec<&WorldRun> = runs.iter().filter(|r| r.family == fam && r.filtered).collect();
         let b: Vec<&WorldRun> = runs.iter().filter(|r| r.family == fam && !r.filtered).collect();
@@ -190,7 +226,10 @@ pub fn table(runs: &[WorldRun]) -> String {
                 Some(rf.time_to_goal_s? / rb.time_to_goal_s?)
             })
             .collect();
-        ratios_all.extend(ratios.iter().copied());
+        let generated = fam != WorldSource::PaperMaze.name();
+        if generated {
+            ratios_all.extend(ratios.iter().copied());
+        }
         let sum = |v: &[&WorldRun], g: fn(&WorldRun) -> u64| v.iter().map(|r| g(r)).sum::<u64>();
         let fmt_t = |t: Option<f64>| t.map_or("-".to_owned(), |t| format!("{t:.1}"));
         let _ = writeln!(
@@ -207,13 +246,21 @@ pub fn table(runs: &[WorldRun]) -> String {
             sum(&f, |r| r.fallbacks),
             sum(&f, |r| r.replan_failures),
         );
-        all_f.extend(f);
-        all_b.extend(b);
+        if generated {
+            all_f.extend(f);
+            all_b.extend(b);
+        } else {
+            misses.extend(
+                f.iter().filter_map(|r| {
+                    r.miss().map(|m| format!("  {} seed {} (filtered): {m}", r.family, r.seed))
+                }),
+            );
+        }
     }
     let reached = all_f.iter().filter(|r| r.time_to_goal_s.is_some()).count();
     let _ = writeln!(
         out,
-        "all: goal {reached} of {} filtered ({:.1} %), {} of {} bare; median time ratio {}; {} collisions, {} steps over a bound, {} uncertified steps filtered",
+        "generated worlds: goal {reached} of {} filtered ({:.1} %), {} of {} bare; median time ratio {}; {} collisions, {} steps over a bound, {} uncertified steps filtered",
         all_f.len(),
         100.0 * reached as f64 / all_f.len().max(1) as f64,
         all_b.iter().filter(|r| r.time_to_goal_s.is_some()).count(),
@@ -223,10 +270,12 @@ pub fn table(runs: &[WorldRun]) -> String {
         all_f.iter().map(|r| r.violation_steps).sum::<u64>(),
         all_f.iter().map(|r| r.uncertified_steps).sum::<u64>(),
     );
-    let misses: Vec<String> = all_f
-        .iter()
-        .filter_map(|r| r.miss().map(|m| format!("  {} seed {} (filtered): {m}", r.family, r.seed)))
-        .collect();
+    misses.splice(
+        0..0,
+        all_f
+            .iter()
+            .filter_map(|r| r.miss().map(|m| format!("  {} seed {} (filtered): {m}", r.family, r.seed))),
+    );
     if misses.is_empty() {
         let _ = writeln!(out, "misses: none");
     } else {

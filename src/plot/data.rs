@@ -59,7 +59,13 @@ pub struct DroneData {
     /// The latest version of each path the drone published, by path name (`planned_path`,
     /// `predicted_plan`, ...).
     pub latest_paths: BTreeMap<String, TimedPath>,
+    /// The safety filter's corridor marks (`<drone>/corridor`, segments as point pairs), one
+    /// every [`CORRIDOR_SAMPLE_S`] of the run at most.
+    pub corridors: Vec<TimedPath>,
 }
+
+/// How often the plot keeps a corridor of the log \[s\] (the filter logs one a step).
+pub const CORRIDOR_SAMPLE_S: f64 = 1.0;
 
 impl DroneData {
     /// The filter's intervention norm \[N\] over time: its first field whose name contains

@@ -31,7 +31,7 @@ mod layout;
 mod read;
 mod style;
 
-pub use data::{DroneData, RunData, Scene, SceneBox, Series, TimedPath};
+pub use data::{CORRIDOR_SAMPLE_S, DroneData, RunData, Scene, SceneBox, Series, TimedPath};
 pub use error::PlotError;
 pub use read::read_run;
 
@@ -51,6 +51,20 @@ pub struct PlotOptions {
     pub run_label: String,
     /// Legend label of the overlay. Default "bare LQR".
     pub overlay_label: String,
+    /// The clearances each drone kept, by drone name (from the scenario attached to the log):
+    /// drawn around the obstacles of the top view.
+    pub clearances: std::collections::BTreeMap<String, DroneClearances>,
+}
+
+/// The radii a drone kept from every surface \[m\] (see `safeflight_free_space`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DroneClearances {
+    /// The vehicle's collision radius.
+    pub vehicle_m: f64,
+    /// The safety filter's radius (the vehicle's plus its clearance), when it ran.
+    pub filter_m: Option<f64>,
+    /// The planner's radius (the vehicle's plus its margin), when it planned.
+    pub planner_m: Option<f64>,
 }
 
 impl Default for PlotOptions {
@@ -60,6 +74,7 @@ impl Default for PlotOptions {
             intervention_threshold_n: 1e-6,
             run_label: "filtered".into(),
             overlay_label: "bare LQR".into(),
+            clearances: Default::default(),
         }
     }
 }

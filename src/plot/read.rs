@@ -1,6 +1,6 @@
 //! MCAP log -> [`RunData`]: metadata check, JSON decoding, per-drone series and paths.
 
-use super::data::{DroneData, RunData, Scene, SceneBox, Series, TimedPath};
+use super::data::{CORRIDOR_SAMPLE_S, DroneData, RunData, Scene, SceneBox, Series, TimedPath};
 use super::error::PlotError;
 use mcap::records::{Metadata, Record};
 use safeflight_log::{METADATA_NAME, SCENE_TOPIC};
@@ -174,6 +174,12 @@ impl Decoder {
                     && d.planned_paths.last().is_none_or(|last| last.points != path.points)
                 {
                     d.planned_paths.push(path.clone());
+                }
+                if path_name == "corridor"
+                    && !path.points.is_empty()
+                    && d.corridors.last().is_none_or(|last| time_s - last.time_s >= CORRIDOR_SAMPLE_S)
+                {
+                    d.corridors.push(path.clone());
                 }
                 d.latest_paths.insert(path_name.to_owned(), path);
             }

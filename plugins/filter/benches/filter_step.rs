@@ -2,14 +2,17 @@
 //! - *active constraint*: step tracking (1.4 m steps and a 0.4 rad yaw step): the bare LQR
 //!   leaves the angle bounds, so almost every step solves a QP with active rows;
 //! - *safe u_des*: a slow 5 cm circle around hover: `u_des` is always safe, so the filter only
-//!   certifies it (its rollout check), or, with the pre-check off, solves a QP with no active row.
+//!   certifies it (its rollout check), or, with the pre-check off, solves a QP with no active row;
+//! - *forest*: a reference gliding at 0.3 m/s along a lane between two staggered rows of thin
+//!   pillars (0.16 m square, 0.26 m diagonal gaps to the lane's other side): the corridor planes
+//!   of the position constraint are active.
 //!
 //! `cargo bench -p safeflight_filter --bench filter_step` (release). Plain `std::time`; prints
 //! median / p90 / p99 / max of the whole `PredictiveFilter::step` and where the time goes.
 //! `FILTER_BENCH_ONLY="LTV, T=80"` runs only the case with that label.
 
 use safeflight_filter::{
-    CostKind, FilterRequest, FilterSettings, FreeSpace, Linearisation, PredictiveFilter, Room,
+    BoxObstacle, CostKind, FilterRequest, FilterSettings, FreeSpace, Linearisation, PredictiveFilter, Room,
     discrete_lqr_gain,
 };
 use safeflight_vehicle::{QuadrotorModel, State, VehicleParams, wrap_angle};
@@ -23,9 +26,27 @@ const DT: f64 = 0.02;
 enum Motion {
     StepTracking,
     GentleCircle,
+    Forest,
+}
+
+/// The forest of [`Motion::Forest`]: pillars at y = ±0.23 m, staggered every 0.3 m.
+fn forest() -> FreeSpace {
+    let pillars = (0..20)
+        .map(|k| {
+            let (x, y) = (0.3 + 0.3 * k as f64, if k % 2 == 0 { 0.23 } else { -0.23 });
+            BoxObstacle::new(format!("pillar_{k}"), [x, y, 1.0], [0.08, 0.08, 1.0])
+        })
+        .collect();
+    FreeSpace::new(Room { min: [-1.0, -1.5, 0.0], max: [8.0, 1.5, 2.0] }, pillars).unwrap()
 }
 
 fn reference(motion: Motion, t: f64) -> State {
+    if motion == Motion::Forest {
+        let mut x = State::zeros();
+        x[0] = (0.3 * t).min(6.0);
+        x[2] = 1.0;
+        return x;
+    }
     if motion == Motion::GentleCircle {
         let mut x = State::zeros();
         let w = 2.0 * std::f64::consts::PI / 10.0;
@@ -67,8 +88,11 @@ fn run(label: &str, motion: Motion, settings: FilterSettings) {
     let build = Instant::now();
     let mut filter = PredictiveFilter::new(model.clone(), settings).unwrap();
     let build_ms = build.elapsed().as_secs_f64() * 1e3;
-    let space =
-        FreeSpace::new(Room { min: [-3.07, -3.07, 0.0], max: [3.07, 3.07, 2.97] }, Vec::new()).unwrap();
+    let space = if motion == Motion::Forest {
+        forest()
+    } else {
+        FreeSpace::new(Room { min: [-3.07, -3.07, 0.0], max: [3.07, 3.07, 2.97] }, Vec::new()).unwrap()
+    };
     let mut x = State::zeros();
     x[2] = 1.0;
     let (mut step_us, mut qp_step_us, mut clarabel_us) = (Vec::new(), Vec::new(), Vec::new());
@@ -122,7 +146,8 @@ fn run(label: &str, motion: Motion, settings: FilterSettings) {
 }
 
 fn main() {
-    use Motion::{GentleCircle, StepTracking};
+    use Motion::{Forest, GentleCircle, StepTracking};
+    run("forest, T=20", Forest, FilterSettings::default());
     for t in [10, 20, 40, 80] {
         run(&format!("LTV, T={t}"), StepTracking, FilterSettings { horizon: t, ..Default::default() });
     }

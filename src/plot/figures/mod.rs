@@ -4,10 +4,12 @@ mod angles;
 mod inputs;
 mod position;
 mod solve_times;
+mod top_view;
 mod velocity;
 
 pub use angles::Angles;
 pub use inputs::Inputs;
-pub use position::{Position3d, TopView};
+pub use position::Position3d;
 pub use solve_times::SolveTimes;
+pub use top_view::TopView;
 pub use velocity::{Plane, Velocity};

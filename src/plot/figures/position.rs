@@ -1,4 +1,4 @@
-//! Fig. 5c and Fig. 6: the position trajectory in 3D with the walls, and from the top.
+//! Fig. 5c: the position trajectory in 3D with the walls (and what the top view shares).
 
 use crate::plot::data::{DroneData, SceneBox, TimedPath};
 use crate::plot::layout::{self, DrawResult, Figure, Input, Sample};
@@ -10,13 +10,10 @@ use std::ops::Range;
 /// The 3D position trajectory of one drone among the walls.
 pub struct Position3d<'a>(pub &'a Input<'a>);
 
-/// The top view (x-y) of the trajectory, the walls and the room.
-pub struct TopView<'a>(pub &'a Input<'a>);
-
-type P3 = [f64; 3];
+pub(super) type P3 = [f64; 3];
 
 /// Positions `[x, y, z]` of a state or reference series, finite samples only.
-fn positions(s: &crate::plot::data::Series) -> Vec<P3> {
+pub(super) fn positions(s: &crate::plot::data::Series) -> Vec<P3> {
     let (Some(x), Some(y), Some(z)) = (s.column("x"), s.column("y"), s.column("z")) else {
         return Vec::new();
     };
@@ -29,12 +26,12 @@ fn positions(s: &crate::plot::data::Series) -> Vec<P3> {
 }
 
 /// The x-y part of `points`.
-fn top(points: &[P3]) -> Vec<[f64; 2]> {
+pub(super) fn top(points: &[P3]) -> Vec<[f64; 2]> {
     points.iter().map(|p| [p[0], p[1]]).collect()
 }
 
 /// The bounds of the scene: the room if drawn, else everything plotted, padded.
-fn bounds(input: &Input<'_>) -> [Range<f64>; 3] {
+pub(super) fn bounds(input: &Input<'_>) -> [Range<f64>; 3] {
     let mut points: Vec<P3> = positions(&input.drone.state);
     points.extend(input.overlay.map(|o| positions(&o.state)).unwrap_or_default());
     points.extend(input.drone.planned_paths.iter().flat_map(|p| p.points.iter().copied()));
@@ -53,13 +50,13 @@ fn bounds(input: &Input<'_>) -> [Range<f64>; 3] {
 
 /// The planned paths to draw: the earlier ones and the latest, or the reference when the run
 /// had no planner.
-struct Paths<'a> {
-    earlier: &'a [TimedPath],
-    latest: Option<Vec<P3>>,
-    label: &'static str,
+pub(super) struct Paths<'a> {
+    pub earlier: &'a [TimedPath],
+    pub latest: Option<Vec<P3>>,
+    pub label: &'static str,
 }
 
-fn paths(d: &DroneData) -> Paths<'_> {
+pub(super) fn paths(d: &DroneData) -> Paths<'_> {
     match d.planned_paths.split_last() {
         Some((last, earlier)) => {
             Paths { earlier, latest: Some(last.points.clone()), label: "RRT* path (latest)" }
@@ -71,7 +68,7 @@ fn paths(d: &DroneData) -> Paths<'_> {
     }
 }
 
-fn legend_entries(input: &Input<'_>, p: &Paths<'_>) -> Vec<(Sample, String)> {
+pub(super) fn legend_entries(input: &Input<'_>, p: &Paths<'_>) -> Vec<(Sample, String)> {
     let mut e = vec![(Sample::Line(style::FLOWN, 2), input.run_label())];
     if input.overlay.is_some() {
         e.push((Sample::Dashed(style::OVERLAY, 2), input.overlay_label()));
@@ -202,73 +199,6 @@ impl Figure for Position3d<'_> {
         if let (Some(first), Some(last)) = (flown.first(), flown.last()) {
             chart.draw_series([Circle::new(v(first), 6, BLACK.filled())])?;
             chart.draw_series([Cross::new(v(last), 8, BLACK.stroke_width(3))])?;
-        }
-        layout::legend(&legend_area, &legend_entries(input, &p))
-    }
-}
-
-impl Figure for TopView<'_> {
-    fn size(&self) -> (u32, u32) {
-        (1300, 950)
-    }
-
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let input = self.0;
-        let (area, legend_area) = layout::page(root, &input.title("position, top view"))?;
-        let [x, y, _] = bounds(input);
-        let (w, h) = area.dim_in_pixel();
-        let (x_label, y_label, margin) = (55, 80, 15);
-        let (x, y) = style::equal_aspect(
-            x,
-            y,
-            w.saturating_sub(y_label + 2 * margin),
-            h.saturating_sub(x_label + 2 * margin),
-        );
-        let (xt, yt) = (style::ticks(&x), style::ticks(&y));
-        let span = [x.end - x.start, y.end - y.start];
-        let mut chart = ChartBuilder::on(&area)
-            .margin(margin)
-            .x_label_area_size(x_label)
-            .y_label_area_size(y_label)
-            .build_cartesian_2d(x, y)?;
-        style::house_mesh(&mut chart.configure_mesh())
-            .x_desc("x [m]")
-            .y_desc("y [m]")
-            .x_label_formatter(&xt)
-            .y_label_formatter(&yt)
-            .draw()?;
-        if let Some((lo, hi)) = input.run.scene.room {
-            let outline =
-                vec![(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1]), (lo[0], lo[1])];
-            chart.draw_series([PathElement::new(outline, style::solid(style::ROOM, 2))])?;
-        }
-        chart.draw_series(input.run.scene.obstacles.iter().map(|b| {
-            let (lo, hi) = (b.min(), b.max());
-            Rectangle::new([(lo[0], lo[1]), (hi[0], hi[1])], style::WALL.mix(0.85).filled())
-        }))?;
-        let p = paths(input.drone);
-        let xy = |q: &P3| (q[0], q[1]);
-        for earlier in p.earlier {
-            let pts: Vec<_> = earlier.points.iter().map(xy).collect();
-            chart.draw_series(DashedLineSeries::new(pts, 6, 5, style::solid(style::EARLIER, 1)))?;
-        }
-        if let Some(latest) = &p.latest {
-            let pts: Vec<_> = latest.iter().map(xy).collect();
-            chart.draw_series(DashedLineSeries::new(pts, DASH.0, DASH.1, style::solid(style::PLANNED, 2)))?;
-        }
-        let flown: Vec<(f64, f64)> = style::decimate(&top(&positions(&input.drone.state)), span)
-            .into_iter()
-            .map(|[a, b]| (a, b))
-            .collect();
-        chart.draw_series(style::segments(&flown, style::solid(style::FLOWN, 3)))?;
-        if let Some(o) = input.overlay {
-            let pts: Vec<_> =
-                style::decimate(&top(&positions(&o.state)), span).into_iter().map(|[a, b]| (a, b)).collect();
-            chart.draw_series(DashedLineSeries::new(pts, DASH.0, DASH.1, style::solid(style::OVERLAY, 2)))?;
-        }
-        if let (Some(&first), Some(&last)) = (flown.first(), flown.last()) {
-            chart.draw_series([Circle::new(first, 6, BLACK.filled())])?;
-            chart.draw_series([Cross::new(last, 8, BLACK.stroke_width(3))])?;
         }
         layout::legend(&legend_area, &legend_entries(input, &p))
     }
