@@ -86,6 +86,20 @@ pub enum Command {
     },
     /// List the built-in scenarios.
     Scenarios,
+    /// Feed recorded safety-filter problems (CSV: k, x0..x11, udes0_N..udes3_N) to the filter in
+    /// order and write its answers; compare with recorded answers (ipopt_u0_N..) when present.
+    #[command(name = "replay-filter")]
+    ReplayFilter {
+        /// The problems (e.g. shared/fixtures/psf_replay/problems.csv).
+        problems: PathBuf,
+        /// Vehicle and filter settings (RON; default: the fixture's problem,
+        /// assets/filter/psf_replay.ron).
+        #[arg(long, value_name = "FILE.ron")]
+        settings: Option<PathBuf>,
+        /// Write the answers here (CSV: k, certified, status, u0_N..u3_N, solve_us).
+        #[arg(long, value_name = "ANSWERS.csv")]
+        out: Option<PathBuf>,
+    },
     /// Write a seeded, solvable world of a family as a scenario file (stdout, or --out).
     Generate {
         /// The family.
@@ -169,6 +183,9 @@ pub fn main_with(cli: Cli) -> ExitCode {
     match cli.command.unwrap_or(Command::Run(RunArgs::default())) {
         Command::Run(args) => run(args),
         Command::Check { files } => check(&files),
+        Command::ReplayFilter { problems, settings, out } => {
+            replay_filter(&problems, settings.as_deref(), out.as_deref())
+        }
         Command::Generate { family, seed, count, min_gap, out } => {
             let options = crate::generate::GenerateOptions { family, seed, count, min_gap_m: min_gap };
             match crate::generate::generate(&options) {
@@ -336,6 +353,40 @@ fn compare(scenario: Option<&str>, out: &std::path::Path, seed: Option<u64>) -> 
             ExitCode::from(EXIT_FAILURE)
         }
     }
+}
+
+fn replay_filter(
+    problems: &std::path::Path,
+    settings: Option<&std::path::Path>,
+    out: Option<&std::path::Path>,
+) -> ExitCode {
+    use crate::replay;
+    let settings = match settings {
+        Some(path) => std::fs::read_to_string(path)
+            .map_err(|source| replay::ReplayError::Io { path: path.display().to_string(), source })
+            .and_then(|text| replay::parse_settings(&text, &path.display().to_string())),
+        None => replay::parse_settings(replay::FIXTURE_SETTINGS, "assets/filter/psf_replay.ron"),
+    };
+    let run = settings.and_then(|s| {
+        let problems = replay::read_problems(problems)?;
+        let answers = replay::replay(&problems, &s)?;
+        Ok((s, problems, answers))
+    });
+    let (s, problems, answers) = match run {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    if let Some(path) = out
+        && let Err(e) = std::fs::write(path, replay::answers_csv(&answers))
+    {
+        eprintln!("error: cannot write {}: {e}", path.display());
+        return ExitCode::from(EXIT_FAILURE);
+    }
+    emit(&replay::summary(&problems, &answers, s.vehicle.hover_thrust_per_motor_n()));
+    ExitCode::SUCCESS
 }
 
 /// Loads each scenario and builds its run exactly as `run` would (without a log), so that

@@ -13,6 +13,7 @@ pub mod generate;
 pub mod plan_cmd;
 pub mod plot;
 pub mod plot_cli;
+pub mod replay;
 pub mod scenario;
 pub mod simulation;
 pub mod summary;

@@ -50,7 +50,20 @@ pub(crate) enum GiveUp {
     StepLimit,
     /// A violated row cannot be satisfied: the QP is infeasible (or numerically so).
     Infeasible,
+    /// The active set became numerically degenerate (a row that should join has no component
+    /// outside the others): Clarabel decides.
+    Degenerate,
+    /// A number of the problem is not finite.
+    NotFinite,
 }
+
+/// A row whose part outside the active rows' span is below this fraction of its norm (squared)
+/// is linearly dependent on them (warm start).
+const DEPENDENT_ROW: f64 = 1e-10;
+
+/// A step direction below this fraction of the row's norm (squared) means the row depends on
+/// the active ones.
+const DEPENDENT_DIRECTION: f64 = 1e-12;
 
 /// Reusable workspace of the dual active-set method for one QP size.
 pub(crate) struct DualActiveSet {
@@ -231,6 +244,11 @@ impl DualActiveSet {
             Some(h) => h.iter().map(|v| 1.0 / v.sqrt()).collect(),
             None => vec![0.0; n],
         };
+        Self::with_h_isqrt(layout, h_isqrt)
+    }
+
+    fn with_h_isqrt(layout: &QpLayout, h_isqrt: Vec<f64>) -> Self {
+        let n = N_INPUTS * layout.t;
         Self {
             n,
             h_isqrt,
@@ -385,11 +403,15 @@ impl DualActiveSet {
             if k >= layout.rows.len() || self.is_active[k] {
                 continue;
             }
+            if self.active.len() >= self.n {
+                // `n` independent rows span the space: any further row depends on them.
+                break;
+            }
             let len = self.load_row(layout, k);
             self.project(len);
             let norm2 = dot(&self.row, &self.row, len);
             let diag2 = norm2 - self.y.iter().map(|v| v * v).sum::<f64>();
-            if diag2 > 1e-10 * norm2 {
+            if diag2 > DEPENDENT_ROW * norm2 {
                 self.push(k, len, 0.0, diag2);
             }
         }
@@ -441,6 +463,13 @@ impl DualActiveSet {
         if layout.u_diag.is_none() || layout.q[n..].iter().any(|v| *v != 0.0) {
             return Err(GiveUp::NotApplicable);
         }
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !(finite(&layout.q)
+            && finite(&layout.b)
+            && jac.iter().all(|(a, b)| finite(a.as_slice()) && finite(b.as_slice())))
+        {
+            return Err(GiveUp::NotFinite);
+        }
         for j in 0..n {
             self.v0[j] = -layout.q[j] * self.h_isqrt[j];
         }
@@ -491,7 +520,9 @@ impl DualActiveSet {
                         block = Some(j);
                     }
                 }
-                let dependent = dd <= 1e-12 * norm2;
+                // With `n` rows in `W` the step direction is zero in exact arithmetic (they
+                // span the space); rounding must not make it look independent.
+                let dependent = self.active.len() >= n || dd <= DEPENDENT_DIRECTION * norm2;
                 let t2 = if dependent { f64::INFINITY } else { slack / dd };
                 let t = t1.min(t2);
                 if !t.is_finite() {
@@ -506,7 +537,10 @@ impl DualActiveSet {
                 lambda_p += t;
                 if t2 <= t1 {
                     let diag2 = norm2 - self.y.iter().map(|v| v * v).sum::<f64>();
-                    self.push(p, len_p, lambda_p, diag2.max(dd).max(1e-300));
+                    if self.active.len() >= n || diag2.max(dd).is_nan() || diag2.max(dd) <= 0.0 {
+                        return Err(GiveUp::Degenerate);
+                    }
+                    self.push(p, len_p, lambda_p, diag2.max(dd));
                     break;
                 }
                 self.remove(block.expect("t1 is finite"));

@@ -68,14 +68,13 @@ use crate::position::PositionConstraints;
 use crate::predictor::{InputMatrix, Predictor, StateMatrix};
 use crate::qp_layout::{CostData, QpLayout, Row, StepPattern};
 use crate::settings::{CostKind, FilterSettings, SettingsError};
-use crate::tube::{Tube, box_excursion, discrete_disturbance};
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
-    ZeroConeT,
-};
+use crate::tube::{Tube, discrete_disturbance};
+use bounds::{HorizonBounds, horizon_bounds};
+use clarabel::solver::DefaultSolver;
+use clarabel_backend::build_solver;
 use nalgebra::SVector;
 use safeflight_free_space::{BoxObstacle, FreeSpace, Room, StepCorridor};
-use safeflight_vehicle::{Input, N_STATES, ParamError, QuadrotorModel, State, StateIndex};
+use safeflight_vehicle::{Input, ParamError, QuadrotorModel, State, StateIndex};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -155,6 +154,20 @@ pub struct PredictiveFilter {
     active_set_steps: u32,
 }
 
+/// A QP's solution from either solver.
+pub(super) struct QpAnswer {
+    /// The QP variable `[ũ, δx]`.
+    pub z: Vec<f64>,
+    /// Which solver, and how sure.
+    pub status: FilterStatus,
+    /// The active inequality rows.
+    pub active: Vec<usize>,
+    /// Clarabel's iterations (0 for the active-set method).
+    pub iterations: u32,
+    /// Whether Clarabel ran.
+    pub clarabel: bool,
+}
+
 /// Generic states at which the Jacobians' structural pattern is sampled.
 fn probe_points(model: &QuadrotorModel) -> Vec<(State, Input)> {
     let h = model.hover_input();
@@ -166,15 +179,6 @@ fn probe_points(model: &QuadrotorModel) -> Vec<(State, Input)> {
     }
     out
 }
-
-/// Safety factor on the linear yaw excursion of the terminal law (nonlinear/linear measured 1.48).
-const YAW_EXCURSION_FACTOR: f64 = 2.0;
-
-/// Over-correction of [`PredictiveFilter::back_off`]: the next QP's linearisation error at a
-/// violated bound is about the last one (a little less, as the nominal moves closer).
-const BACK_OFF_GAIN: f64 = 1.25;
-
-const COMPONENT: [&str; N_STATES] = ["x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r"];
 
 impl PredictiveFilter {
     /// A filter for `model` whose multi-step cost (if selected) predicts the controller with the
@@ -211,114 +215,12 @@ impl PredictiveFilter {
         ]);
         let tube = Tube::new(&phi, &k, &e, &w, t);
 
-        // Terminal set certificate: excursion of kappa_f from the S_T box (linear model).
-        let b = &settings.bounds;
-        let ts = &settings.terminal;
-        let margin = settings.angle_margin_rad;
+        let HorizonBounds { base_lo, base_hi, u_lo, u_hi, terminal_excursion: dx } =
+            horizon_bounds(&model, &settings, &tube, &phi, &k)?;
         let margins = settings.linearisation_margins();
-        let mut h = State::zeros();
-        for i in 0..3 {
-            h[StateIndex::VEL + i] = ts.speed_mps;
-            h[StateIndex::RATES + i] = ts.body_rate_radps;
-        }
-        h[StateIndex::ROLL] = ts.tilt_rad;
-        h[StateIndex::PITCH] = ts.tilt_rad;
-        let (mut dx, du) = box_excursion(&phi, &k, &h, 20_000);
-        // The hover linearisation cannot see yaw move under the terminal law (it does, through
-        // the Euler kinematics: 1.5x the linear value from the corners of S_T, see the tests);
-        // keep a factor of two on it.
-        dx[StateIndex::YAW] *= YAW_EXCURSION_FACTOR;
+        let b = &settings.bounds;
         let u_hover = model.hover_input();
-        let pmin = model.params.motor_thrust_min_n;
-        let pmax = model.params.motor_thrust_max_n;
-        let admissible = |component: &'static str, excursion: f64, limit: f64| {
-            if excursion <= limit {
-                Ok(())
-            } else {
-                Err(SettingsError::TerminalSetNotAdmissible { component, excursion, limit })
-            }
-        };
-        admissible("roll", dx[StateIndex::ROLL], b.roll_rad - margin)?;
-        admissible("pitch", dx[StateIndex::PITCH], b.pitch_rad - margin)?;
-        admissible("yaw", dx[StateIndex::YAW], b.yaw_rad - margin)?;
-        admissible("motor thrust", du.amax(), (u_hover[0] - pmin).min(pmax - u_hover[0]))?;
-        if let Some(r) = b.body_rate_radps {
-            for i in 0..3 {
-                admissible(COMPONENT[9 + i], dx[StateIndex::RATES + i], r[i])?;
-            }
-        }
-        if let Some(v) = b.velocity_mps {
-            for i in 0..3 {
-                admissible(COMPONENT[3 + i], dx[StateIndex::VEL + i], v[i])?;
-            }
-        }
-
-        // Static (non-position) bounds along the horizon, tightened by the tube.
-        let inf = f64::INFINITY;
-        let mut base_lo = vec![State::repeat(-inf); t + 1];
-        let mut base_hi = vec![State::repeat(inf); t + 1];
-        let mut half = vec![State::repeat(inf); t + 1];
-        for i in 1..=t {
-            let hw = &mut half[i];
-            hw[StateIndex::ROLL] = b.roll_rad;
-            hw[StateIndex::PITCH] = b.pitch_rad;
-            hw[StateIndex::YAW] = b.yaw_rad;
-            if let Some(r) = b.body_rate_radps {
-                for j in 0..3 {
-                    hw[StateIndex::RATES + j] = r[j];
-                }
-            }
-            if let Some(v) = b.velocity_mps {
-                for j in 0..3 {
-                    hw[StateIndex::VEL + j] = v[j];
-                }
-            }
-            if i == t {
-                for j in 0..3 {
-                    hw[StateIndex::VEL + j] = hw[StateIndex::VEL + j].min(ts.speed_mps);
-                    hw[StateIndex::RATES + j] = hw[StateIndex::RATES + j].min(ts.body_rate_radps);
-                }
-                hw[StateIndex::ROLL] = hw[StateIndex::ROLL].min(ts.tilt_rad);
-                hw[StateIndex::PITCH] = hw[StateIndex::PITCH].min(ts.tilt_rad);
-                hw[StateIndex::YAW] -= dx[StateIndex::YAW];
-            }
-            for c in 3..N_STATES {
-                hw[c] -= margins[c];
-            }
-            for c in 3..N_STATES {
-                if hw[c].is_finite() {
-                    let s = tube.state[i][c];
-                    if s >= hw[c] {
-                        return Err(SettingsError::TubeTooWide {
-                            component: COMPONENT[c],
-                            step: i,
-                            tightening: s,
-                            half_width: hw[c],
-                        }
-                        .into());
-                    }
-                    base_lo[i][c] = -(hw[c] - s);
-                    base_hi[i][c] = hw[c] - s;
-                }
-            }
-        }
-        let mut u_lo = Vec::with_capacity(t);
-        let mut u_hi = Vec::with_capacity(t);
-        for i in 0..t {
-            let ti = tube.input[i];
-            if 2.0 * ti.amax() >= pmax - pmin || (u_hover - ti).min() <= pmin || (u_hover + ti).max() >= pmax
-            {
-                return Err(SettingsError::TubeTooWide {
-                    component: "motor thrust",
-                    step: i,
-                    tightening: ti.amax(),
-                    half_width: (u_hover[0] - pmin).min(pmax - u_hover[0]),
-                }
-                .into());
-            }
-            u_lo.push(Input::repeat(pmin) + ti);
-            u_hi.push(Input::repeat(pmax) - ti);
-        }
+        let (pmin, pmax) = (model.params.motor_thrust_min_n, model.params.motor_thrust_max_n);
 
         // The QP layout.
         let mut inter = vec![0, 1, 2, StateIndex::ROLL, StateIndex::PITCH, StateIndex::YAW];
@@ -389,26 +291,7 @@ impl PredictiveFilter {
             &State::zeros(),
         );
 
-        let tol = settings.solver_tol;
-        let clarabel_settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .presolve_enable(false)
-            .input_sparse_dropzeros(false)
-            .tol_gap_abs(tol)
-            .tol_gap_rel(tol)
-            .tol_feas(tol)
-            .tol_ktratio(tol.sqrt().min(1e-4))
-            .max_iter(settings.solver_max_iter)
-            .iterative_refinement_enable(settings.solver_refinement)
-            .build()
-            .map_err(|e| FilterError::SolverSetup { reason: e.to_string() })?;
-        let cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(layout.n_eq), NonnegativeConeT(layout.n_ineq())];
-        let solver =
-            DefaultSolver::new(&layout.P, &layout.q, &layout.A, &layout.b, &cones, clarabel_settings)
-                .map_err(|e| FilterError::SolverSetup { reason: e.to_string() })?;
-        if !solver.is_data_update_allowed() {
-            return Err(FilterError::SolverSetup { reason: "Clarabel does not allow data updates".into() });
-        }
+        let solver = build_solver(&layout, &settings)?;
         Ok(Self {
             model,
             settings,
@@ -526,169 +409,6 @@ impl PredictiveFilter {
         );
     }
 
-    /// Rolls the prediction model out from `x` following `plan` (from its cursor): `first` (or
-    /// the plan's input) at step 0, then the plan's inputs with feedback towards its states, then
-    /// the hover hold; inputs clamped to the tightened U. With `jacobians`, writes the step
-    /// Jacobians into the QP. Returns the largest Jacobian entry outside the pattern.
-    fn rollout(&mut self, plan: Option<&Plan>, x: &State, first: Option<&Input>, jacobians: bool) -> f64 {
-        match plan {
-            Some(p) => self.rollout_with(p, x, first, jacobians),
-            None => {
-                let p = self.plan.take().expect("plan exists during a step");
-                let dropped = self.rollout_with(&p, x, first, jacobians);
-                self.plan = Some(p);
-                dropped
-            }
-        }
-    }
-
-    fn rollout_with(&mut self, plan: &Plan, x: &State, first: Option<&Input>, jacobians: bool) -> f64 {
-        self.nom_x[0] = *x;
-        let mut dropped: f64 = 0.0;
-        for i in 0..self.settings.horizon {
-            let xi = self.nom_x[i];
-            let u = match (i, first) {
-                (0, Some(u)) => *u,
-                _ => plan.input(i, &xi, &self.k, &self.u_hover).sup(&self.u_lo[i]).inf(&self.u_hi[i]),
-            };
-            self.nom_u[i] = u;
-            self.nom_x[i + 1] = if jacobians {
-                let (next, a, b) = self.predictor.step_with_jacobians(&xi, &u);
-                dropped = dropped.max(self.layout.dropped(i, &a, &b));
-                self.jac[i] = (a, b);
-                self.qp_dynamics_stale = true;
-                next
-            } else {
-                self.predictor.step(&xi, &u)
-            };
-        }
-        dropped
-    }
-
-    /// Writes the Jacobians of the current nominal into the QP's `A`, if it lags behind (only
-    /// Clarabel and the sparse violation check read `A`: most steps never need it).
-    fn sync_qp_dynamics(&mut self) {
-        if self.qp_dynamics_stale {
-            for (i, (a, b)) in self.jac.iter().enumerate() {
-                self.layout.set_dynamics(i, a, b);
-            }
-            self.qp_dynamics_stale = false;
-        }
-    }
-
-    /// Rolls the prediction model out from `x` with `u_des` first, then the backup with feedback
-    /// (as [`Self::rollout`]), stopping at the first input or state outside the tightened
-    /// constraints: whether the whole rollout is safe (then `nom_x`/`nom_u` hold it).
-    fn desired_rollout_is_safe(&mut self, space: &FreeSpace, x: &State, u_des: &Input) -> bool {
-        let plan = self.plan.take().expect("plan exists during a step");
-        self.nom_x[0] = *x;
-        let mut safe = true;
-        for i in 0..self.settings.horizon {
-            let xi = self.nom_x[i];
-            let u = if i == 0 {
-                *u_des
-            } else {
-                plan.input(i, &xi, &self.k, &self.u_hover).sup(&self.u_lo[i]).inf(&self.u_hi[i])
-            };
-            self.nom_u[i] = u;
-            let next = self.predictor.step(&xi, &u);
-            self.nom_x[i + 1] = next;
-            let input_ok = (0..4).all(|m| u[m] >= self.u_lo[i][m] && u[m] <= self.u_hi[i][m]);
-            let state_ok =
-                (0..N_STATES).all(|c| next[c] >= self.x_lo[i + 1][c] && next[c] <= self.x_hi[i + 1][c]);
-            if !(input_ok && state_ok) {
-                safe = false;
-                break;
-            }
-        }
-        self.plan = Some(plan);
-        safe && self.position.rollout_clear(space, &self.nom_x, true)
-    }
-
-    /// Whether the current rollout satisfies every tightened constraint and S_T, the state bounds
-    /// widened by the linearisation margins (verifying a QP plan against C itself rather than
-    /// against the QP's tightened C).
-    fn rollout_is_safe_with_margins(&self) -> bool {
-        let t = self.settings.horizon;
-        let inputs_ok = (0..t).all(|i| {
-            let u = &self.nom_u[i];
-            (0..4).all(|m| u[m] >= self.u_lo[i][m] && u[m] <= self.u_hi[i][m])
-        });
-        inputs_ok
-            && (1..=t).all(|i| {
-                let x = &self.nom_x[i];
-                (0..N_STATES).all(|c| {
-                    let w = self.margins[c];
-                    x[c] >= self.x_lo[i][c] - w && x[c] <= self.x_hi[i][c] + w
-                })
-            })
-    }
-
-    /// Whether the current rollout is certified: [`Self::rollout_is_safe_with_margins`] and the
-    /// exact clearance of every obstacle.
-    fn rollout_is_certified(&mut self, space: &FreeSpace) -> bool {
-        self.rollout_is_safe_with_margins() && self.position.rollout_clear(space, &self.nom_x, false)
-    }
-
-    /// After a plan failed its re-check: moves each violated state bound of the next QP inwards
-    /// by the linearisation error seen there (rollout minus QP prediction, less the margin the
-    /// check allows), times [`BACK_OFF_GAIN`]. The check itself keeps the true bounds
-    /// (`x_lo`/`x_hi`): a backed-off QP is only more conservative, never less safe.
-    fn back_off(&mut self, qp: &Plan) {
-        // Positions are not backed off: the next QP's corridors are built around the rollout.
-        for i in 1..=self.settings.horizon {
-            for c in 3..N_STATES {
-                let (r, q, w) = (self.nom_x[i][c], qp.states[i][c], self.margins[c]);
-                if r > self.x_hi[i][c] + w {
-                    self.qp_hi[i][c] -= BACK_OFF_GAIN * (r - q - w).max(0.0);
-                }
-                if r < self.x_lo[i][c] - w {
-                    self.qp_lo[i][c] += BACK_OFF_GAIN * (q - r - w).max(0.0);
-                }
-            }
-        }
-    }
-
-    /// The last accepted active set, one step later: each row moved one step earlier, plus the
-    /// terminal rows as they were.
-    fn shifted_active_rows(&self) -> Vec<usize> {
-        let t = self.settings.horizon;
-        let mut out = Vec::new();
-        for &(row, obstacle) in &self.active_rows {
-            if let (Row::Plane { i, .. }, Some(o)) = (row, obstacle) {
-                // The plane against the same obstacle one step earlier (and at T, at T).
-                if i >= 2 {
-                    out.extend(self.position.plane_row_for(&self.layout, i - 1, o));
-                }
-                if i == t {
-                    out.extend(self.position.plane_row_for(&self.layout, t, o));
-                }
-                continue;
-            }
-            let shifted = match row {
-                Row::InputUpper { i, m } if i >= 1 => Some(Row::InputUpper { i: i - 1, m }),
-                Row::InputLower { i, m } if i >= 1 => Some(Row::InputLower { i: i - 1, m }),
-                Row::StateUpper { i, c } if i >= 2 => Some(Row::StateUpper { i: i - 1, c }),
-                Row::StateLower { i, c } if i >= 2 => Some(Row::StateLower { i: i - 1, c }),
-                _ => None,
-            };
-            if let Some(k) = shifted.and_then(|r| self.layout.row_index(&r)) {
-                out.push(k);
-            }
-            if matches!(row, Row::StateUpper { i, .. } | Row::StateLower { i, .. } if i == t) {
-                out.extend(self.layout.row_index(&row));
-            }
-        }
-        out.sort_unstable();
-        out.dedup();
-        out
-    }
-
-    fn accept_nominal_as_plan(&mut self) {
-        self.plan = Some(Plan { inputs: self.nom_u.clone(), states: self.nom_x.clone(), cursor: 0 });
-        self.certified_once = true;
-    }
-
     /// One filter step (see the module docs). Never panics on bad numbers: a non-finite input
     /// gives [`FilterStatus::NonFiniteInput`] and a fallback.
     pub fn step(&mut self, req: &FilterRequest<'_>) -> FilterOutcome {
@@ -714,134 +434,6 @@ impl PredictiveFilter {
         }
         outcome.solve_time_us = started.elapsed().as_secs_f64() * 1e6;
         outcome
-    }
-
-    fn certify_or_solve(&mut self, req: &FilterRequest<'_>, started: Instant) -> FilterOutcome {
-        let x = req.state;
-        let u_des = req.u_des;
-        let space = req.free_space;
-        if self.settings.certify_desired_first && self.desired_rollout_is_safe(space, x, u_des) {
-            self.accept_nominal_as_plan();
-            return self.outcome(*u_des, u_des, FilterStatus::DesiredCertified, 0, 0, None, started);
-        }
-        self.qp_lo.copy_from_slice(&self.x_lo);
-        self.qp_hi.copy_from_slice(&self.x_hi);
-        // Nominal: the backup (shifted plan with feedback).
-        let mut dropped = self.rollout(None, x, None, true);
-        self.set_corridors(space);
-        let mut iterations = 0;
-        let mut active_now: Vec<usize> = Vec::new();
-        let mut clarabel_used = false;
-        let t = self.settings.horizon;
-        for solve in 1..=self.settings.max_qp_solves {
-            self.layout.set_vectors(
-                &self.nom_x,
-                &self.nom_u,
-                &self.qp_lo,
-                &self.qp_hi,
-                &self.u_lo,
-                &self.u_hi,
-                u_des,
-                &self.u_hover,
-                req.reference,
-            );
-            // The dual active-set method first (exact when it returns), Clarabel otherwise.
-            let guess: Vec<usize> = if solve == 1 { self.shifted_active_rows() } else { active_now.clone() };
-            let shortcut = if self.settings.active_set_shortcut {
-                // On `GiveUp` (step limit, infeasible, multi-step cost) Clarabel decides.
-                let budget = self.settings.active_set_max_iter * t.div_ceil(20);
-                let sol = self.active_set.solve(&self.layout, &self.jac, &guess, budget, 1e-10);
-                self.active_set_steps += self.active_set.steps_taken();
-                sol.ok()
-            } else {
-                None
-            };
-            let (z, status) = match shortcut {
-                Some(sol) => {
-                    active_now = sol.active.iter().map(|(k, _)| *k).collect();
-                    (sol.z, FilterStatus::SolvedByActiveSet)
-                }
-                None => {
-                    self.sync_qp_dynamics();
-                    let updated = self.solver.update_A(&self.layout.A.nzval).is_ok()
-                        && self.solver.update_q(&self.layout.q).is_ok()
-                        && self.solver.update_b(&self.layout.b).is_ok();
-                    if !updated {
-                        return self.fallback(
-                            x,
-                            u_des,
-                            FilterStatus::SolverFailure,
-                            iterations,
-                            solve,
-                            started,
-                        );
-                    }
-                    self.solver.solve();
-                    clarabel_used = true;
-                    let sol = &self.solver.solution;
-                    iterations += sol.iterations;
-                    let status = match sol.status {
-                        SolverStatus::Solved => FilterStatus::Solved,
-                        SolverStatus::AlmostSolved => FilterStatus::AlmostSolved,
-                        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                            FilterStatus::Infeasible
-                        }
-                        SolverStatus::MaxIterations | SolverStatus::MaxTime => FilterStatus::MaxIterations,
-                        _ => FilterStatus::SolverFailure,
-                    };
-                    if !status.is_certified() {
-                        return self.fallback(x, u_des, status, iterations, solve, started);
-                    }
-                    let n_eq = self.layout.n_eq;
-                    let zmax = sol.z[n_eq..].iter().fold(1.0f64, |m, v| m.max(*v));
-                    active_now =
-                        (0..self.layout.n_ineq()).filter(|&k| sol.z[n_eq + k] > 1e-6 * zmax).collect();
-                    (sol.x.clone(), status)
-                }
-            };
-            let z = &z;
-            let (eq, ineq) = if dropped == 0.0 {
-                self.layout.violation_by_steps(z, &self.jac)
-            } else {
-                self.sync_qp_dynamics();
-                self.layout.violation(z)
-            };
-            let ok = z.iter().all(|v| v.is_finite())
-                && eq <= self.settings.accept_tol
-                && ineq <= self.settings.accept_tol
-                && dropped <= 1e-9;
-            if !ok {
-                return self.fallback(x, u_des, FilterStatus::SolutionRejected, iterations, solve, started);
-            }
-            let inputs: Vec<Input> = (0..t).map(|i| self.layout.input(z, &self.nom_u[i], i)).collect();
-            let mut states = Vec::with_capacity(t + 1);
-            states.push(*x);
-            states.extend((1..=t).map(|i| self.layout.state(z, &self.nom_x[i], i)));
-            let qp_plan = Plan { inputs, states, cursor: 0 };
-            // Verify on the prediction model itself (a plain rollout); if that fails, the same
-            // rollout with Jacobians is the next nominal (sequential QP).
-            self.rollout(Some(&qp_plan), x, None, false);
-            let verified = self.rollout_is_certified(space);
-            if !verified && solve < self.settings.max_qp_solves {
-                self.back_off(&qp_plan);
-                dropped = self.rollout(Some(&qp_plan), x, None, true);
-                self.set_corridors(space);
-            }
-            if verified {
-                let u_safe = self.nom_u[0];
-                self.accept_nominal_as_plan();
-                self.active_rows = active_now
-                    .iter()
-                    .map(|&k| (self.layout.rows[k], self.position.row_obstacle(&self.layout, k)))
-                    .collect();
-                let mut out = self.outcome(u_safe, u_des, status, iterations, solve, None, started);
-                if !clarabel_used {
-                    out.qp_time_us = 0.0;
-                }
-                return out;
-            }
-        }
-        self.fallback(x, u_des, FilterStatus::NotVerified, iterations, self.settings.max_qp_solves, started)
     }
 
     fn fallback(
@@ -875,6 +467,7 @@ impl PredictiveFilter {
         let mut out = self.outcome(u, u_des, status, iterations, qp_solves, Some(kind), started);
         if !predicted_ok {
             out.predicted.clear();
+            out.planned_inputs.clear();
         }
         out
     }
@@ -893,9 +486,9 @@ impl PredictiveFilter {
         let qp_solved = qp_solves > 0;
         let diff = u_safe - u_des;
         let intervention_n = if diff.iter().all(|v| v.is_finite()) { diff.norm() } else { f64::INFINITY };
-        let predicted = match (&self.plan, fallback) {
-            (Some(p), None) => p.states.clone(),
-            _ => self.nom_x.clone(),
+        let (predicted, planned_inputs) = match (&self.plan, fallback) {
+            (Some(p), None) => (p.states.clone(), p.inputs.clone()),
+            _ => (self.nom_x.clone(), self.nom_u.clone()),
         };
         FilterOutcome {
             u_safe,
@@ -910,9 +503,14 @@ impl PredictiveFilter {
             qp_time_us: if qp_solved { self.solver.solution.solve_time * 1e6 } else { 0.0 },
             fallback,
             predicted,
+            planned_inputs,
         }
     }
 }
 
+mod bounds;
+mod clarabel_backend;
+mod rollout;
+mod solve;
 #[cfg(test)]
 mod test;

@@ -117,4 +117,6 @@ pub struct FilterOutcome {
     pub fallback: Option<FallbackKind>,
     /// Predicted states `x(0..=T)` of the applied plan (the backup's rollout on a fallback).
     pub predicted: Vec<State>,
+    /// The plan's inputs `u(0..T)` \[N\] (`u(0)` is `u_safe`; the backup's on a fallback).
+    pub planned_inputs: Vec<Input>,
 }

@@ -38,6 +38,10 @@ use nalgebra::SMatrix;
 use safeflight_vehicle::{Input, N_INPUTS, N_STATES, State};
 
 const NU: usize = N_INPUTS;
+
+/// Weight of the proximal tail term of the active-set method's iterations on the exact eq. 7
+/// (the weight of `ũ(0)` is one).
+pub(crate) const PROX_WEIGHT: f64 = 1e-3;
 const NX: usize = N_STATES;
 
 /// The bound an inequality row carries.
@@ -204,8 +208,12 @@ pub(crate) struct QpLayout {
     /// Where each plane's three entries live in `A.nzval`.
     plane_slot: Vec<[usize; 3]>,
     row_index: std::collections::HashMap<Row, usize>,
-    /// `diag(P)` over the inputs when P has no other entries (first-input cost).
+    /// `diag(P)` over the inputs when P has no other entries (first-input cost), the tail
+    /// weight `PROX_WEIGHT` when the cost has no tail term.
     pub u_diag: Option<Vec<f64>>,
+    /// Whether the cost has no tail term (`u(0)` alone, the exact eq. 7): `P` is singular on the
+    /// tail for Clarabel; the active-set method uses proximal iterations.
+    pub exact_tail: bool,
     cost: CostData,
     /// Scratch of [`Self::violation`]: `A z`.
     az: Vec<f64>,
@@ -254,6 +262,7 @@ impl QpLayout {
             plane_slot: Vec::new(),
             row_index: std::collections::HashMap::new(),
             u_diag: None,
+            exact_tail: false,
             cost,
             az: Vec::new(),
         };
@@ -301,7 +310,24 @@ impl QpLayout {
                 }
             }
         }
+        // Without a tail term (`reg = 0`, the exact eq. 7) the active-set method solves a
+        // sequence of proximal problems instead, each with `PROX_WEIGHT` on the tail centred at
+        // the last solution's tail (see `PredictiveFilter::solve_qp`).
+        self.exact_tail = self.cost.reg == 0.0 && self.cost.steps == 1;
+        if self.exact_tail {
+            diag[NU..].iter_mut().for_each(|d| *d = PROX_WEIGHT);
+        }
         self.u_diag = (only_diag && diag.iter().all(|d| *d > 0.0)).then_some(diag);
+    }
+
+    /// Writes the proximal centre `center` (scaled tail inputs `ũ(1..T)`) into `q`'s tail (see
+    /// [`Self::exact_tail`]); `None` clears it (the exact problem, for Clarabel).
+    pub(crate) fn set_prox_center(&mut self, center: Option<&[f64]>) {
+        let tail = &mut self.q[NU..NU * self.t];
+        match center {
+            Some(c) => tail.iter_mut().zip(c).for_each(|(q, c)| *q = -PROX_WEIGHT * c),
+            None => tail.iter_mut().for_each(|q| *q = 0.0),
+        }
     }
 
     fn build_a(&mut self) {

@@ -39,6 +39,7 @@ pub enum CostKind {
 /// The constraint set C on the state (world-frame velocity, ZYX Euler angles, body rates).
 /// Position constraints come from the free-space box given at each step.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct StateBounds {
     /// |roll| bound \[rad\] (paper: 0.2).
     pub roll_rad: f64,
@@ -58,21 +59,36 @@ impl Default for StateBounds {
     }
 }
 
-/// The terminal set S_T: a box around the hover manifold (any position inside the free region,
-/// any admissible yaw, zero velocity, tilt and rates), given by its half widths.
+/// The terminal set S_T: a box around the hover manifold (any position inside the free space,
+/// any admissible yaw), given per axis by its half widths.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct TerminalSetSettings {
-    /// Per-axis |v| bound at the end of the horizon [m/s].
-    pub speed_mps: f64,
-    /// |roll|, |pitch| bound at the end of the horizon \[rad\].
-    pub tilt_rad: f64,
-    /// |p|, |q|, |r| bound at the end of the horizon [rad/s].
-    pub body_rate_radps: f64,
+    /// |vx|, |vy|, |vz| bounds at the end of the horizon [m/s].
+    pub speed_mps: [f64; 3],
+    /// |roll|, |pitch| bounds at the end of the horizon \[rad\].
+    pub tilt_rad: [f64; 2],
+    /// |yaw| bound at the end of the horizon \[rad\]; `None`: the constraint set's.
+    pub yaw_rad: Option<f64>,
+    /// |p|, |q|, |r| bounds at the end of the horizon [rad/s].
+    pub body_rate_radps: [f64; 3],
+    /// Certify the terminal set (the default): check that the terminal law, started anywhere in
+    /// it, keeps C and U, and tighten the terminal position and yaw by its excursion, so that
+    /// the backup after the horizon is safe too. Off: S_T exactly as given, as the paper's
+    /// eq. 7 states it (for comparisons with other solvers; nothing then certifies the time
+    /// after the horizon).
+    pub certify: bool,
 }
 
 impl Default for TerminalSetSettings {
     fn default() -> Self {
-        Self { speed_mps: 0.1, tilt_rad: 0.01, body_rate_radps: 0.1 }
+        Self {
+            speed_mps: [0.1; 3],
+            tilt_rad: [0.01; 2],
+            yaw_rad: None,
+            body_rate_radps: [0.1; 3],
+            certify: true,
+        }
     }
 }
 
@@ -80,6 +96,7 @@ impl Default for TerminalSetSettings {
 /// `|F_i| <= force_n[i]` (world frame) and `|tau_i| <= torque_nm[i]` (body frame), held over the
 /// step. Zero means the nominal model is trusted.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
 pub struct DisturbanceBounds {
     /// Force bound per world axis \[N\].
     pub force_n: [f64; 3],
@@ -87,8 +104,10 @@ pub struct DisturbanceBounds {
     pub torque_nm: [f64; 3],
 }
 
-/// Everything the filter needs to know before the first step.
+/// Everything the filter needs to know before the first step. As a RON file (`replay-filter
+/// --settings`), every field may be left out and takes its default.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct FilterSettings {
     /// Prediction horizon T \[steps\] (paper: 20).
     pub horizon: usize,
@@ -128,6 +147,15 @@ pub struct FilterSettings {
     /// angle error; if not, the dynamics are re-linearised around that rollout and the QP is
     /// solved again (sequential QP), up to this many times, then the backup is applied.
     pub max_qp_solves: usize,
+    /// After a QP's plan failed its check on the rollout, move each violated bound of the next
+    /// QP inwards by the linearisation error seen there (faster to a certified plan, slightly
+    /// conservative). Off: plain sequential QP, which converges to the exact optimum of the
+    /// nonlinear problem (use more `max_qp_solves`).
+    pub sqp_back_off: bool,
+    /// When the sequential QP around the last plan finds nothing, try again from a hover hold,
+    /// then from the plan of a QP with a wider terminal set (a homotopy towards the true one)
+    /// before falling back. Off: one sequential QP a step.
+    pub retry_nominals: bool,
     /// Before Clarabel, solve the first-input QP by the dual active-set method, warm-started
     /// from the previous step's active set (shifted); exact when it returns (see `active_set`).
     pub active_set_shortcut: bool,
@@ -179,6 +207,8 @@ impl Default for FilterSettings {
             clearance_m: 0.005,
             corridor: safeflight_free_space::CorridorSettings { max_planes: 6, trust_radius_m: 0.3 },
             max_qp_solves: 3,
+            sqp_back_off: true,
+            retry_nominals: true,
             active_set_shortcut: true,
             active_set_max_iter: 100,
             solver_tol: 1e-7,
@@ -274,9 +304,18 @@ impl FilterSettings {
                 pos("bounds.velocity_mps", v)?;
             }
         }
-        pos("terminal.speed_mps", self.terminal.speed_mps)?;
-        pos("terminal.tilt_rad", self.terminal.tilt_rad)?;
-        pos("terminal.body_rate_radps", self.terminal.body_rate_radps)?;
+        for v in self.terminal.speed_mps {
+            pos("terminal.speed_mps", v)?;
+        }
+        for v in self.terminal.tilt_rad {
+            pos("terminal.tilt_rad", v)?;
+        }
+        if let Some(v) = self.terminal.yaw_rad {
+            pos("terminal.yaw_rad", v)?;
+        }
+        for v in self.terminal.body_rate_radps {
+            pos("terminal.body_rate_radps", v)?;
+        }
         for v in self.disturbance.force_n {
             nonneg("disturbance.force_n", v)?;
         }
@@ -305,7 +344,7 @@ impl FilterSettings {
         check("max_qp_solves", self.max_qp_solves as f64, self.max_qp_solves >= 1, "must be >= 1")?;
         check("solver_max_iter", self.solver_max_iter as f64, self.solver_max_iter >= 1, "must be >= 1")?;
         pos("accept_tol", self.accept_tol)?;
-        pos("tail_proximal_weight", self.tail_proximal_weight)?;
+        nonneg("tail_proximal_weight", self.tail_proximal_weight)?;
         for v in self.ancillary_q {
             nonneg("ancillary_q", v)?;
         }

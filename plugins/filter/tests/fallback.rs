@@ -107,11 +107,11 @@ fn hover_states_are_equilibria_and_the_terminal_law_keeps_s_t_inside_c() {
         let sgn = |b: u32| if corner & (1 << b) != 0 { 1.0 } else { -1.0 };
         let mut x = hold;
         for i in 0..3 {
-            x[3 + i] = sgn(i as u32) * ts.speed_mps;
-            x[9 + i] = sgn(3 + i as u32) * ts.body_rate_radps;
+            x[3 + i] = sgn(i as u32) * ts.speed_mps[i];
+            x[9 + i] = sgn(3 + i as u32) * ts.body_rate_radps[i];
         }
-        x[6] = sgn(6) * ts.tilt_rad;
-        x[7] = sgn(7) * ts.tilt_rad;
+        x[6] = sgn(6) * ts.tilt_rad[0];
+        x[7] = sgn(7) * ts.tilt_rad[1];
         for _ in 0..500 {
             let u = m.hover_input() - k * (x - hold);
             assert!(u.iter().all(|f| *f > m.params.motor_thrust_min_n && *f < m.params.motor_thrust_max_n));
@@ -144,7 +144,7 @@ fn settings_are_validated_with_typed_errors() {
         Err(FilterError::Settings(SettingsError::OutOfRange { field: "horizon", .. }))
     ));
     let mut s = FilterSettings::default();
-    s.terminal.speed_mps = 1.0;
+    s.terminal.speed_mps = [1.0; 3];
     assert!(matches!(
         PredictiveFilter::new(m.clone(), s),
         Err(FilterError::Settings(SettingsError::TerminalSetNotAdmissible { .. }))

@@ -2,6 +2,8 @@
 //! match an independent dense ADMM solver on a small instance.
 
 use super::*;
+use crate::active_set::{DualActiveSet, GiveUp};
+use clarabel::solver::{IPSolver, SolverStatus};
 use nalgebra::{DMatrix, DVector};
 use safeflight_vehicle::VehicleParams;
 
@@ -43,6 +45,7 @@ fn filter(t: usize) -> PredictiveFilter {
         horizon: t,
         certify_desired_first: false,
         max_qp_solves: 1,
+        retry_nominals: false,
         active_set_shortcut: false,
         ..Default::default()
     };
@@ -184,9 +187,110 @@ fn dual_active_set_matches_clarabel_on_recorded_problems() {
                 cost(&clarabel),
             );
             assert!(sol.active.iter().all(|(_, l)| *l >= 0.0));
-            // Clarabel stops at its own tolerances (1e-8, gap and feasibility); the active-set
-            // point is exact to rounding (stationary by construction, feasible to 1e-10).
-            assert!(first < 1e-8 && diff < 1e-5 && eq < 1e-9 && ineq < 1e-9, "{first} {diff} {eq} {ineq}");
+            // Clarabel stops at its own tolerances (1e-7, gap and feasibility); the active-set
+            // point is exact to rounding (stationary by construction, feasible to 1e-10) and
+            // never costs more than Clarabel's.
+            assert!(first < 1e-6 && eq < 1e-9 && ineq < 1e-9, "{first} {diff} {eq} {ineq}");
+            assert!(cost(&sol.z) <= cost(&clarabel) + 1e-6 * (1.0 + cost(&clarabel).abs()));
         }
     }
+}
+
+/// A reproducible value in `[lo, hi)`.
+fn uniform(seed: &mut u64, lo: f64, hi: f64) -> f64 {
+    *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    lo + (hi - lo) * ((*seed >> 11) as f64 / (1u64 << 53) as f64)
+}
+
+/// Thousands of random problems (feasible, infeasible, degenerate: states far outside C, short
+/// horizons at high control rates, extreme and non-finite inputs) never panic, always give a
+/// status that matches the input applied, and wherever the dual active-set method solves a QP
+/// cold, Clarabel solves the same QP to the same first input; where it reports infeasibility,
+/// Clarabel does not find a solution either.
+#[test]
+fn random_problems_never_panic_and_the_active_set_agrees_with_clarabel() {
+    let m = model();
+    let mut seed = 99u64;
+    let (mut solved, mut agreed, mut infeasible_both, mut statuses) =
+        (0, 0, 0, std::collections::BTreeMap::new());
+    let mut worst_du: f64 = 0.0;
+    for (t, dt) in [(2, 0.02), (5, 0.002), (10, 0.005), (20, 0.02), (20, 0.0001), (20, 0.05)] {
+        let settings = FilterSettings { horizon: t, dt_s: dt, ..Default::default() };
+        let Ok(mut f) = PredictiveFilter::new(m.clone(), settings) else { continue };
+        for k in 0..300 {
+            let mut x = State::zeros();
+            x[2] = 1.0;
+            let spread = [0.0, 0.03, 0.3, 1.0][k % 4];
+            for i in 3..12 {
+                x[i] = uniform(&mut seed, -spread, spread) * if i >= 9 { 10.0 } else { 1.0 };
+            }
+            if k % 50 == 7 {
+                x[8] = 1e300;
+            }
+            let mut u = Input::from_fn(|_, _| uniform(&mut seed, -0.05, 0.25));
+            if k % 97 == 13 {
+                u[1] = f64::NAN;
+            }
+            if k % 89 == 5 {
+                x[4] = f64::INFINITY;
+            }
+            let o = f.step(&FilterRequest { state: &x, u_des: &u, reference: &x, free_space: &space() });
+            *statuses.entry(format!("{:?}", o.status)).or_insert(0) += 1;
+            assert_eq!(o.fallback.is_none(), o.status.is_certified(), "{:?} {:?}", o.status, o.fallback);
+            assert!(o.u_safe.iter().all(|v| v.is_finite()), "{o:?}");
+            if !o.qp_solved || !f.layout.q.iter().chain(&f.layout.b).all(|v| v.is_finite()) {
+                continue;
+            }
+            // The last QP of the step, cold, by both solvers.
+            let mut active = DualActiveSet::new(&f.layout);
+            let by_active_set = active.solve(&f.layout, &f.jac, &[], 100_000, 1e-10);
+            f.sync_qp_dynamics();
+            let updated = f.solver.update_A(&f.layout.A.nzval).is_ok()
+                && f.solver.update_q(&f.layout.q).is_ok()
+                && f.solver.update_b(&f.layout.b).is_ok();
+            assert!(updated);
+            f.solver.solve();
+            let clarabel = &f.solver.solution;
+            match by_active_set {
+                Ok(sol) => {
+                    solved += 1;
+                    assert!(sol.active.iter().all(|(_, l)| *l >= 0.0));
+                    let (eq, ineq) = f.layout.violation(&sol.z);
+                    assert!(eq < 1e-8 && ineq < 1e-8, "{eq} {ineq}");
+                    if clarabel.status == SolverStatus::Solved {
+                        // Both optimal: the exact active-set point never costs more than
+                        // Clarabel's (which stops at its tolerances), and their inputs agree.
+                        let w = f.settings.tail_proximal_weight;
+                        let cost = |z: &[f64]| {
+                            (0..4).map(|j| 0.5 * z[j] * z[j] + f.layout.q[j] * z[j]).sum::<f64>()
+                                + (4..4 * t).map(|j| 0.5 * w * z[j] * z[j]).sum::<f64>()
+                        };
+                        let (ca, cc) = (cost(&sol.z), cost(&clarabel.x));
+                        assert!(
+                            ca <= cc + 1e-7 * (1.0 + cc.abs()),
+                            "T = {t}, dt = {dt}: cost {ca} above Clarabel's {cc}"
+                        );
+                        let du = (0..4)
+                            .map(|j| (sol.z[j] - clarabel.x[j]).abs() * f.layout.sigma)
+                            .fold(0.0, f64::max);
+                        worst_du = worst_du.max(du);
+                        assert!(du < 1e-4, "T = {t}, dt = {dt}: |u0 - u0_clarabel| = {du} N");
+                        agreed += 1;
+                    }
+                }
+                Err(GiveUp::Infeasible) => {
+                    assert!(
+                        !matches!(clarabel.status, SolverStatus::Solved),
+                        "T = {t}, dt = {dt}: the active-set method says infeasible, Clarabel solved it"
+                    );
+                    infeasible_both += 1;
+                }
+                Err(_) => {}
+            }
+        }
+    }
+    println!(
+        "statuses {statuses:?}; active set solved {solved} (Clarabel solved {agreed} too, largest |du0| {worst_du:.1e} N), infeasible for both {infeasible_both}"
+    );
+    assert!(agreed > 100 && infeasible_both > 20, "{agreed} {infeasible_both}");
 }

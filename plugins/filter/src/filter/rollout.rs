@@ -1,0 +1,152 @@
+//! Rollouts of the prediction model and the checks on them: the certificate of every plan.
+
+use super::PredictiveFilter;
+use crate::backup::Plan;
+use safeflight_free_space::FreeSpace;
+use safeflight_vehicle::{Input, N_STATES, State};
+
+/// Over-correction of [`PredictiveFilter::back_off`]: the next QP's linearisation error at a
+/// violated bound is about the last one (a little less, as the nominal moves closer).
+const BACK_OFF_GAIN: f64 = 1.25;
+
+impl PredictiveFilter {
+    /// Rolls the prediction model out from `x` following `plan` (from its cursor): `first` (or
+    /// the plan's input) at step 0, then the plan's inputs with feedback towards its states, then
+    /// the hover hold; inputs clamped to the tightened U. With `jacobians`, writes the step
+    /// Jacobians into the QP. Returns the largest Jacobian entry outside the pattern.
+    pub(super) fn rollout(
+        &mut self,
+        plan: Option<&Plan>,
+        x: &State,
+        first: Option<&Input>,
+        jacobians: bool,
+    ) -> f64 {
+        match plan {
+            Some(p) => self.rollout_with(p, x, first, jacobians),
+            None => {
+                let p = self.plan.take().expect("plan exists during a step");
+                let dropped = self.rollout_with(&p, x, first, jacobians);
+                self.plan = Some(p);
+                dropped
+            }
+        }
+    }
+
+    pub(super) fn rollout_with(
+        &mut self,
+        plan: &Plan,
+        x: &State,
+        first: Option<&Input>,
+        jacobians: bool,
+    ) -> f64 {
+        self.nom_x[0] = *x;
+        let mut dropped: f64 = 0.0;
+        for i in 0..self.settings.horizon {
+            let xi = self.nom_x[i];
+            let u = match (i, first) {
+                (0, Some(u)) => *u,
+                _ => plan.input(i, &xi, &self.k, &self.u_hover).sup(&self.u_lo[i]).inf(&self.u_hi[i]),
+            };
+            self.nom_u[i] = u;
+            self.nom_x[i + 1] = if jacobians {
+                let (next, a, b) = self.predictor.step_with_jacobians(&xi, &u);
+                dropped = dropped.max(self.layout.dropped(i, &a, &b));
+                self.jac[i] = (a, b);
+                self.qp_dynamics_stale = true;
+                next
+            } else {
+                self.predictor.step(&xi, &u)
+            };
+        }
+        dropped
+    }
+
+    /// Writes the Jacobians of the current nominal into the QP's `A`, if it lags behind (only
+    /// Clarabel and the sparse violation check read `A`: most steps never need it).
+    pub(super) fn sync_qp_dynamics(&mut self) {
+        if self.qp_dynamics_stale {
+            for (i, (a, b)) in self.jac.iter().enumerate() {
+                self.layout.set_dynamics(i, a, b);
+            }
+            self.qp_dynamics_stale = false;
+        }
+    }
+
+    /// Rolls the prediction model out from `x` with `u_des` first, then the backup with feedback
+    /// (as [`Self::rollout`]), stopping at the first input or state outside the tightened
+    /// constraints: whether the whole rollout is safe (then `nom_x`/`nom_u` hold it).
+    pub(super) fn desired_rollout_is_safe(&mut self, space: &FreeSpace, x: &State, u_des: &Input) -> bool {
+        let plan = self.plan.take().expect("plan exists during a step");
+        self.nom_x[0] = *x;
+        let mut safe = true;
+        for i in 0..self.settings.horizon {
+            let xi = self.nom_x[i];
+            let u = if i == 0 {
+                *u_des
+            } else {
+                plan.input(i, &xi, &self.k, &self.u_hover).sup(&self.u_lo[i]).inf(&self.u_hi[i])
+            };
+            self.nom_u[i] = u;
+            let next = self.predictor.step(&xi, &u);
+            self.nom_x[i + 1] = next;
+            let input_ok = (0..4).all(|m| u[m] >= self.u_lo[i][m] && u[m] <= self.u_hi[i][m]);
+            let state_ok =
+                (0..N_STATES).all(|c| next[c] >= self.x_lo[i + 1][c] && next[c] <= self.x_hi[i + 1][c]);
+            if !(input_ok && state_ok) {
+                safe = false;
+                break;
+            }
+        }
+        self.plan = Some(plan);
+        safe && self.position.rollout_clear(space, &self.nom_x, true)
+    }
+
+    /// Whether the current rollout satisfies every tightened constraint and S_T, the state bounds
+    /// widened by the linearisation margins (verifying a QP plan against C itself rather than
+    /// against the QP's tightened C).
+    pub(super) fn rollout_is_safe_with_margins(&self) -> bool {
+        let t = self.settings.horizon;
+        let inputs_ok = (0..t).all(|i| {
+            let u = &self.nom_u[i];
+            (0..4).all(|m| u[m] >= self.u_lo[i][m] && u[m] <= self.u_hi[i][m])
+        });
+        inputs_ok
+            && (1..=t).all(|i| {
+                let x = &self.nom_x[i];
+                (0..N_STATES).all(|c| {
+                    let w = self.margins[c];
+                    x[c] >= self.x_lo[i][c] - w && x[c] <= self.x_hi[i][c] + w
+                })
+            })
+    }
+
+    /// Whether the current rollout is certified: [`Self::rollout_is_safe_with_margins`] and the
+    /// exact clearance of every obstacle.
+    pub(super) fn rollout_is_certified(&mut self, space: &FreeSpace) -> bool {
+        self.rollout_is_safe_with_margins() && self.position.rollout_clear(space, &self.nom_x, false)
+    }
+
+    /// After a plan failed its re-check: moves each violated state bound of the next QP inwards
+    /// by the linearisation error seen there (rollout minus QP prediction, less the margin the
+    /// check allows), times [`BACK_OFF_GAIN`]. The check itself keeps the true bounds
+    /// (`x_lo`/`x_hi`): a backed-off QP is only more conservative, never less safe.
+    pub(super) fn back_off(&mut self, qp: &Plan) {
+        // Positions are not backed off: the next QP's corridors are built around the rollout.
+        for i in 1..=self.settings.horizon {
+            for c in 3..N_STATES {
+                let (r, q, w) = (self.nom_x[i][c], qp.states[i][c], self.margins[c]);
+                if r > self.x_hi[i][c] + w {
+                    self.qp_hi[i][c] -= BACK_OFF_GAIN * (r - q - w).max(0.0);
+                }
+                if r < self.x_lo[i][c] - w {
+                    self.qp_lo[i][c] += BACK_OFF_GAIN * (q - r - w).max(0.0);
+                }
+            }
+        }
+    }
+
+    pub(super) fn accept_nominal_as_plan(&mut self) {
+        self.plan = Some(Plan { inputs: self.nom_u.clone(), states: self.nom_x.clone(), cursor: 0 });
+        self.certified_once = true;
+    }
+}

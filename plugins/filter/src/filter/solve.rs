@@ -1,0 +1,316 @@
+//! One step's search for a certified plan: `u_des` itself, then the sequential QP around a
+//! nominal, each QP through one seam ([`PredictiveFilter::solve_qp`]) that tries the dual
+//! active-set method and hands over to Clarabel.
+
+use super::{FilterRequest, PredictiveFilter, QpAnswer};
+use crate::active_set::GiveUp;
+use crate::backup::Plan;
+use crate::outcome::{FilterOutcome, FilterStatus};
+use crate::qp_layout::Row;
+use safeflight_vehicle::{Input, N_STATES, StateIndex};
+use std::time::Instant;
+
+/// The dual active-set method's feasibility tolerance (QP units).
+const ACTIVE_SET_TOL: f64 = 1e-10;
+
+/// Proximal iterations of the active-set method on the exact eq. 7 before Clarabel takes over.
+const PROX_ITERATIONS: usize = 60;
+
+/// The proximal iterations stop when `u(0)` moves less than this between two of them \[N\].
+const PROX_TOL_N: f64 = 1e-8;
+
+/// The largest Jacobian entry outside the QP's pattern that the filter accepts.
+const DROPPED_TOL: f64 = 1e-9;
+
+impl PredictiveFilter {
+    /// The last accepted active set, one step later: each row moved one step earlier, plus the
+    /// terminal rows as they were.
+    pub(super) fn shifted_active_rows(&self) -> Vec<usize> {
+        let t = self.settings.horizon;
+        let mut out = Vec::new();
+        for &(row, obstacle) in &self.active_rows {
+            if let (Row::Plane { i, .. }, Some(o)) = (row, obstacle) {
+                // The plane against the same obstacle one step earlier (and at T, at T).
+                if i >= 2 {
+                    out.extend(self.position.plane_row_for(&self.layout, i - 1, o));
+                }
+                if i == t {
+                    out.extend(self.position.plane_row_for(&self.layout, t, o));
+                }
+                continue;
+            }
+            let shifted = match row {
+                Row::InputUpper { i, m } if i >= 1 => Some(Row::InputUpper { i: i - 1, m }),
+                Row::InputLower { i, m } if i >= 1 => Some(Row::InputLower { i: i - 1, m }),
+                Row::StateUpper { i, c } if i >= 2 => Some(Row::StateUpper { i: i - 1, c }),
+                Row::StateLower { i, c } if i >= 2 => Some(Row::StateLower { i: i - 1, c }),
+                _ => None,
+            };
+            if let Some(k) = shifted.and_then(|r| self.layout.row_index(&r)) {
+                out.push(k);
+            }
+            if matches!(row, Row::StateUpper { i, .. } | Row::StateLower { i, .. } if i == t) {
+                out.extend(self.layout.row_index(&row));
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    pub(super) fn certify_or_solve(&mut self, req: &FilterRequest<'_>, started: Instant) -> FilterOutcome {
+        let (x, u_des) = (req.state, req.u_des);
+        if self.settings.certify_desired_first && self.desired_rollout_is_safe(req.free_space, x, u_des) {
+            self.accept_nominal_as_plan();
+            return self.outcome(*u_des, u_des, FilterStatus::DesiredCertified, 0, 0, None, started);
+        }
+        let mut tally = Tally::default();
+        let mut failure = None;
+        let nominals = if self.settings.retry_nominals { &NOMINALS[..] } else { &NOMINALS[..1] };
+        for &nominal in nominals {
+            match self.sequential_qp(req, nominal, &mut tally) {
+                Ok(status) => {
+                    let mut out = self.outcome(
+                        self.nom_u[0],
+                        u_des,
+                        status,
+                        tally.iterations,
+                        tally.solves,
+                        None,
+                        started,
+                    );
+                    if !tally.clarabel {
+                        out.qp_time_us = 0.0;
+                    }
+                    return out;
+                }
+                Err(status) => {
+                    failure.get_or_insert(status);
+                }
+            }
+        }
+        let status = failure.unwrap_or(FilterStatus::NotVerified);
+        self.fallback(x, u_des, status, tally.iterations, tally.solves, started)
+    }
+
+    /// The sequential QP from `nominal`: up to `max_qp_solves` QPs, each linearised around the
+    /// rollout of the last one, until a plan passes its certificate on the rollout. On success
+    /// the plan is the filter's and the status says which solver found it.
+    fn sequential_qp(
+        &mut self,
+        req: &FilterRequest<'_>,
+        nominal: Nominal,
+        tally: &mut Tally,
+    ) -> Result<FilterStatus, FilterStatus> {
+        let (x, space, t) = (req.state, req.free_space, self.settings.horizon);
+        self.qp_lo.copy_from_slice(&self.x_lo);
+        self.qp_hi.copy_from_slice(&self.x_hi);
+        let (mut dropped, mut guess) = match nominal {
+            Nominal::ShiftedPlan => (self.rollout(None, x, None, true), self.shifted_active_rows()),
+            Nominal::HoverHold => (self.rollout(Some(&Plan::hold(x)), x, None, true), Vec::new()),
+            Nominal::RelaxedTerminal => (self.rollout(Some(&Plan::hold(x)), x, None, true), Vec::new()),
+        };
+        self.set_corridors(space);
+        if nominal == Nominal::RelaxedTerminal {
+            for factor in RELAXED_TERMINAL_FACTORS {
+                dropped = self.relaxed_terminal_nominal(req, factor, tally)?;
+                self.set_corridors(space);
+            }
+        }
+        for solve in 1..=self.settings.max_qp_solves {
+            tally.solves += 1;
+            self.layout.set_vectors(
+                &self.nom_x,
+                &self.nom_u,
+                &self.qp_lo,
+                &self.qp_hi,
+                &self.u_lo,
+                &self.u_hi,
+                req.u_des,
+                &self.u_hover,
+                req.reference,
+            );
+            let answer = self.solve_qp(&guess)?;
+            tally.iterations += answer.iterations;
+            tally.clarabel |= answer.clarabel;
+            let z = &answer.z;
+            let (eq, ineq) = if dropped == 0.0 {
+                self.layout.violation_by_steps(z, &self.jac)
+            } else {
+                self.sync_qp_dynamics();
+                self.layout.violation(z)
+            };
+            let tol = self.settings.accept_tol;
+            if !(z.iter().all(|v| v.is_finite()) && eq <= tol && ineq <= tol && dropped <= DROPPED_TOL) {
+                return Err(FilterStatus::SolutionRejected);
+            }
+            let inputs: Vec<Input> = (0..t).map(|i| self.layout.input(z, &self.nom_u[i], i)).collect();
+            let mut states = Vec::with_capacity(t + 1);
+            states.push(*x);
+            states.extend((1..=t).map(|i| self.layout.state(z, &self.nom_x[i], i)));
+            let qp_plan = Plan { inputs, states, cursor: 0 };
+            // Verify on the prediction model itself (a plain rollout); if that fails, the same
+            // rollout with Jacobians is the next nominal.
+            self.rollout(Some(&qp_plan), x, None, false);
+            if self.rollout_is_certified(space) {
+                self.accept_nominal_as_plan();
+                self.active_rows = answer
+                    .active
+                    .iter()
+                    .map(|&k| (self.layout.rows[k], self.position.row_obstacle(&self.layout, k)))
+                    .collect();
+                return Ok(answer.status);
+            }
+            if solve < self.settings.max_qp_solves {
+                if self.settings.sqp_back_off {
+                    self.back_off(&qp_plan);
+                }
+                dropped = self.rollout(Some(&qp_plan), x, None, true);
+                self.set_corridors(space);
+                guess = answer.active;
+            }
+        }
+        Err(FilterStatus::NotVerified)
+    }
+
+    /// The plan of the QP whose terminal set is widened `factor` times (the
+    /// angles no wider than C), rolled out with Jacobians as the next nominal: a step of a
+    /// homotopy towards a plan that reaches the true terminal set, when no linearisation at
+    /// hand reaches it (braking hard with the yaw-roll couplings, say). Returns what the
+    /// rollout dropped from the QP's pattern.
+    fn relaxed_terminal_nominal(
+        &mut self,
+        req: &FilterRequest<'_>,
+        factor: f64,
+        tally: &mut Tally,
+    ) -> Result<f64, FilterStatus> {
+        let t = self.settings.horizon;
+        let (lo, hi) = (self.qp_lo[t], self.qp_hi[t]);
+        let b = &self.settings.bounds;
+        let cap = [b.roll_rad, b.pitch_rad, b.yaw_rad];
+        for c in 3..N_STATES {
+            let (mid, half) = (0.5 * (hi[c] + lo[c]), 0.5 * (hi[c] - lo[c]));
+            let mut wide = half * factor;
+            if (StateIndex::ROLL..=StateIndex::YAW).contains(&c) {
+                wide = wide.min(cap[c - StateIndex::ROLL]).max(half);
+            }
+            if wide.is_finite() {
+                self.qp_lo[t][c] = mid - wide;
+                self.qp_hi[t][c] = mid + wide;
+            }
+        }
+        tally.solves += 1;
+        self.layout.set_vectors(
+            &self.nom_x,
+            &self.nom_u,
+            &self.qp_lo,
+            &self.qp_hi,
+            &self.u_lo,
+            &self.u_hi,
+            req.u_des,
+            &self.u_hover,
+            req.reference,
+        );
+        let answer = self.solve_qp(&[]);
+        self.qp_lo[t] = lo;
+        self.qp_hi[t] = hi;
+        let answer = answer?;
+        tally.iterations += answer.iterations;
+        tally.clarabel |= answer.clarabel;
+        let z = &answer.z;
+        let inputs: Vec<Input> = (0..t).map(|i| self.layout.input(z, &self.nom_u[i], i)).collect();
+        let mut states = Vec::with_capacity(t + 1);
+        states.push(*req.state);
+        states.extend((1..=t).map(|i| self.layout.state(z, &self.nom_x[i], i)));
+        Ok(self.rollout(Some(&Plan { inputs, states, cursor: 0 }), req.state, None, true))
+    }
+
+    /// One QP, the one held in the layout: the dual active-set method first (exact when it
+    /// returns), warm-started from `guess`; Clarabel when it gives up (step budget, infeasible,
+    /// degenerate, multi-step cost).
+    ///
+    /// Without a tail term in the cost (the exact eq. 7: `u(0)` closest to `u_des` among all
+    /// certified plans, the tail left free), the active-set method runs proximal-point
+    /// iterations on the tail: each QP adds `PROX_WEIGHT/2 ||ũ_tail - c||^2` with `c` the last
+    /// iterate's tail, which converges to a minimiser of the exact problem (the tail term
+    /// vanishes at the fixed point); it stops when `u(0)` moves less than `PROX_TOL_N`, and hands
+    /// over to Clarabel (which solves the exact problem directly) after `PROX_ITERATIONS`.
+    fn solve_qp(&mut self, guess: &[usize]) -> Result<QpAnswer, FilterStatus> {
+        if self.settings.active_set_shortcut {
+            let budget = self.settings.active_set_max_iter * self.settings.horizon.div_ceil(20);
+            let exact = self.layout.exact_tail;
+            let n_tail = 4 * (self.settings.horizon - 1);
+            let mut center = vec![0.0; n_tail];
+            let mut guess = guess.to_vec();
+            let mut last_u0: Option<[f64; 4]> = None;
+            for _ in 0..if exact { PROX_ITERATIONS } else { 1 } {
+                if exact {
+                    self.layout.set_prox_center(Some(&center));
+                }
+                let sol = self.active_set.solve(&self.layout, &self.jac, &guess, budget, ACTIVE_SET_TOL);
+                self.active_set_steps += self.active_set.steps_taken();
+                let sol = match sol {
+                    Ok(sol) => sol,
+                    // The dual method's infeasibility is a certificate (a violated row no
+                    // combination of the active ones can lift): Clarabel would only confirm it.
+                    Err(GiveUp::Infeasible) => {
+                        self.layout.set_prox_center(None);
+                        return Err(FilterStatus::Infeasible);
+                    }
+                    Err(_) => break,
+                };
+                let u0 = [sol.z[0], sol.z[1], sol.z[2], sol.z[3]];
+                let moved = last_u0.map_or(f64::INFINITY, |l| {
+                    (0..4).map(|m| (u0[m] - l[m]).abs()).fold(0.0, f64::max) * self.layout.sigma
+                });
+                let active: Vec<usize> = sol.active.iter().map(|(k, _)| *k).collect();
+                if !exact || moved <= PROX_TOL_N {
+                    self.layout.set_prox_center(None);
+                    return Ok(QpAnswer {
+                        z: sol.z,
+                        status: FilterStatus::SolvedByActiveSet,
+                        active,
+                        iterations: 0,
+                        clarabel: false,
+                    });
+                }
+                last_u0 = Some(u0);
+                center.copy_from_slice(&sol.z[4..4 + n_tail]);
+                guess = active;
+            }
+            if exact {
+                self.layout.set_prox_center(None);
+            }
+        }
+        self.solve_by_clarabel()
+    }
+}
+
+/// Where a sequential QP starts from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Nominal {
+    /// The last certified plan shifted by one step, tracked with the ancillary LQR (the backup).
+    ShiftedPlan,
+    /// A hover hold from the measured state: what a filter without a plan starts from. Tried
+    /// when the shifted plan's linearisation loses a plan that exists (after a disturbance, a
+    /// manoeuvre the last plan did not foresee).
+    HoverHold,
+    /// The hover hold, then the plan of a QP with a wider terminal set (see
+    /// [`PredictiveFilter::relaxed_terminal_nominal`]).
+    RelaxedTerminal,
+}
+
+/// The nominals a step tries, in order.
+const NOMINALS: [Nominal; 3] = [Nominal::ShiftedPlan, Nominal::HoverHold, Nominal::RelaxedTerminal];
+
+/// How many times wider the terminal sets of [`Nominal::RelaxedTerminal`]'s first QPs are, in
+/// turn (each QP linearised around the rollout of the last).
+const RELAXED_TERMINAL_FACTORS: [f64; 7] = [8.0, 5.0, 3.5, 2.5, 1.8, 1.35, 1.1];
+
+/// What a step's QPs cost.
+#[derive(Clone, Copy, Debug, Default)]
+struct Tally {
+    iterations: u32,
+    solves: usize,
+    clarabel: bool,
+}
