@@ -62,12 +62,14 @@ pub enum SetupError {
         source: safeflight_planner::WorldError,
     },
     /// The safety filter could not be set up (settings out of range, inadmissible terminal set).
-    #[error("drone `{drone}`: safety filter: {source}")]
+    #[error("drone `{drone}`: safety filter: {source}{hint}")]
     Filter {
         /// The drone.
         drone: String,
         /// The cause.
         source: safeflight_filter::FilterError,
+        /// What would work, if known (the largest disturbance the filter certifies).
+        hint: String,
     },
     /// The filter's and the planner's clearances contradict each other.
     #[error("drone `{drone}`: {source}")]
@@ -219,8 +221,11 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
         }
         if filtered {
             let settings = filter_settings(s, dt);
-            let filter = PredictiveFilter::new(vehicle_model.clone(), settings)
-                .map_err(|source| SetupError::Filter { drone: d.name.clone(), source })?;
+            let filter =
+                PredictiveFilter::new(vehicle_model.clone(), settings.clone()).map_err(|source| {
+                    let hint = disturbance_hint(&vehicle_model, &settings, &source);
+                    SetupError::Filter { drone: d.name.clone(), source, hint }
+                })?;
             if matches!(d.mission, MissionSpec::PlanTo(_)) {
                 clearances(s, vehicle_model.params.collision_radius_m)
                     .check_tracking(filter.tracking_tube_m())
@@ -250,6 +255,34 @@ pub fn clearances(s: &crate::scenario::Scenario, radius: f64) -> Clearances {
         vehicle_radius_m: radius,
         filter_clearance_m: s.filter.clearance_m,
         planner_margin_m: s.planner.safety_margin_m,
+    }
+}
+
+/// For a filter refused because of its disturbance tube: the largest force box it certifies.
+fn disturbance_hint(
+    model: &QuadrotorModel,
+    settings: &FilterSettings,
+    e: &safeflight_filter::FilterError,
+) -> String {
+    use safeflight_filter::{FilterError, SettingsError};
+    let tube_related = matches!(
+        e,
+        FilterError::Settings(
+            SettingsError::TubeTooWide { .. } | SettingsError::TerminalSetNotAdmissible { .. }
+        )
+    );
+    if !tube_related || settings.disturbance.force_n.iter().all(|f| *f == 0.0) {
+        return String::new();
+    }
+    match PredictiveFilter::largest_force_box_n(model, settings) {
+        Some(f) => format!(
+            "; this filter certifies force boxes up to {:.2} mN per axis (the scenario asks for ({:.2}, {:.2}, {:.2}) mN: `disturbance.force_box_n` plus the wind's magnitude)",
+            f * 1e3,
+            settings.disturbance.force_n[0] * 1e3,
+            settings.disturbance.force_n[1] * 1e3,
+            settings.disturbance.force_n[2] * 1e3
+        ),
+        None => String::new(),
     }
 }
 
@@ -321,6 +354,8 @@ pub fn filter_settings(s: &crate::scenario::Scenario, dt_s: f64) -> FilterSettin
         },
         clearance_m: f.clearance_m,
         angle_margin_rad: f.angle_margin_rad,
+        terminal: f.terminal.clone(),
+        tail_proximal_weight: f.tail_weight,
         ..FilterSettings::default()
     }
 }
@@ -379,9 +414,11 @@ pub fn check_report(loaded: &LoadedScenario, app: &App) -> String {
         }
         match filter {
             Some(f) => {
+                let envelope = PredictiveFilter::largest_force_box_n(&v.0, f.0.settings())
+                    .map_or("-".to_owned(), |b| format!("{:.2}", b * 1e3));
                 let _ = write!(
                     out,
-                    "; filter radius {:.4} m, tracking tube {:.5} m",
+                    "; filter radius {:.4} m, tracking tube {:.5} m, certified force box up to {envelope} mN per axis",
                     f.0.clearance_radius(),
                     f.0.tracking_tube_m()
                 );

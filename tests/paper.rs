@@ -28,3 +28,17 @@ fn bare_lqr_on_the_paper_maze_leaves_the_pitch_bound() {
     assert!(d.filter.is_none());
     assert!(d.max_violation_rad.pitch > 0.01 && d.violation_steps > 10, "{}", s.to_text());
 }
+
+#[test]
+fn gusts_of_5_mn_and_a_3_mn_wind_are_certified_and_flown_inside_the_bounds() {
+    for name in ["paper_maze_gusts", "paper_maze_wind"] {
+        for seed in [1, 2] {
+            let s =
+                common::run(common::builtin(name), &RunOptions { seed: Some(seed), ..Default::default() });
+            let d = &s.drones[0];
+            assert!(d.reached_goal, "{name} seed {seed}: {}", s.to_text());
+            assert_eq!((d.collisions, d.violation_steps), (0, 0), "{name} seed {seed}: {}", s.to_text());
+            assert_eq!(d.filter.as_ref().unwrap().uncertified_steps, 0);
+        }
+    }
+}

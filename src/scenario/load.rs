@@ -15,6 +15,8 @@ pub const BUILTIN_SCENARIOS: &[(&str, &str)] = &[
     ("hover", include_str!("../../scenarios/hover.ron")),
     ("step_tracking", include_str!("../../scenarios/step_tracking.ron")),
     ("two_drones", include_str!("../../scenarios/two_drones.ron")),
+    ("paper_maze_gusts", include_str!("../../scenarios/paper_maze_gusts.ron")),
+    ("paper_maze_wind", include_str!("../../scenarios/paper_maze_wind.ron")),
 ];
 
 /// Vehicles built into the binary, by name.

@@ -168,6 +168,21 @@ pub(super) struct QpAnswer {
     pub clarabel: bool,
 }
 
+/// The tube of `settings`' disturbance box under the ancillary feedback `k` (`phi = A - B K`).
+fn disturbance_tube(model: &QuadrotorModel, settings: &FilterSettings, phi: &StateMatrix, k: &Gain) -> Tube {
+    let e = discrete_disturbance(model, settings.dt_s);
+    let d = &settings.disturbance;
+    let w = SVector::<f64, 6>::from_column_slice(&[
+        d.force_n[0],
+        d.force_n[1],
+        d.force_n[2],
+        d.torque_nm[0],
+        d.torque_nm[1],
+        d.torque_nm[2],
+    ]);
+    Tube::new(phi, k, &e, &w, settings.horizon)
+}
+
 /// Generic states at which the Jacobians' structural pattern is sampled.
 fn probe_points(model: &QuadrotorModel) -> Vec<(State, Input)> {
     let h = model.hover_input();
@@ -203,18 +218,7 @@ impl PredictiveFilter {
         let k = discrete_lqr_gain(&a_h, &b_h, &settings.ancillary_q, settings.ancillary_r)
             .map_err(SettingsError::from)?;
         let phi = a_h - b_h * k;
-        let e = discrete_disturbance(&model, dt);
-        let d = &settings.disturbance;
-        let w = SVector::<f64, 6>::from_column_slice(&[
-            d.force_n[0],
-            d.force_n[1],
-            d.force_n[2],
-            d.torque_nm[0],
-            d.torque_nm[1],
-            d.torque_nm[2],
-        ]);
-        let tube = Tube::new(&phi, &k, &e, &w, t);
-
+        let tube = disturbance_tube(&model, &settings, &phi, &k);
         let HorizonBounds { base_lo, base_hi, u_lo, u_hi, terminal_excursion: dx } =
             horizon_bounds(&model, &settings, &tube, &phi, &k)?;
         let margins = settings.linearisation_margins();
@@ -322,6 +326,42 @@ impl PredictiveFilter {
             qp_dynamics_stale: false,
             active_rows: Vec::new(),
         })
+    }
+
+    /// The largest force box \[N\], the same on every axis, under which a filter of `settings`
+    /// (with their torque box) can be built: the tube it implies leaves every tightened bound
+    /// non-empty and the terminal set admissible. `None` when even no force fails (the
+    /// settings are wrong whatever the disturbance). Bisection to 1 uN, without setting up a
+    /// solver (a few milliseconds).
+    pub fn largest_force_box_n(model: &QuadrotorModel, settings: &FilterSettings) -> Option<f64> {
+        let with_force = |f: f64| {
+            let mut s = settings.clone();
+            s.disturbance.force_n = [f; 3];
+            s.validate().is_ok() && Self::bounds_exist(model, &s)
+        };
+        if !with_force(0.0) {
+            return None;
+        }
+        let (mut lo, mut hi) = (0.0, 1.0);
+        if with_force(hi) {
+            return Some(hi);
+        }
+        while hi - lo > 1e-6 {
+            let mid = 0.5 * (lo + hi);
+            if with_force(mid) { lo = mid } else { hi = mid }
+        }
+        Some(lo)
+    }
+
+    /// Whether the tube and the terminal set of `settings` leave every bound of the QP non-empty.
+    fn bounds_exist(model: &QuadrotorModel, settings: &FilterSettings) -> bool {
+        let (a_h, b_h) = model.hover_discrete_jacobians(settings.dt_s);
+        let Ok(k) = discrete_lqr_gain(&a_h, &b_h, &settings.ancillary_q, settings.ancillary_r) else {
+            return false;
+        };
+        let phi = a_h - b_h * k;
+        let tube = disturbance_tube(model, settings, &phi, &k);
+        horizon_bounds(model, settings, &tube, &phi, &k).is_ok()
     }
 
     /// The settings.

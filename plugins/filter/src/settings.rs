@@ -237,7 +237,7 @@ pub enum SettingsError {
     },
     /// The disturbance tube consumes a whole constraint within the horizon.
     #[error(
-        "the disturbance tube tightens `{component}` by {tightening} at step {step}, more than its half width {half_width}"
+        "the disturbance tube tightens `{component}` by {tightening:.4} at step {step}, more than its half width {half_width:.4}"
     )]
     TubeTooWide {
         /// Constrained quantity.
@@ -251,7 +251,7 @@ pub enum SettingsError {
     },
     /// The terminal set is not admissible: the ancillary LQR started in it leaves C.
     #[error(
-        "terminal set not admissible: `{component}` reaches {excursion} under the terminal law, limit {limit}"
+        "terminal set not admissible: `{component}` reaches {excursion:.4} under the terminal law, limit {limit:.4}"
     )]
     TerminalSetNotAdmissible {
         /// Quantity that leaves its bound.
