@@ -102,7 +102,7 @@ impl PredictiveFilter {
         nominal: Nominal,
         tally: &mut Tally,
     ) -> Result<FilterStatus, FilterStatus> {
-        let (x, space, t) = (req.state, req.free_space, self.settings.horizon);
+        let (x, space) = (req.state, req.free_space);
         self.qp_lo.copy_from_slice(&self.x_lo);
         self.qp_hi.copy_from_slice(&self.x_hi);
         let (mut dropped, mut guess) = match nominal {
@@ -119,17 +119,7 @@ impl PredictiveFilter {
         }
         for solve in 1..=self.settings.max_qp_solves {
             tally.solves += 1;
-            self.layout.set_vectors(
-                &self.nom_x,
-                &self.nom_u,
-                &self.qp_lo,
-                &self.qp_hi,
-                &self.u_lo,
-                &self.u_hi,
-                req.u_des,
-                &self.u_hover,
-                req.reference,
-            );
+            self.set_qp_vectors(req);
             let answer = self.solve_qp(&guess)?;
             tally.iterations += answer.iterations;
             tally.clarabel |= answer.clarabel;
@@ -144,11 +134,7 @@ impl PredictiveFilter {
             if !(z.iter().all(|v| v.is_finite()) && eq <= tol && ineq <= tol && dropped <= DROPPED_TOL) {
                 return Err(FilterStatus::SolutionRejected);
             }
-            let inputs: Vec<Input> = (0..t).map(|i| self.layout.input(z, &self.nom_u[i], i)).collect();
-            let mut states = Vec::with_capacity(t + 1);
-            states.push(*x);
-            states.extend((1..=t).map(|i| self.layout.state(z, &self.nom_x[i], i)));
-            let qp_plan = Plan { inputs, states, cursor: 0 };
+            let qp_plan = self.plan_of(z, x);
             // Verify on the prediction model itself (a plain rollout); if that fails, the same
             // rollout with Jacobians is the next nominal.
             self.rollout(Some(&qp_plan), x, None, false);
@@ -200,6 +186,20 @@ impl PredictiveFilter {
             }
         }
         tally.solves += 1;
+        self.set_qp_vectors(req);
+        let answer = self.solve_qp(&[]);
+        self.qp_lo[t] = lo;
+        self.qp_hi[t] = hi;
+        let answer = answer?;
+        tally.iterations += answer.iterations;
+        tally.clarabel |= answer.clarabel;
+        let z = &answer.z;
+        let plan = self.plan_of(z, req.state);
+        Ok(self.rollout(Some(&plan), req.state, None, true))
+    }
+
+    /// Writes the QP's vectors for the current nominal and bounds.
+    fn set_qp_vectors(&mut self, req: &FilterRequest<'_>) {
         self.layout.set_vectors(
             &self.nom_x,
             &self.nom_u,
@@ -211,18 +211,16 @@ impl PredictiveFilter {
             &self.u_hover,
             req.reference,
         );
-        let answer = self.solve_qp(&[]);
-        self.qp_lo[t] = lo;
-        self.qp_hi[t] = hi;
-        let answer = answer?;
-        tally.iterations += answer.iterations;
-        tally.clarabel |= answer.clarabel;
-        let z = &answer.z;
+    }
+
+    /// The plan of the QP solution `z` from the measured state `x`.
+    fn plan_of(&self, z: &[f64], x: &safeflight_vehicle::State) -> Plan {
+        let t = self.settings.horizon;
         let inputs: Vec<Input> = (0..t).map(|i| self.layout.input(z, &self.nom_u[i], i)).collect();
         let mut states = Vec::with_capacity(t + 1);
-        states.push(*req.state);
+        states.push(*x);
         states.extend((1..=t).map(|i| self.layout.state(z, &self.nom_x[i], i)));
-        Ok(self.rollout(Some(&Plan { inputs, states, cursor: 0 }), req.state, None, true))
+        Plan { inputs, states, cursor: 0 }
     }
 
     /// One QP, the one held in the layout: the dual active-set method first (exact when it
