@@ -1,6 +1,6 @@
 //! The tracking system.
 
-use crate::Lqr;
+use safeflight_lqr::Lqr;
 use bevy_app::{App, Plugin};
 use bevy_ecs::prelude::*;
 use safeflight_core::{AppliedControl, DesiredControl, MeasuredState, Reference, SimStep, SimSystems};

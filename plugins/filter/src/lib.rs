@@ -55,7 +55,6 @@
 mod active_set;
 mod backup;
 pub mod filter;
-pub mod lqr;
 mod outcome;
 mod position;
 mod predictor;
@@ -64,7 +63,12 @@ mod settings;
 pub mod tube;
 
 pub use filter::{FilterError, FilterRequest, PredictiveFilter};
-pub use lqr::{Gain, LqrError, discrete_lqr_gain};
+pub use safeflight_lqr::{DareError as LqrError, Gain, discrete_lqr_gain};
+
+/// The LQR maths the filter uses (re-exported from `safeflight_lqr`, the workspace's one DARE).
+pub mod lqr {
+    pub use safeflight_lqr::{DareError as LqrError, Gain, closed_loop_spectral_radius, discrete_lqr_gain};
+}
 pub use outcome::{FallbackKind, FilterOutcome, FilterStatus};
 pub use safeflight_free_space::{Aabb, BoxObstacle, CorridorSettings, FreeSpace, Room, StepCorridor};
 pub use settings::{
