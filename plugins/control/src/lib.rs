@@ -8,5 +8,5 @@
 
 mod plugin;
 
-pub use safeflight_lqr::{DareError, DareSolution, Lqr, LqrWeights, solve_dare};
 pub use plugin::{LqrControlPlugin, LqrController, track_references};
+pub use safeflight_lqr::{DareError, DareSolution, Lqr, LqrWeights, solve_dare};

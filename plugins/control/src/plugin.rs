@@ -1,9 +1,9 @@
 //! The tracking system.
 
-use safeflight_lqr::Lqr;
 use bevy_app::{App, Plugin};
 use bevy_ecs::prelude::*;
 use safeflight_core::{AppliedControl, DesiredControl, MeasuredState, Reference, SimStep, SimSystems};
+use safeflight_lqr::Lqr;
 use std::sync::Arc;
 
 /// A drone's LQR.

@@ -14,7 +14,12 @@ const DARE_TOLERANCE: f64 = 1e-10;
 
 /// The discrete LQR gain for `x+ = A x + B u` with weights `Q = diag(q)`, `R = r I`, so that
 /// `u = u_hover - K (x - x_ref)` minimises `sum x'Qx + u'Ru` on the linear model.
-pub fn discrete_lqr_gain(a: &StateMatrix, b: &InputMatrix, q: &[f64; N_STATES], r: f64) -> Result<Gain, DareError> {
+pub fn discrete_lqr_gain(
+    a: &StateMatrix,
+    b: &InputMatrix,
+    q: &[f64; N_STATES],
+    r: f64,
+) -> Result<Gain, DareError> {
     let qm = StateMatrix::from_diagonal(&SVector::from(*q));
     let rm = SMatrix::<f64, N_INPUTS, N_INPUTS>::identity() * r;
     let p = solve_dare(a, b, &qm, &rm, DARE_TOLERANCE)?.p;
