@@ -7,6 +7,7 @@ use bevy_app::App;
 use bevy_ecs::prelude::*;
 use nalgebra::Vector3;
 use safeflight_control::{Lqr, LqrControlPlugin, LqrController, LqrWeights};
+use safeflight_core::FilteredCommand;
 use safeflight_core::prelude::*;
 use safeflight_mission::{FlightStats, Goal, Mission, MissionPlugin, RouteFollower, Waypoint};
 use safeflight_physics::{DisturbanceSettings, PhysicsPlugin, PlantBody, PlantSettings};
@@ -177,5 +178,72 @@ fn control_system_commands_hover_at_the_reference_and_reacts_to_an_error() {
     world.run_system_once(safeflight_control::track_references).unwrap();
     let u = world.get::<DesiredControl>(e).unwrap().0;
     assert!(u.iter().zip(hover.iter()).all(|(a, b)| a > b));
+    // u_safe is not the controller's to write: without a filter the pass-through copies it.
+    assert_eq!(world.get::<AppliedControl>(e).unwrap().0, hover);
+    world.run_system_once(safeflight_core::pass_through_commands).unwrap();
     assert_eq!(world.get::<AppliedControl>(e).unwrap().0, u);
+}
+
+/// A drone without a filter: its applied command is its u_des clamped to the motor bounds (what
+/// the plant applies, so the log records it); a drone with a filter is left to the filter.
+#[test]
+fn pass_through_applies_u_des_clamped_to_the_motor_bounds() {
+    use bevy_ecs::system::RunSystemOnce;
+    let mut world = World::new();
+    let start = Vector3::new(0.0, 0.0, 1.0);
+    let wp = || vec![Waypoint { position: Vector3::new(0.0, 0.0, 1.0), yaw: None, hold_s: 1.0 }];
+    let bare = spawn_drone(&mut world, 0, start, wp());
+    let filtered = spawn_drone(&mut world, 1, start, wp());
+    world.entity_mut(filtered).insert(FilteredCommand);
+    let model = world.get::<Vehicle>(bare).unwrap().0.clone();
+    let (lo, hi) = (model.params.motor_thrust_min_n, model.params.motor_thrust_max_n);
+    let wild = safeflight_vehicle::Input::new(-1.0, 0.5 * (lo + hi), 2.0 * hi, hi);
+    for e in [bare, filtered] {
+        world.get_mut::<DesiredControl>(e).unwrap().0 = wild;
+    }
+    world.run_system_once(safeflight_core::pass_through_commands).unwrap();
+    assert_eq!(
+        world.get::<AppliedControl>(bare).unwrap().0,
+        safeflight_vehicle::Input::new(lo, 0.5 * (lo + hi), hi, hi)
+    );
+    assert_eq!(world.get::<AppliedControl>(filtered).unwrap().0, model.hover_input(), "left to its filter");
+}
+
+/// A non-finite command never reaches the plant silently: the drone is stopped, the journal
+/// names it and the run ends with the error.
+#[test]
+fn a_non_finite_command_is_a_fault_in_the_journal_and_ends_the_run() {
+    let mut app = sim_app();
+    let start = Vector3::new(0.0, 0.0, 1.0);
+    let good =
+        spawn_drone(app.world_mut(), 0, start, vec![Waypoint { position: start, yaw: None, hold_s: 9.0 }]);
+    let other = Vector3::new(1.0, 0.0, 1.0);
+    let bad =
+        spawn_drone(app.world_mut(), 1, other, vec![Waypoint { position: other, yaw: None, hold_s: 9.0 }]);
+    app.add_systems(
+        SimStep,
+        (move |mut q: Query<&mut DesiredControl>, clock: Res<SimClock>| {
+            if clock.step == 5 {
+                q.get_mut(bad).unwrap().0[2] = f64::NAN;
+            }
+        })
+        .in_set(SimSystems::Control)
+        .after(safeflight_control::track_references),
+    );
+    app.finish();
+    app.cleanup();
+    for _ in 0..10 {
+        app.world_mut().run_schedule(SimStep);
+    }
+    let world = app.world();
+    let failure = world.resource::<RunState>().failure.clone().expect("the run failed");
+    assert!(failure.contains("non-finite command of drone `cf1` at step 5"), "{failure}");
+    let journal = world.resource::<Journal>();
+    assert!(
+        journal.entries.iter().any(|e| e.drone.as_deref() == Some("cf1") && e.message.contains("non-finite"))
+    );
+    assert!(world.get::<PlantBody>(bad).unwrap().frozen);
+    assert!(!world.get::<PlantBody>(good).unwrap().frozen);
+    let x = world.get::<MeasuredState>(bad).unwrap().0;
+    assert!(x.iter().all(|v| v.is_finite()), "the frozen drone's state stays finite: {x:?}");
 }

@@ -4,6 +4,7 @@
 //! Units are in the field names. See `README.md` for an annotated example.
 
 mod load;
+mod ranges;
 mod types;
 mod validate;
 

@@ -1,13 +1,10 @@
 //! Semantic checks after parsing: each error names the field and what is allowed.
 
-use super::{MissionSpec, Scenario, Vec3};
+use super::ranges::{self, Invalid, count_within, finite, positive_up_to, within};
+use super::{FilterCostSpec, FilterSpec, MissionSpec, Scenario, Vec3};
 use safeflight_vehicle::VehicleParams;
-
-type Invalid = (String, String);
-
-fn finite(field: &str, v: f64) -> Result<(), Invalid> {
-    if v.is_finite() { Ok(()) } else { Err((field.to_owned(), format!("= {v}: must be a finite number"))) }
-}
+use std::collections::HashSet;
+use std::f64::consts::{FRAC_PI_2, PI};
 
 fn finite3(field: &str, v: &Vec3) -> Result<(), Invalid> {
     for (i, x) in v.iter().enumerate() {
@@ -16,14 +13,14 @@ fn finite3(field: &str, v: &Vec3) -> Result<(), Invalid> {
     Ok(())
 }
 
-fn positive(field: &str, v: f64) -> Result<(), Invalid> {
-    finite(field, v)?;
-    if v > 0.0 { Ok(()) } else { Err((field.to_owned(), format!("= {v}: must be > 0"))) }
-}
-
-fn non_negative(field: &str, v: f64) -> Result<(), Invalid> {
-    finite(field, v)?;
-    if v >= 0.0 { Ok(()) } else { Err((field.to_owned(), format!("= {v}: must be >= 0"))) }
+/// A coordinate vector within [`ranges::MAX_COORDINATE_M`] of the origin.
+fn coordinates(field: &str, v: &Vec3) -> Result<(), Invalid> {
+    finite3(field, v)?;
+    for (i, x) in v.iter().enumerate() {
+        let c = ranges::MAX_COORDINATE_M;
+        within(&format!("{field}[{i}]"), *x, (-c, c), "m")?;
+    }
+    Ok(())
 }
 
 fn fmt3(v: &Vec3) -> String {
@@ -55,63 +52,48 @@ fn hold_radius(s: &Scenario, vehicle_radius: f64) -> (f64, String) {
     }
 }
 
-/// Checks everything that parsing cannot.
+/// Checks everything that parsing cannot: structure, the physical range of every number (see
+/// [`ranges`]), names, and where the drones start and go.
 pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid> {
-    if s.name.trim().is_empty() {
-        return Err(("name".into(), "must not be empty".into()));
+    ranges::name("name", &s.name)?;
+    positive_up_to("duration_s", s.duration_s, ranges::MAX_DURATION_S, "s")?;
+    within("control_rate_hz", s.control_rate_hz, ranges::CONTROL_RATE_HZ, "Hz")?;
+    let steps = (s.duration_s * s.control_rate_hz).ceil();
+    if steps > ranges::MAX_STEPS {
+        return Err((
+            "duration_s".into(),
+            format!(
+                "= {}: at control_rate_hz {} that is {steps} control steps, more than the {} a run may take",
+                s.duration_s,
+                s.control_rate_hz,
+                ranges::MAX_STEPS
+            ),
+        ));
     }
-    positive("duration_s", s.duration_s)?;
-    positive("control_rate_hz", s.control_rate_hz)?;
-    if s.control_rate_hz > 10_000.0 {
-        return Err(("control_rate_hz".into(), format!("= {}: must be in (0, 10000]", s.control_rate_hz)));
-    }
-    if s.physics_substeps == 0 || s.physics_substeps > 1000 {
-        return Err(("physics_substeps".into(), format!("= {}: must be in 1..=1000", s.physics_substeps)));
-    }
+    count_within("physics_substeps", s.physics_substeps, (1, 1000))?;
     if let Some(g) = s.gravity_mps2 {
-        positive("gravity_mps2", g)?;
+        within("gravity_mps2", g, ranges::GRAVITY_MPS2, "m/s^2")?;
     }
-    finite3("room.min", &s.room.min)?;
-    finite3("room.max", &s.room.max)?;
-    for i in 0..3 {
-        if s.room.min[i] >= s.room.max[i] {
-            return Err((
-                format!("room.min[{i}]"),
-                format!("= {}: must be < room.max[{i}] = {}", s.room.min[i], s.room.max[i]),
-            ));
-        }
+    room(s)?;
+    obstacles(s)?;
+    // The clearances before the placements that use them.
+    planner(s)?;
+    filter(&s.filter)?;
+    count_within("drones (count)", s.drones.len(), (1, ranges::MAX_DRONES))?;
+    for (k, v) in vehicles.iter().enumerate() {
+        vehicle_under_gravity(s, k, v)?;
     }
-    for (k, o) in s.obstacles.iter().enumerate() {
-        let f = format!("obstacles[{k}]");
-        if o.name.trim().is_empty() {
-            return Err((format!("{f}.name"), "must not be empty".into()));
-        }
-        if s.obstacles[..k].iter().any(|p| p.name == o.name) {
-            return Err((format!("{f}.name"), format!("= \"{}\": obstacle names must be unique", o.name)));
-        }
-        finite3(&format!("{f}.center"), &o.center)?;
-        for i in 0..3 {
-            positive(&format!("{f}.half_extents[{i}]"), o.half_extents[i])?;
-        }
-    }
-    if s.drones.is_empty() {
-        return Err(("drones".into(), "must list at least one drone".into()));
-    }
+    let mut names = HashSet::new();
     for (k, (d, v)) in s.drones.iter().zip(vehicles).enumerate() {
         let f = format!("drones[{k}]");
-        if d.name.trim().is_empty() || d.name.contains(['/', ' ']) {
-            return Err((
-                format!("{f}.name"),
-                format!("= \"{}\": must be non-empty, without spaces or '/'", d.name),
-            ));
-        }
-        if s.drones[..k].iter().any(|p| p.name == d.name) {
+        ranges::name(&format!("{f}.name"), &d.name)?;
+        if !names.insert(d.name.as_str()) {
             return Err((format!("{f}.name"), format!("= \"{}\": drone names must be unique", d.name)));
         }
         let r = v.collision_radius_m;
         let (hold, why) = hold_radius(s, r);
-        finite3(&format!("{f}.start"), &d.start)?;
-        finite(&format!("{f}.start_yaw_rad"), d.start_yaw_rad)?;
+        coordinates(&format!("{f}.start"), &d.start)?;
+        within(&format!("{f}.start_yaw_rad"), d.start_yaw_rad, (-PI, PI), "rad")?;
         if let Some(problem) = placement_problem(s, &d.start, hold, &why) {
             return Err((format!("{f}.start"), problem));
         }
@@ -130,80 +112,202 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
                 ));
             }
         }
-        match &d.mission {
-            MissionSpec::Waypoints(w) => {
-                let f = format!("{f}.mission.Waypoints");
-                if let Some(v) = w.max_speed_mps {
-                    positive(&format!("{f}.max_speed_mps"), v)?;
-                }
-                positive(&format!("{f}.goal_radius_m"), w.goal_radius_m)?;
-                if w.waypoints.is_empty() {
-                    return Err((format!("{f}.waypoints"), "must list at least one waypoint".into()));
-                }
-                for (j, wp) in w.waypoints.iter().enumerate() {
-                    let f = format!("{f}.waypoints[{j}]");
-                    finite3(&format!("{f}.position"), &wp.position)?;
-                    if let Some(y) = wp.yaw_rad {
-                        finite(&format!("{f}.yaw_rad"), y)?;
-                    }
-                    non_negative(&format!("{f}.hold_s"), wp.hold_s)?;
-                    if let Some(problem) = placement_problem(s, &wp.position, hold, &why) {
-                        return Err((format!("{f}.position"), problem));
-                    }
-                }
-            }
-            MissionSpec::PlanTo(p) => {
-                let f = format!("{f}.mission.PlanTo");
-                finite3(&format!("{f}.goal"), &p.goal)?;
-                let why = format!(
-                    "the vehicle's radius {r} m plus the planner's margin {} m",
-                    s.planner.safety_margin_m
-                );
-                if let Some(problem) = placement_problem(s, &p.goal, r + s.planner.safety_margin_m, &why) {
-                    return Err((format!("{f}.goal"), problem));
-                }
-                positive(&format!("{f}.goal_radius_m"), p.goal_radius_m)?;
-                non_negative(&format!("{f}.hold_s"), p.hold_s)?;
-                positive(&format!("{f}.max_speed_mps"), p.max_speed_mps)?;
-                if let Some(a) = p.max_accel_mps2 {
-                    positive(&format!("{f}.max_accel_mps2"), a)?;
-                }
-            }
-        }
+        mission(s, &f, &d.mission, r, hold, &why)?;
     }
     s.controller.lqr.validate().map_err(|block| {
         (format!("controller.lqr.{block}"), "weights must be finite and >= 0 (motor: > 0)".to_owned())
     })?;
-    finite3("disturbance.wind_force_n", &s.disturbance.wind_force_n)?;
+    disturbance(s, vehicles)?;
+    within("angle_bounds_rad.roll", s.angle_bounds_rad.roll, (1e-6, FRAC_PI_2), "rad")?;
+    within("angle_bounds_rad.pitch", s.angle_bounds_rad.pitch, (1e-6, FRAC_PI_2), "rad")?;
+    within("angle_bounds_rad.yaw", s.angle_bounds_rad.yaw, (1e-6, PI), "rad")?;
+    within("log.scene_period_s", s.log.scene_period_s, ranges::SCENE_PERIOD_S, "s")
+}
+
+/// The largest extent of the room \[m\] (validated finite).
+fn room_diagonal(s: &Scenario) -> f64 {
+    (0..3).map(|i| (s.room.max[i] - s.room.min[i]).powi(2)).sum::<f64>().sqrt()
+}
+
+fn room(s: &Scenario) -> Result<(), Invalid> {
+    coordinates("room.min", &s.room.min)?;
+    coordinates("room.max", &s.room.max)?;
     for i in 0..3 {
-        non_negative(&format!("disturbance.force_box_n[{i}]"), s.disturbance.force_box_n[i])?;
-        non_negative(&format!("disturbance.torque_box_nm[{i}]"), s.disturbance.torque_box_nm[i])?;
+        if s.room.min[i] >= s.room.max[i] {
+            return Err((
+                format!("room.min[{i}]"),
+                format!("= {}: must be < room.max[{i}] = {}", s.room.min[i], s.room.max[i]),
+            ));
+        }
+        let extent = s.room.max[i] - s.room.min[i];
+        if extent > ranges::MAX_ROOM_EXTENT_M {
+            return Err((
+                format!("room.max[{i}]"),
+                format!(
+                    "= {}: the room is {extent} m long on axis {i}, more than the {} m allowed",
+                    s.room.max[i],
+                    ranges::MAX_ROOM_EXTENT_M
+                ),
+            ));
+        }
     }
-    positive("angle_bounds_rad.roll", s.angle_bounds_rad.roll)?;
-    positive("angle_bounds_rad.pitch", s.angle_bounds_rad.pitch)?;
-    positive("angle_bounds_rad.yaw", s.angle_bounds_rad.yaw)?;
-    positive("log.scene_period_s", s.log.scene_period_s)?;
-    let p = &s.planner;
-    if p.replan_every_steps == 0 {
-        return Err(("planner.replan_every_steps".into(), "= 0: must be >= 1".into()));
-    }
-    if p.iterations == 0 || p.iterations > 10_000_000 {
-        return Err(("planner.iterations".into(), format!("= {}: must be in 1..=10000000", p.iterations)));
-    }
-    if p.warm_iterations == 0 || p.warm_iterations > 10_000_000 {
-        return Err((
-            "planner.warm_iterations".into(),
-            format!("= {}: must be in 1..=10000000", p.warm_iterations),
-        ));
-    }
-    non_negative("planner.safety_margin_m", p.safety_margin_m)?;
-    finite("planner.goal_bias", p.goal_bias)?;
-    if !(0.0..=1.0).contains(&p.goal_bias) {
-        return Err(("planner.goal_bias".into(), format!("= {}: must be in [0, 1]", p.goal_bias)));
-    }
-    if let Some(r) = p.range_m {
-        positive("planner.range_m", r)?;
-    }
-    positive("planner.max_tracking_error_m", p.max_tracking_error_m)?;
     Ok(())
+}
+
+fn obstacles(s: &Scenario) -> Result<(), Invalid> {
+    count_within("obstacles (count)", s.obstacles.len(), (0, ranges::MAX_OBSTACLES))?;
+    let mut names = HashSet::new();
+    for (k, o) in s.obstacles.iter().enumerate() {
+        let f = format!("obstacles[{k}]");
+        ranges::name(&format!("{f}.name"), &o.name)?;
+        if !names.insert(o.name.as_str()) {
+            return Err((format!("{f}.name"), format!("= \"{}\": obstacle names must be unique", o.name)));
+        }
+        coordinates(&format!("{f}.center"), &o.center)?;
+        for i in 0..3 {
+            let field = format!("{f}.half_extents[{i}]");
+            positive_up_to(&field, o.half_extents[i], ranges::MAX_ROOM_EXTENT_M, "m")?;
+        }
+    }
+    Ok(())
+}
+
+/// The vehicle's hover thrust with the scenario's gravity (which overrides the vehicle file's)
+/// inside its motor bounds.
+fn vehicle_under_gravity(s: &Scenario, k: usize, v: &VehicleParams) -> Result<(), Invalid> {
+    let Some(g) = s.gravity_mps2 else { return Ok(()) };
+    let hover = v.mass_kg * g / 4.0;
+    if hover > v.motor_thrust_min_n && hover < v.motor_thrust_max_n {
+        return Ok(());
+    }
+    Err((
+        "gravity_mps2".into(),
+        format!(
+            "= {g}: drone `drones[{k}]` ({}) would need {hover:.4} N per motor to hover (m g / 4), outside its motor thrust bounds ({}, {}) N",
+            s.drones[k].name, v.motor_thrust_min_n, v.motor_thrust_max_n
+        ),
+    ))
+}
+
+fn mission(s: &Scenario, f: &str, m: &MissionSpec, r: f64, hold: f64, why: &str) -> Result<(), Invalid> {
+    let diag = room_diagonal(s);
+    match m {
+        MissionSpec::Waypoints(w) => {
+            let f = format!("{f}.mission.Waypoints");
+            if let Some(v) = w.max_speed_mps {
+                within(&format!("{f}.max_speed_mps"), v, ranges::SPEED_MPS, "m/s")?;
+            }
+            positive_up_to(&format!("{f}.goal_radius_m"), w.goal_radius_m, diag, "m (the room's diagonal)")?;
+            count_within(&format!("{f}.waypoints (count)"), w.waypoints.len(), (1, 100_000))?;
+            for (j, wp) in w.waypoints.iter().enumerate() {
+                let f = format!("{f}.waypoints[{j}]");
+                coordinates(&format!("{f}.position"), &wp.position)?;
+                if let Some(y) = wp.yaw_rad {
+                    within(&format!("{f}.yaw_rad"), y, (-PI, PI), "rad")?;
+                }
+                within(&format!("{f}.hold_s"), wp.hold_s, ranges::HOLD_S, "s")?;
+                if let Some(problem) = placement_problem(s, &wp.position, hold, why) {
+                    return Err((format!("{f}.position"), problem));
+                }
+            }
+        }
+        MissionSpec::PlanTo(p) => {
+            let f = format!("{f}.mission.PlanTo");
+            coordinates(&format!("{f}.goal"), &p.goal)?;
+            let margin = s.planner.safety_margin_m;
+            let why = format!("the vehicle's radius {r} m plus the planner's margin {margin} m");
+            if let Some(problem) = placement_problem(s, &p.goal, r + margin, &why) {
+                return Err((format!("{f}.goal"), problem));
+            }
+            positive_up_to(&format!("{f}.goal_radius_m"), p.goal_radius_m, diag, "m (the room's diagonal)")?;
+            within(&format!("{f}.hold_s"), p.hold_s, ranges::HOLD_S, "s")?;
+            within(&format!("{f}.max_speed_mps"), p.max_speed_mps, ranges::SPEED_MPS, "m/s")?;
+            if let Some(a) = p.max_accel_mps2 {
+                within(&format!("{f}.max_accel_mps2"), a, ranges::ACCEL_MPS2, "m/s^2")?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Disturbances within a fraction of the weakest vehicle's weight and control authority.
+fn disturbance(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid> {
+    let d = &s.disturbance;
+    finite3("disturbance.wind_force_n", &d.wind_force_n)?;
+    finite3("disturbance.force_box_n", &d.force_box_n)?;
+    finite3("disturbance.torque_box_nm", &d.torque_box_nm)?;
+    let weight = |v: &VehicleParams| v.mass_kg * s.gravity_mps2.unwrap_or(v.gravity_mps2);
+    let authority = |v: &VehicleParams| v.lever_m() * 2.0 * (v.motor_thrust_max_n - v.motor_thrust_min_n);
+    let max_force = vehicles.iter().map(weight).fold(f64::INFINITY, f64::min) * ranges::MAX_FORCE_OF_WEIGHT;
+    let max_torque =
+        vehicles.iter().map(authority).fold(f64::INFINITY, f64::min) * ranges::MAX_TORQUE_OF_AUTHORITY;
+    let force_why = format!("N ({} of the lightest drone's weight)", ranges::MAX_FORCE_OF_WEIGHT);
+    let torque_why =
+        format!("N m ({} of the weakest drone's roll authority)", ranges::MAX_TORQUE_OF_AUTHORITY);
+    for i in 0..3 {
+        let max_force = (max_force * 1e6).floor() / 1e6;
+        let max_torque = (max_torque * 1e9).floor() / 1e9;
+        within(&format!("disturbance.force_box_n[{i}]"), d.force_box_n[i], (0.0, max_force), &force_why)?;
+        within(
+            &format!("disturbance.wind_force_n[{i}]"),
+            d.wind_force_n[i],
+            (-max_force, max_force),
+            &force_why,
+        )?;
+        within(
+            &format!("disturbance.torque_box_nm[{i}]"),
+            d.torque_box_nm[i],
+            (0.0, max_torque),
+            &torque_why,
+        )?;
+    }
+    Ok(())
+}
+
+fn planner(s: &Scenario) -> Result<(), Invalid> {
+    let p = &s.planner;
+    count_within("planner.replan_every_steps", p.replan_every_steps, ranges::REPLAN_EVERY_STEPS)?;
+    count_within("planner.iterations", p.iterations, ranges::PLANNER_ITERATIONS)?;
+    count_within("planner.warm_iterations", p.warm_iterations, ranges::PLANNER_ITERATIONS)?;
+    within("planner.safety_margin_m", p.safety_margin_m, ranges::CLEARANCE_M, "m")?;
+    within("planner.goal_bias", p.goal_bias, ranges::GOAL_BIAS, "")?;
+    let diag = room_diagonal(s);
+    if let Some(r) = p.range_m {
+        positive_up_to("planner.range_m", r, diag, "m (the room's diagonal)")?;
+    }
+    positive_up_to("planner.max_tracking_error_m", p.max_tracking_error_m, diag, "m (the room's diagonal)")
+}
+
+fn filter(f: &FilterSpec) -> Result<(), Invalid> {
+    count_within("filter.horizon_steps", f.horizon_steps, ranges::HORIZON_STEPS)?;
+    if let FilterCostSpec::MultiStep { steps, decay } = f.cost {
+        count_within("filter.cost.MultiStep.steps", steps, (1, f.horizon_steps))?;
+        positive_up_to("filter.cost.MultiStep.decay", decay, 1.0, "")?;
+    }
+    if let Some(b) = f.body_rate_bound_radps {
+        for (i, v) in b.iter().enumerate() {
+            within(&format!("filter.body_rate_bound_radps[{i}]"), *v, ranges::BODY_RATE_RADPS, "rad/s")?;
+        }
+    }
+    if let Some(b) = f.velocity_bound_mps {
+        for (i, v) in b.iter().enumerate() {
+            within(&format!("filter.velocity_bound_mps[{i}]"), *v, ranges::SPEED_MPS, "m/s")?;
+        }
+    }
+    within("filter.clearance_m", f.clearance_m, ranges::CLEARANCE_M, "m")?;
+    within("filter.angle_margin_rad", f.angle_margin_rad, ranges::ANGLE_MARGIN_RAD, "rad")?;
+    let t = &f.terminal;
+    for (i, v) in t.speed_mps.iter().enumerate() {
+        within(&format!("filter.terminal.speed_mps[{i}]"), *v, ranges::SPEED_MPS, "m/s")?;
+    }
+    for (i, v) in t.tilt_rad.iter().enumerate() {
+        within(&format!("filter.terminal.tilt_rad[{i}]"), *v, (1e-6, FRAC_PI_2), "rad")?;
+    }
+    if let Some(y) = t.yaw_rad {
+        within("filter.terminal.yaw_rad", y, (1e-6, PI), "rad")?;
+    }
+    for (i, v) in t.body_rate_radps.iter().enumerate() {
+        within(&format!("filter.terminal.body_rate_radps[{i}]"), *v, ranges::BODY_RATE_RADPS, "rad/s")?;
+    }
+    within("filter.tail_weight", f.tail_weight, ranges::TAIL_WEIGHT, "")
 }

@@ -2,7 +2,7 @@
 
 use bevy_app::{App, Plugin};
 use bevy_ecs::prelude::*;
-use safeflight_core::{AppliedControl, DesiredControl, MeasuredState, Reference, SimStep, SimSystems};
+use safeflight_core::{DesiredControl, MeasuredState, Reference, SimStep, SimSystems};
 use safeflight_lqr::Lqr;
 use std::sync::Arc;
 
@@ -19,14 +19,12 @@ impl Plugin for LqrControlPlugin {
     }
 }
 
-/// `u_des = u_hover - K (x - x_ref)` for every drone. It also writes u_des to the applied
-/// control; a safety filter running later in [`SimSystems::Filter`] rewrites it.
+/// `u_des = u_hover - K (x - x_ref)` for every drone (the applied command is written in
+/// [`SimSystems::Filter`], by the safety filter or the pass-through).
 pub fn track_references(
-    mut drones: Query<(&LqrController, &MeasuredState, &Reference, &mut DesiredControl, &mut AppliedControl)>,
+    mut drones: Query<(&LqrController, &MeasuredState, &Reference, &mut DesiredControl)>,
 ) {
-    for (lqr, x, reference, mut u_des, mut u_applied) in &mut drones {
-        let u = lqr.0.control(&x.0, &reference.to_state());
-        u_des.0 = u;
-        u_applied.0 = u;
+    for (lqr, x, reference, mut u_des) in &mut drones {
+        u_des.0 = lqr.0.control(&x.0, &reference.to_state());
     }
 }

@@ -59,10 +59,16 @@ impl Reference {
 #[derive(Component, Clone, Debug, Default)]
 pub struct DesiredControl(pub Input);
 
-/// The command sent to the plant u_safe: motor thrusts \[N\] (the filter's output, or u_des when
-/// no filter runs). The plant clamps it to the motor bounds.
+/// The command sent to the plant u_safe: motor thrusts \[N\], within the motor bounds (the
+/// filter's output, or u_des clamped to the motor bounds when no filter runs). Written once a
+/// step, in [`crate::SimSystems::Filter`]: by the drone's safety filter when it carries
+/// [`FilteredCommand`], by [`crate::pass_through_commands`] otherwise.
 #[derive(Component, Clone, Debug, Default)]
 pub struct AppliedControl(pub Input);
+
+/// Marks a drone whose [`AppliedControl`] a safety filter writes (the pass-through leaves it).
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub struct FilteredCommand;
 
 /// Where a drone is in its mission.
 #[derive(Clone, Debug, PartialEq)]

@@ -16,11 +16,11 @@ mod threads;
 
 pub use clock::{RunState, SimClock};
 pub use components::{
-    AppliedControl, CollisionRecord, Collisions, DesiredControl, Drone, InitialState, MeasuredState,
-    MissionPhase, MissionStatus, Obstacle, Reference, Room, SceneFreeSpace, Vehicle,
+    AppliedControl, CollisionRecord, Collisions, DesiredControl, Drone, FilteredCommand, InitialState,
+    MeasuredState, MissionPhase, MissionStatus, Obstacle, Reference, Room, SceneFreeSpace, Vehicle,
 };
 pub use journal::{Journal, JournalEntry, Severity};
-pub use plugin::SimCorePlugin;
+pub use plugin::{SimCorePlugin, pass_through_commands};
 pub use schedule::{SimStep, SimSystems};
 pub use telemetry::{PathKind, Telemetry, TelemetryPath, TelemetryRecord};
 pub use threads::{DroneThreads, map_in_groups};

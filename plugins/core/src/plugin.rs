@@ -1,6 +1,9 @@
 //! The core plugin: clock, schedule, set order.
 
-use crate::{Journal, RunState, SimClock, SimStep, SimSystems};
+use crate::{
+    AppliedControl, DesiredControl, FilteredCommand, Journal, RunState, SimClock, SimStep, SimSystems,
+    Vehicle,
+};
 use bevy_app::{App, Plugin};
 use bevy_ecs::prelude::*;
 
@@ -31,7 +34,18 @@ impl Plugin for SimCorePlugin {
                 )
                     .chain(),
             )
+            .add_systems(SimStep, pass_through_commands.in_set(SimSystems::Filter))
             .add_systems(SimStep, advance_clock.after(SimSystems::Log));
+    }
+}
+
+/// The applied command of every drone without a safety filter: its u_des, clamped to the motor
+/// bounds (what the plant applies, so that the log records it).
+pub fn pass_through_commands(
+    mut drones: Query<(&Vehicle, &DesiredControl, &mut AppliedControl), Without<FilteredCommand>>,
+) {
+    for (vehicle, desired, mut applied) in &mut drones {
+        applied.0 = vehicle.0.clamp_input(&desired.0);
     }
 }
 

@@ -98,6 +98,8 @@ pub struct Plant {
     solver_passes: (usize, usize),
     /// Skip the solver passes of the steps that cannot have a contact (off only in tests).
     skip_idle_solver_passes: bool,
+    /// Drones quarantined by rapier, not yet taken by [`Self::take_quarantined`].
+    quarantined: Vec<DroneId>,
 }
 
 impl Plant {
@@ -125,6 +127,7 @@ impl Plant {
             boxes: Vec::new(),
             solver_passes,
             skip_idle_solver_passes: true,
+            quarantined: Vec::new(),
         }
     }
 
@@ -219,6 +222,24 @@ impl Plant {
         d.command
     }
 
+    /// The drones whose bodies rapier quarantined (disabled because their pose or velocity went
+    /// non-finite) since the last call; each once.
+    pub fn take_quarantined(&mut self) -> Vec<DroneId> {
+        std::mem::take(&mut self.quarantined)
+    }
+
+    fn collect_quarantined(&mut self) {
+        for handle in self.world.quarantine().bodies() {
+            if let Some(i) = self.drones.iter().position(|d| d.body == *handle) {
+                let id = DroneId(i);
+                if !self.drones[i].frozen && !self.quarantined.contains(&id) {
+                    self.drones[i].frozen = true;
+                    self.quarantined.push(id);
+                }
+            }
+        }
+    }
+
     /// Stops simulating a drone: its body becomes fixed where it is (a crashed, disarmed drone).
     pub fn freeze(&mut self, id: DroneId) {
         let d = &mut self.drones[id.0];
@@ -294,6 +315,7 @@ impl Plant {
             ip.num_internal_pgs_iterations = pgs;
             ip.num_internal_stabilization_iterations = stabilization;
             self.world.step();
+            self.collect_quarantined();
             self.collect_contacts(substep, &mut started);
         }
         started

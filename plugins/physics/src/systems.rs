@@ -64,21 +64,50 @@ pub fn sense_states(
 }
 
 /// Holds each drone's applied control over the physics substeps, then records the contacts that
-/// began. Stopped drones are frozen in place.
+/// began. Stopped drones are frozen in place. A non-finite command, or a body that rapier
+/// quarantined (its pose or velocity went non-finite), is a fault: the drone is frozen, the
+/// journal says why and the run ends with that error (never a drone that silently stops).
 pub fn actuate_plant(
     mut plant: ResMut<PlantResource>,
     clock: Res<SimClock>,
     mut journal: ResMut<Journal>,
+    mut run: ResMut<RunState>,
     mut drones: Query<(&Drone, &mut PlantBody, &AppliedControl, &mut Collisions, Option<&MissionStatus>)>,
 ) {
-    for (_, mut body, u, _, status) in &mut drones {
+    let mut fault = |journal: &mut Journal, name: &str, msg: String| {
+        journal.push(clock.step, clock.time_s(), Some(name), Severity::Error, msg.clone());
+        run.fail(msg);
+    };
+    for (drone, mut body, u, _, status) in &mut drones {
         if !body.frozen && status.is_some_and(|s| matches!(s.phase, MissionPhase::Stopped(_))) {
             plant.plant.freeze(body.id);
             body.frozen = true;
         }
+        if !body.frozen && !u.0.iter().all(|f| f.is_finite()) {
+            let msg = format!(
+                "non-finite command of drone `{}` at step {}: {:?} N; the drone is stopped",
+                drone.name,
+                clock.step,
+                u.0.as_slice()
+            );
+            fault(&mut journal, &drone.name, msg);
+            plant.plant.freeze(body.id);
+            body.frozen = true;
+            continue;
+        }
         plant.plant.set_command(body.id, &u.0);
     }
     let contacts = plant.plant.step(clock.dt_s);
+    for id in plant.plant.take_quarantined() {
+        if let Some((drone, mut body, ..)) = drones.iter_mut().find(|d| d.1.id == id) {
+            let msg = format!(
+                "the physics engine quarantined drone `{}` at step {} (its pose or velocity went non-finite); the drone is stopped",
+                drone.name, clock.step
+            );
+            fault(&mut journal, &drone.name, msg);
+            body.frozen = true;
+        }
+    }
     if contacts.is_empty() {
         return;
     }

@@ -1,11 +1,13 @@
 //! Per-drone components of the filter plugin.
 
 use bevy_ecs::prelude::Component;
+use safeflight_core::FilteredCommand;
 use safeflight_filter::{FallbackKind, FilterOutcome, FilterStatus, PredictiveFilter};
 use safeflight_vehicle::Input;
 
 /// The drone's predictive safety filter. Drones without it are not filtered.
 #[derive(Component)]
+#[require(FilteredCommand)]
 pub struct SafetyFilter(pub Box<PredictiveFilter>);
 
 impl SafetyFilter {

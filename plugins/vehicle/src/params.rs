@@ -75,25 +75,36 @@ impl VehicleParams {
         ron::from_str(text)
     }
 
-    /// Checks every field against its allowed range.
+    /// Checks every field against its allowed range: finite, positive, and within what a
+    /// multirotor from a few grams to a few hundred kilograms can have (so that no derived
+    /// quantity, e.g. the mixer's inverse, over- or underflows).
     pub fn validate(&self) -> Result<(), ParamError> {
-        let positive = |field: &'static str, value: f64| {
-            if value.is_finite() && value > 0.0 {
+        let within = |field: &'static str, value: f64, lo: f64, hi: f64, allowed: &'static str| {
+            if value.is_finite() && value >= lo && value <= hi {
                 Ok(())
             } else {
-                Err(ParamError { field, value, allowed: "must be finite and > 0" })
+                Err(ParamError { field, value, allowed })
             }
         };
-        positive("mass_kg", self.mass_kg)?;
-        positive("inertia_kg_m2[0]", self.inertia_kg_m2[0])?;
-        positive("inertia_kg_m2[1]", self.inertia_kg_m2[1])?;
-        positive("inertia_kg_m2[2]", self.inertia_kg_m2[2])?;
-        positive("arm_length_m", self.arm_length_m)?;
-        positive("thrust_coefficient", self.thrust_coefficient)?;
-        positive("torque_coefficient", self.torque_coefficient)?;
-        positive("motor_thrust_max_n", self.motor_thrust_max_n)?;
-        positive("collision_radius_m", self.collision_radius_m)?;
-        positive("gravity_mps2", self.gravity_mps2)?;
+        within("mass_kg", self.mass_kg, 1e-3, 1e3, "must be in [0.001, 1000] kg")?;
+        for (i, field) in ["inertia_kg_m2[0]", "inertia_kg_m2[1]", "inertia_kg_m2[2]"].into_iter().enumerate()
+        {
+            within(field, self.inertia_kg_m2[i], 1e-9, 1e3, "must be in [1e-9, 1000] kg m^2")?;
+        }
+        within("arm_length_m", self.arm_length_m, 1e-3, 10.0, "must be in [0.001, 10] m")?;
+        within("thrust_coefficient", self.thrust_coefficient, 1e-15, 1.0, "must be in [1e-15, 1] N/rpm^2")?;
+        within("torque_coefficient", self.torque_coefficient, 1e-18, 1.0, "must be in [1e-18, 1] N m/rpm^2")?;
+        let ratio = self.yaw_moment_per_thrust_m();
+        if !(ratio.is_finite() && ratio > 1e-6 && ratio <= 1.0) {
+            return Err(ParamError {
+                field: "torque_coefficient",
+                value: self.torque_coefficient,
+                allowed: "torque_coefficient / thrust_coefficient (yaw moment per newton) must be in (1e-6, 1] m",
+            });
+        }
+        within("motor_thrust_max_n", self.motor_thrust_max_n, 1e-4, 1e4, "must be in [0.0001, 10000] N")?;
+        within("collision_radius_m", self.collision_radius_m, 1e-3, 10.0, "must be in [0.001, 10] m")?;
+        within("gravity_mps2", self.gravity_mps2, 0.1, 50.0, "must be in [0.1, 50] m/s^2")?;
         let min = self.motor_thrust_min_n;
         if !(min.is_finite() && min >= 0.0 && min < self.motor_thrust_max_n) {
             return Err(ParamError {
