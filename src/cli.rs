@@ -90,7 +90,7 @@ pub enum Command {
     /// order and write its answers; compare with recorded answers (ipopt_u0_N..) when present.
     #[command(name = "replay-filter")]
     ReplayFilter {
-        /// The problems (e.g. shared/fixtures/psf_replay/problems.csv).
+        /// The problems (e.g. tests/data/psf_replay_problems.csv, the recorded IPOPT filter).
         problems: PathBuf,
         /// Vehicle and filter settings (RON; default: the fixture's problem,
         /// assets/filter/psf_replay.ron).
