@@ -105,7 +105,7 @@ fn unit_suffix(unit: &str) -> String {
 pub fn name(field: &str, v: &str) -> Result<(), Invalid> {
     let allowed = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
     let n = v.chars().count();
-    if n >= 1 && n <= MAX_NAME_CHARS && v.chars().all(allowed) && !v.starts_with('.') {
+    if (1..=MAX_NAME_CHARS).contains(&n) && v.chars().all(allowed) && !v.starts_with('.') {
         Ok(())
     } else {
         Err((
