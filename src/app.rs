@@ -271,6 +271,16 @@ fn disturbance_hint(
             SettingsError::TubeTooWide { .. } | SettingsError::TerminalSetNotAdmissible { .. }
         )
     );
+    if let FilterError::Settings(SettingsError::TerminalSetNotAdmissible { component, .. }) = e {
+        let bound = match *component {
+            "roll" | "pitch" | "yaw" => format!("`angle_bounds_rad.{component}`"),
+            "motor thrust" => "the vehicle's motor thrust bounds".to_owned(),
+            c => format!("`filter.body_rate_bound_radps` / `filter.velocity_bound_mps` ({c})"),
+        };
+        return format!(
+            "; the terminal set `filter.terminal` (speed_mps, tilt_rad, body_rate_radps) is too wide for {bound}: shrink it, or set `certify: false` to state S_T without the certificate"
+        );
+    }
     if !tube_related || settings.disturbance.force_n.iter().all(|f| *f == 0.0) {
         return String::new();
     }

@@ -60,13 +60,17 @@ pub struct Simulation {
 impl Simulation {
     /// Builds the run.
     pub fn new(loaded: LoadedScenario, options: &RunOptions) -> Result<Self, SetupError> {
+        use crate::scenario::ranges::{MAX_DURATION_S, MAX_STEPS};
         if let Some(d) = options.duration_s
-            && !(d.is_finite() && d > 0.0)
+            && !(d.is_finite()
+                && d > 0.0
+                && d <= MAX_DURATION_S
+                && d * loaded.scenario.control_rate_hz <= MAX_STEPS)
         {
             return Err(SetupError::Option {
                 option: "duration",
                 value: d.to_string(),
-                allowed: "must be a finite number > 0",
+                allowed: "must be in (0, 86400] s and at most 10^7 control steps",
             });
         }
         let app = build_app(&loaded, options)?;

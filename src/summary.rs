@@ -383,7 +383,7 @@ impl Summary {
                 };
                 let _ = writeln!(
                     out,
-                    "  planner: {} plans ({} adopted), {} failed{reasons}; {:.1} ms median, {:.1} ms max; path {:.3} m",
+                    "  planner: {} plans ({} adopted), {} failed{reasons}; {:.1} ms median, {:.1} ms max; last plan {:.3} m to go",
                     p.replans, p.adopted, p.failures, p.plan_ms.median, p.plan_ms.max, p.last_cost_m
                 );
             }

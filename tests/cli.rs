@@ -65,10 +65,13 @@ fn ctrl_c_ends_the_run_with_a_readable_log_and_a_summary() {
     let log = dir.path("i.mcap");
     // A hover that never finishes by itself.
     let scenario = dir.path("long.ron");
-    std::fs::write(&scenario, include_str!("../scenarios/hover.ron").replace("hold_s: 10.0", "hold_s: 1e9"))
-        .unwrap();
+    std::fs::write(
+        &scenario,
+        include_str!("../scenarios/hover.ron").replace("hold_s: 10.0", "hold_s: 86400.0"),
+    )
+    .unwrap();
     let child = safeflight()
-        .args(["run", "--quiet", "--duration", "100000", "--out"])
+        .args(["run", "--quiet", "--duration", "86400", "--out"])
         .arg(&log)
         .arg(&scenario)
         .stdout(Stdio::piped())

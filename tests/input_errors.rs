@@ -203,7 +203,7 @@ fn numbers_outside_their_physical_range_name_the_field_and_the_range() {
             "disturbance.wind_force_n[1]",
             "weight",
         ),
-        (filtered("horizon_steps: 0"), "filter.horizon_steps", "1..=200"),
+        (filtered("horizon_steps: 1"), "filter.horizon_steps", "2..=200"),
         (filtered("clearance_m: -1.0"), "filter.clearance_m", "[0, 1] m"),
         (filtered("clearance_m: 1e308"), "filter.clearance_m", "[0, 1] m"),
         (filtered("angle_margin_rad: NaN"), "filter.angle_margin_rad", "finite"),

@@ -74,10 +74,15 @@ impl DroneData {
         self.filter_field("interven")
     }
 
-    /// The filter's solve time over time: its first field whose name contains "solve"; the unit
-    /// is in the field's name (`solve_us` \[us\]).
+    /// The filter's solve time over time: its wall-clock field (`wall_solve_us` \[us\], logged
+    /// with `log.wall_clock_fields`), or another field named for a solve time with a time unit
+    /// (`..solve.._us`, `_ms`, `_ns`). Never a count such as `qp_solves`; `None` when the log
+    /// has no timing (the default, so that logs stay byte-identical).
     pub fn solve_time(&self) -> Option<(&str, &[f64], &[f64])> {
-        self.filter_field("solve")
+        let f = self.filter.as_ref()?;
+        let timed = |n: &str| n.contains("solve") && ["_us", "_ms", "_ns"].iter().any(|u| n.ends_with(u));
+        let (name, values) = f.find(|n| n == "wall_solve_us").or_else(|| f.find(timed))?;
+        Some((name, &f.time_s, values))
     }
 
     /// `(field name, time \[s\], values)` of the filter's first field whose name contains `part`.
@@ -183,4 +188,27 @@ pub struct Scene {
     pub room: Option<([f64; 3], [f64; 3])>,
     /// The obstacles (cubes), sorted by entity id.
     pub obstacles: Vec<SceneBox>,
+}
+
+#[cfg(test)]
+mod test {
+    use super::*;
+
+    fn drone_with_filter(fields: &[(&str, f64)]) -> DroneData {
+        let mut filter = Series::default();
+        filter.push(0.0, fields.iter().copied());
+        DroneData { filter: Some(filter), ..DroneData::default() }
+    }
+
+    #[test]
+    fn the_solve_time_is_a_timing_field_never_a_count() {
+        // What every default log holds: counts, no timing.
+        let counts =
+            drone_with_filter(&[("intervention_n", 0.1), ("qp_solves", 1.0), ("active_set_steps", 4.0)]);
+        assert!(counts.solve_time().is_none());
+        let timed = drone_with_filter(&[("qp_solves", 1.0), ("wall_solve_us", 120.0)]);
+        assert_eq!(timed.solve_time().map(|(n, _, v)| (n, v[0])), Some(("wall_solve_us", 120.0)));
+        let other = drone_with_filter(&[("qp_solves", 1.0), ("solve_ms", 0.2)]);
+        assert_eq!(other.solve_time().map(|(n, ..)| n), Some("solve_ms"));
+    }
 }

@@ -4,7 +4,7 @@
 //! Units are in the field names. See `README.md` for an annotated example.
 
 mod load;
-mod ranges;
+pub mod ranges;
 mod types;
 mod validate;
 

@@ -38,7 +38,7 @@ pub const CLEARANCE_M: (f64, f64) = (0.0, 1.0);
 /// Angle margins inside the filter \[rad\].
 pub const ANGLE_MARGIN_RAD: (f64, f64) = (0.0, 0.1);
 /// The filter's horizon \[steps\].
-pub const HORIZON_STEPS: (usize, usize) = (1, 200);
+pub const HORIZON_STEPS: (usize, usize) = (2, 200);
 /// Weight of the filter's plan tail (relative to `u(0)`'s, which is one).
 pub const TAIL_WEIGHT: (f64, f64) = (0.0, 1.0e6);
 /// RRT* iterations of one plan.

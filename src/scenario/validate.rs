@@ -118,8 +118,9 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
         (format!("controller.lqr.{block}"), "weights must be finite and >= 0 (motor: > 0)".to_owned())
     })?;
     disturbance(s, vehicles)?;
-    within("angle_bounds_rad.roll", s.angle_bounds_rad.roll, (1e-6, FRAC_PI_2), "rad")?;
-    within("angle_bounds_rad.pitch", s.angle_bounds_rad.pitch, (1e-6, FRAC_PI_2), "rad")?;
+    // Below 1.2 rad (69 degrees): the filter's Euler-angle model holds there.
+    within("angle_bounds_rad.roll", s.angle_bounds_rad.roll, (1e-6, 1.2), "rad")?;
+    within("angle_bounds_rad.pitch", s.angle_bounds_rad.pitch, (1e-6, 1.2), "rad")?;
     within("angle_bounds_rad.yaw", s.angle_bounds_rad.yaw, (1e-6, PI), "rad")?;
     within("log.scene_period_s", s.log.scene_period_s, ranges::SCENE_PERIOD_S, "s")
 }
