@@ -8,6 +8,11 @@
 //! waits for an answer. The writer thread makes exactly the calls the step thread would have
 //! made, in the same order: the file is the same, byte for byte.
 //!
+//! A chunk closed by simulated time ([`Background::close_chunk`]) is written and flushed to the
+//! file by the writer thread, which acknowledges it; the step thread waits for that
+//! acknowledgement only at the next close, so the writer is never more than one chunk period
+//! behind, and a killed process loses at most two periods of simulated time.
+//!
 //! Errors keep the recorder's rules: the first one wins, messages after it are skipped (the
 //! step thread sees a shared flag and stops encoding), registrations are still attempted, and
 //! [`Background::finish`] finishes the file as far as it can and returns the first error.
@@ -17,9 +22,9 @@ use mcap::records::MessageHeader;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::mpsc::{Receiver, Sender, SyncSender, channel, sync_channel};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 
 /// A batch is handed over once it holds this many bytes.
@@ -45,6 +50,8 @@ enum Job {
     },
     /// Encoded messages: [`HEADER_BYTES`] of header, then the payload, one after the other.
     Messages(Vec<u8>),
+    /// End the current chunk and flush the file, then acknowledge.
+    CloseChunk,
     /// An error of the step thread (a message it could not encode): it counts as the first
     /// error if none came before, like a write error.
     Fail(LogError),
@@ -56,6 +63,8 @@ struct WriterThread<W: Write + std::io::Seek> {
     path: PathBuf,
     error: Option<LogError>,
     failed: Arc<AtomicBool>,
+    /// One message per [`Job::CloseChunk`] done (or skipped after an error).
+    closed: Sender<()>,
 }
 
 impl<W: Write + std::io::Seek> WriterThread<W> {
@@ -86,6 +95,15 @@ impl<W: Write + std::io::Seek> WriterThread<W> {
                     self.keep(result);
                 }
                 Job::Messages(batch) => self.write_batch(&batch),
+                Job::CloseChunk => {
+                    if self.error.is_none()
+                        && let Err(source) = self.writer.flush()
+                    {
+                        self.fail(LogError::Write { path: self.path.clone(), source });
+                    }
+                    // The step thread may have stopped waiting (it is finishing): no one to tell.
+                    let _ = self.closed.send(());
+                }
                 Job::Fail(e) => self.fail(e),
             }
         }
@@ -133,6 +151,11 @@ pub(crate) struct Background {
     batch: Vec<u8>,
     failed: Arc<AtomicBool>,
     path: PathBuf,
+    /// Acknowledgements of [`Job::CloseChunk`] (in a mutex only to make the recorder `Sync`, as
+    /// a resource must be).
+    closed: Mutex<Receiver<()>>,
+    /// Whether a close was sent and not yet acknowledged.
+    close_pending: bool,
 }
 
 impl Background {
@@ -144,7 +167,14 @@ impl Background {
     {
         let failed = Arc::new(AtomicBool::new(false));
         let (tx, rx) = sync_channel(QUEUE_BATCHES);
-        let mut side = WriterThread { writer, path: path.clone(), error: None, failed: failed.clone() };
+        let (closed_tx, closed) = channel();
+        let mut side = WriterThread {
+            writer,
+            path: path.clone(),
+            error: None,
+            failed: failed.clone(),
+            closed: closed_tx,
+        };
         let thread = std::thread::Builder::new()
             .name("mcap-writer".into())
             .spawn(move || {
@@ -158,6 +188,8 @@ impl Background {
             batch: Vec::with_capacity(BATCH_BYTES + 4096),
             failed,
             path,
+            closed: Mutex::new(closed),
+            close_pending: false,
         })
     }
 
@@ -217,6 +249,19 @@ impl Background {
         if self.batch.len() >= BATCH_BYTES {
             self.flush_batch();
         }
+    }
+
+    /// Ends the current chunk after the messages queued so far and has the file flushed (the
+    /// chunk is then readable after a SIGKILL); first waits until the previous close is done,
+    /// so that the writer thread is at most one close behind.
+    pub(crate) fn close_chunk(&mut self) {
+        if self.close_pending {
+            // Err: the writer thread is gone (it panicked); `send` below marks the log failed.
+            let _ = self.closed.get_mut().unwrap_or_else(PoisonError::into_inner).recv();
+        }
+        self.flush_batch();
+        self.send(Job::CloseChunk);
+        self.close_pending = true;
     }
 
     /// Writes what is queued, the summary and the index, flushes the file and returns the first

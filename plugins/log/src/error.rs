@@ -14,6 +14,9 @@ pub enum SettingsError {
     /// `chunk_size_bytes` must be >= 1024.
     #[error("chunk_size_bytes must be >= 1024, got {0}")]
     ChunkSize(u64),
+    /// `chunk_period_s` must be finite and > 0.
+    #[error("chunk_period_s must be finite and > 0, got {0}")]
+    ChunkPeriod(f64),
 }
 
 /// Why a log could not be written.
@@ -35,7 +38,7 @@ pub enum LogError {
         source: std::io::Error,
     },
     /// Writing a record (or the summary) failed.
-    #[error("cannot write log file {path}: {source}")]
+    #[error("cannot write log file {path}: {}", cause(source))]
     Write {
         /// The file.
         path: PathBuf,
@@ -64,4 +67,13 @@ pub enum LogError {
         /// The file.
         path: PathBuf,
     },
+}
+
+/// The operating system's error when there is one (`No space left on device (os error 28)`),
+/// which `mcap::McapError::Io` does not show.
+fn cause(e: &mcap::McapError) -> String {
+    match e {
+        mcap::McapError::Io(io) => io.to_string(),
+        other => other.to_string(),
+    }
 }

@@ -1,9 +1,10 @@
 //! MCAP log sink of a safeflight run, readable by Foxglove, Lichtblick and PlotJuggler.
 //!
-//! One file per run, zstd-compressed chunks, a summary and an index. Messages are JSON
-//! (`message_encoding = "json"`) with inlined JSON Schemas (`jsonschema`, no `$ref`). Time stamps
-//! are simulation time (`log_time = publish_time = SimClock::time_ns()`), so two runs of one seed
-//! give byte-identical files.
+//! One file per run, zstd-compressed chunks (closed every `chunk_period_s` of simulation time, or
+//! sooner at `chunk_size_bytes`, so that a killed run stays readable), a summary and an index.
+//! Messages are JSON (`message_encoding = "json"`) with inlined JSON Schemas (`jsonschema`, no
+//! `$ref`). Time stamps are simulation time (`log_time = publish_time = SimClock::time_ns()`),
+//! so two runs of one seed give byte-identical files.
 //!
 //! # Channels
 //! | topic | schema | when |
@@ -42,7 +43,7 @@ pub use recorder::{
     WORLD_FRAME,
 };
 pub use settings::LogSettings;
-pub use systems::{WALL_CLOCK_PREFIX, log_drones, log_events, log_scene};
+pub use systems::{WALL_CLOCK_PREFIX, close_chunk_on_period, log_drones, log_events, log_scene};
 
 /// Everything a runner usually needs.
 pub mod prelude {

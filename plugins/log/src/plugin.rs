@@ -1,6 +1,6 @@
 //! The wiring: the recorder as a resource, the log systems in `SimSystems::Log`.
 
-use crate::systems::{log_drones, log_events, log_scene};
+use crate::systems::{close_chunk_on_period, log_drones, log_events, log_scene};
 use crate::{LogError, LogSettings, McapRecorder, RunInfo};
 use bevy_app::{App, Plugin};
 use bevy_ecs::prelude::*;
@@ -39,7 +39,10 @@ impl Plugin for McapLogPlugin {
         if let Some(recorder) = recorder {
             app.insert_resource(McapLog::new(recorder, self.settings.clone()));
         }
-        app.add_systems(SimStep, (log_scene, log_drones, log_events).chain().in_set(SimSystems::Log));
+        app.add_systems(
+            SimStep,
+            (log_scene, log_drones, log_events, close_chunk_on_period).chain().in_set(SimSystems::Log),
+        );
     }
 }
 

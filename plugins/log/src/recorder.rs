@@ -349,6 +349,16 @@ impl McapRecorder {
         });
     }
 
+    /// Ends the current chunk (whatever its size) and has it written and flushed to the file, so
+    /// that the messages so far survive a killed process; returns at once, but first waits for
+    /// the previous close to be done. Byte-identical reruns need the closes at the same messages
+    /// (the log systems close every `chunk_period_s` of simulation time).
+    pub fn close_chunk(&mut self) {
+        if let Some(out) = self.out.as_mut() {
+            out.close_chunk();
+        }
+    }
+
     /// Writes what is queued, the summary and the index, flushes the file and returns its path;
     /// then reports the first write error of the run, if any. Waits for the writer thread.
     /// Later calls return [`LogError::AlreadyFinished`].

@@ -23,6 +23,12 @@ pub struct LogSettings {
     /// Target uncompressed size of an MCAP chunk \[bytes\]. Smaller chunks seek finer, larger
     /// chunks compress better.
     pub chunk_size_bytes: u64,
+    /// Period [s of simulation time] after which the current chunk is closed and written to the
+    /// file even if it is smaller than `chunk_size_bytes`, so that a killed run (SIGKILL, a
+    /// crash, a full disk) leaves a file readable (by a streaming reader) up to at most twice
+    /// this period before its end. Rounded to a whole number of steps (at least one); a chunk
+    /// then holds the steps `[jN, (j+1)N)`.
+    pub chunk_period_s: f64,
     /// Also log telemetry fields that are wall-clock measurements (named `wall_*`, e.g. the
     /// filter's solve time). Off by default: with them two runs of one seed are no longer
     /// byte-identical. The summary reports the timings either way.
@@ -35,6 +41,7 @@ impl Default for LogSettings {
             scene_period_s: 1.0,
             every_n_steps: 1,
             chunk_size_bytes: 1024 * 1024,
+            chunk_period_s: 0.5,
             wall_clock_fields: false,
         }
     }
@@ -52,12 +59,25 @@ impl LogSettings {
         if self.chunk_size_bytes < 1024 {
             return Err(SettingsError::ChunkSize(self.chunk_size_bytes));
         }
+        if !(self.chunk_period_s.is_finite() && self.chunk_period_s > 0.0) {
+            return Err(SettingsError::ChunkPeriod(self.chunk_period_s));
+        }
         Ok(())
     }
 
     /// The scene period in whole steps of `dt_s` \[s\] (at least 1).
     pub fn scene_period_steps(&self, dt_s: f64) -> u64 {
-        let steps = (self.scene_period_s / dt_s).round();
-        if steps.is_finite() && steps >= 1.0 { steps as u64 } else { 1 }
+        whole_steps(self.scene_period_s, dt_s)
     }
+
+    /// The chunk period in whole steps of `dt_s` \[s\] (at least 1).
+    pub fn chunk_period_steps(&self, dt_s: f64) -> u64 {
+        whole_steps(self.chunk_period_s, dt_s)
+    }
+}
+
+/// `period_s / dt_s` rounded, at least 1.
+fn whole_steps(period_s: f64, dt_s: f64) -> u64 {
+    let steps = (period_s / dt_s).round();
+    if steps.is_finite() && steps >= 1.0 { steps as u64 } else { 1 }
 }

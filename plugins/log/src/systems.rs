@@ -123,3 +123,13 @@ pub fn log_events(clock: Res<SimClock>, log: Option<ResMut<McapLog>>, journal: O
         log.write_new_events(&journal, clock.time_ns());
     }
 }
+
+/// Closes the current chunk after the last step of each `chunk_period_s` of simulation time
+/// (steps `N-1, 2N-1, ...`), so that a killed run leaves its file readable up to at most two
+/// periods before its end.
+pub fn close_chunk_on_period(clock: Res<SimClock>, log: Option<ResMut<McapLog>>) {
+    let Some(mut log) = log else { return };
+    if (clock.step + 1).is_multiple_of(log.settings.chunk_period_steps(clock.dt_s)) {
+        log.recorder.close_chunk();
+    }
+}

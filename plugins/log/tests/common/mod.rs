@@ -89,10 +89,17 @@ fn spawn_drone(world: &mut World, name: &str, index: usize) {
 /// The app: core + log (when `log` is given) + the fake flight; 2 drones (spawned in reverse
 /// index order), 2 obstacles, a room.
 pub fn build_app(log: Option<(&Path, LogSettings)>) -> App {
+    build_app_with(
+        log.map(|(path, settings)| McapLogPlugin::create(path, &run_info(), settings).expect("log file")),
+    )
+}
+
+/// Like [`build_app`], with a log plugin made by the caller (e.g. on a test stream).
+pub fn build_app_with(log: Option<McapLogPlugin>) -> App {
     let mut app = App::new();
     app.add_plugins(SimCorePlugin { dt_s: DT_S });
-    if let Some((path, settings)) = log {
-        app.add_plugins(McapLogPlugin::create(path, &run_info(), settings).expect("log file"));
+    if let Some(plugin) = log {
+        app.add_plugins(plugin);
     }
     app.add_systems(SimStep, fake_flight.in_set(SimSystems::Control));
     app.insert_resource(Room { min: Vector3::new(-1.0, -2.0, 0.0), max: Vector3::new(5.0, 2.0, 3.0) });
