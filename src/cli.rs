@@ -6,21 +6,29 @@
 
 use crate::app::RunOptions;
 use crate::scenario::{BUILTIN_SCENARIOS, DEFAULT_SCENARIO, LoadedScenario};
-use crate::simulation::{Progress, Simulation};
 use clap::{Args, Parser, Subcommand};
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 
-/// Exit status of a run that was interrupted (128 + SIGINT).
-const EXIT_INTERRUPTED: u8 = 130;
-/// Exit status of bad input.
-const EXIT_BAD_INPUT: u8 = 2;
-/// Exit status of an internal failure.
-const EXIT_FAILURE: u8 = 1;
+/// Exit status of bad input (a scenario, an option).
+pub(crate) const EXIT_BAD_INPUT: u8 = 2;
+/// Exit status of a failure: a failed run, an output that could not be written.
+pub(crate) const EXIT_FAILURE: u8 = 1;
+/// Set when a write to stdout failed (other than a closed pipe): the command then exits 1.
+static STDOUT_FAILED: AtomicBool = AtomicBool::new(false);
+/// `run --help`: how a run stops and what its exit status means.
+const RUN_AFTER_HELP: &str = "\
+Stopping: SIGINT (Ctrl-C), SIGTERM (timeout, Slurm, Kubernetes, docker stop) and SIGHUP stop the
+run after the current step: the log is finished, the summary printed, and the exit status is
+130, 143 or 129 (128 + the signal). A second signal ends the process at once; the log is then
+readable (by a streaming reader) up to its last chunk, at most 1 s of simulated time before
+the end, as after a SIGKILL or a full disk.
+
+Exit status: 0 the run completed; 1 the run failed, or the log, the summary file or stdout could
+not be written (the OS error is on stderr); 2 bad input (scenario, options); 128 + N stopped by
+signal N.";
 /// Seeds of the paper maze flown by `bench --worlds`.
 const PAPER_MAZE_SEEDS: u64 = 60;
 
@@ -37,6 +45,7 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Run a scenario and print its summary.
+    #[command(after_help = RUN_AFTER_HELP)]
     Run(RunArgs),
     /// Validate scenario files without running them.
     Check {
@@ -176,12 +185,38 @@ pub struct RunArgs {
     /// No progress bar; print the summary only.
     #[arg(long)]
     pub quiet: bool,
+    /// Wall time [s] between progress lines (default: 0.1 on a terminal, 5 otherwise).
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub progress_every: Option<f64>,
 }
 
-/// Runs the command line and returns the exit status.
+/// Runs the command line and returns the exit status (see `run --help`).
+///
+/// Installs the stop-signal handlers if `main` has not (see [`crate::signals`]); commands other
+/// than `run` and `compare` end at once on such a signal. A failed write to stdout turns a
+/// success into exit status 1.
 pub fn main_with(cli: Cli) -> ExitCode {
-    match cli.command.unwrap_or(Command::Run(RunArgs::default())) {
-        Command::Run(args) => run(args),
+    if let Err(e) = crate::signals::install() {
+        eprintln!("warning: {e}");
+    }
+    let command = cli.command.unwrap_or(Command::Run(RunArgs::default()));
+    if !matches!(command, Command::Run(_) | Command::Compare { .. })
+        && let Some(code) = crate::signals::stop_at_once()
+    {
+        eprintln!("error: stopped by signal {} before starting", code - 128);
+        return ExitCode::from(code);
+    }
+    let code = dispatch(command);
+    if STDOUT_FAILED.load(Ordering::Relaxed) && code == ExitCode::SUCCESS {
+        ExitCode::from(EXIT_FAILURE)
+    } else {
+        code
+    }
+}
+
+fn dispatch(command: Command) -> ExitCode {
+    match command {
+        Command::Run(args) => crate::run_cmd::run(args),
         Command::Check { files } => check(&files),
         Command::ReplayFilter { problems, settings, out } => {
             replay_filter(&problems, settings.as_deref(), out.as_deref())
@@ -328,10 +363,7 @@ fn compare(scenario: Option<&str>, out: &std::path::Path, seed: Option<u64>) -> 
         Ok(l) => l,
         Err(code) => return code,
     };
-    let interrupt = Arc::new(AtomicBool::new(false));
-    let flag = interrupt.clone();
-    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
-    match crate::compare::compare(&loaded, seed, out, &interrupt) {
+    match crate::compare::compare(&loaded, seed, out, crate::signals::stop_requested()) {
         Ok(mut c) => {
             let filtered = out.join("filtered.mcap");
             let bare = out.join("bare.mcap");
@@ -342,11 +374,7 @@ fn compare(scenario: Option<&str>, out: &std::path::Path, seed: Option<u64>) -> 
                 Err(e) => eprintln!("error: figures: {e}"),
             }
             emit(&crate::compare::to_text(&c));
-            if interrupt.load(Ordering::Relaxed) {
-                ExitCode::from(EXIT_INTERRUPTED)
-            } else {
-                ExitCode::SUCCESS
-            }
+            crate::signals::exit_code().map_or(ExitCode::SUCCESS, ExitCode::from)
         }
         Err(e) => {
             eprintln!("error: {e}");
@@ -410,112 +438,25 @@ fn check(files: &[String]) -> ExitCode {
     if ok { ExitCode::SUCCESS } else { ExitCode::from(EXIT_BAD_INPUT) }
 }
 
-fn run(args: RunArgs) -> ExitCode {
-    let loaded = match load(args.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO)) {
-        Ok(l) => l,
-        Err(code) => return code,
-    };
-    let seed = args.seed.unwrap_or(loaded.scenario.seed);
-    let log_path = if args.no_log || !loaded.scenario.log.enabled {
-        None
-    } else {
-        Some(
-            args.out
-                .clone()
-                .unwrap_or_else(|| PathBuf::from(format!("out/{}-seed{seed}.mcap", loaded.scenario.name))),
-        )
-    };
-    if let Some(dir) = log_path.as_ref().and_then(|p| p.parent()).filter(|d| !d.as_os_str().is_empty())
-        && let Err(e) = std::fs::create_dir_all(dir)
-    {
-        eprintln!("error: cannot create the log's folder {}: {e}", dir.display());
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    let options = RunOptions {
-        seed: args.seed,
-        duration_s: args.duration,
-        log_path,
-        no_filter: args.no_filter,
-        threads: args.threads,
-    };
-    let mut sim = match Simulation::new(loaded, &options) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_BAD_INPUT);
-        }
-    };
-    let interrupt = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupt.clone();
-        // A second Ctrl-C while the log is being finished must not kill the process either.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
-    }
-    let show_progress = !args.quiet;
-    let tty = std::io::stderr().is_terminal();
-    let every = if tty { Duration::from_millis(100) } else { Duration::from_secs(5) };
-    let mut progress = |p: Progress| {
-        if show_progress {
-            print_progress(&p, tty);
-        }
-    };
-    let summary = sim.run(&interrupt, every, &mut progress);
-    if show_progress && tty {
-        eprintln!();
-    }
-    emit(&summary.to_text());
-    if let Some(path) = &args.summary_json
-        && let Err(e) = std::fs::write(path, summary.to_json())
-    {
-        eprintln!("error: cannot write the summary to {}: {e}", path.display());
-        return ExitCode::from(EXIT_FAILURE);
-    }
-    if summary.log_error.is_some() {
-        return ExitCode::from(EXIT_FAILURE);
-    }
-    if interrupt.load(Ordering::Relaxed) {
-        return ExitCode::from(EXIT_INTERRUPTED);
-    }
-    if summary.completed { ExitCode::SUCCESS } else { ExitCode::from(EXIT_FAILURE) }
-}
-
 /// Loads a scenario file or built-in; on error prints it and returns the exit status.
-fn load(arg: &str) -> Result<LoadedScenario, ExitCode> {
+pub(crate) fn load(arg: &str) -> Result<LoadedScenario, ExitCode> {
     LoadedScenario::from_arg(arg).map_err(|e| {
         eprintln!("error: {e}");
         ExitCode::from(EXIT_BAD_INPUT)
     })
 }
 
-/// Writes to stdout; a closed pipe (`safeflight plan .. | head`) is not an error.
-fn emit(text: &str) {
+/// Writes to stdout; a closed pipe (`safeflight plan .. | head`) is not an error, any other
+/// failure (`> /dev/full`) is reported on stderr once and makes the command exit 1.
+pub(crate) fn emit(text: &str) {
     let mut out = std::io::stdout().lock();
-    let _ = out.write_all(text.as_bytes()).and_then(|()| out.flush());
-}
-
-fn print_progress(p: &Progress, tty: bool) {
-    let frac = if p.total_steps > 0 { p.step as f64 / p.total_steps as f64 } else { 1.0 };
-    let rtf = if p.wall_time_s > 0.0 { p.sim_time_s / p.wall_time_s } else { 0.0 };
-    let mut err = std::io::stderr().lock();
-    if tty {
-        let width = 30;
-        let filled = ((frac * width as f64).round() as usize).min(width);
-        let _ = write!(
-            err,
-            "\r[{}{}] {:6.2} s simulated, {:6.0}x real time ",
-            "#".repeat(filled),
-            ".".repeat(width - filled),
-            p.sim_time_s,
-            rtf
-        );
-    } else {
-        let _ = writeln!(
-            err,
-            "progress: {:5.1} % ({:.2} s simulated, {:.0}x real time)",
-            frac * 100.0,
-            p.sim_time_s,
-            rtf
-        );
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {}
+        Err(e) => {
+            if !STDOUT_FAILED.swap(true, Ordering::Relaxed) {
+                eprintln!("error: cannot write to stdout: {e}");
+            }
+        }
     }
-    let _ = err.flush();
 }

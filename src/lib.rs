@@ -14,7 +14,9 @@ pub mod plan_cmd;
 pub mod plot;
 pub mod plot_cli;
 pub mod replay;
+mod run_cmd;
 pub mod scenario;
+pub mod signals;
 pub mod simulation;
 pub mod summary;
 

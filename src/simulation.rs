@@ -17,7 +17,7 @@ pub enum RunEnd {
     DurationElapsed,
     /// A system asked to stop (every drone finished, a collision with `StopRun`).
     Stopped(String),
-    /// Interrupted by the user (Ctrl-C).
+    /// Interrupted by a stop signal (Ctrl-C, SIGTERM, SIGHUP).
     Interrupted,
     /// An internal failure (a non-finite state, a panic in a system).
     Failed(String),
@@ -96,7 +96,8 @@ impl Simulation {
         self.app.world_mut().run_schedule(SimStep);
     }
 
-    /// Runs to the end: the duration, a stop request, an interruption or a failure. Calls
+    /// Runs to the end: the duration, a stop request, an interruption or a failure (a write
+    /// error of the log included). Calls
     /// `progress` at most every `progress_every` of wall time. Finishes the log whatever
     /// happens, and returns the summary.
     pub fn run(
@@ -133,6 +134,11 @@ impl Simulation {
                 end = RunEnd::Stopped(reason.clone());
                 break;
             }
+            if self.log_failed() {
+                // Nothing more would be recorded: the summary says why (`log: ... ERROR`).
+                end = RunEnd::Failed(format!("the log could not be written (at step {step})"));
+                break;
+            }
             if last_report.elapsed() >= progress_every {
                 last_report = Instant::now();
                 progress(self.progress(start));
@@ -146,6 +152,11 @@ impl Simulation {
             Err(e) => (self.log_path.clone(), Some(e.to_string())),
         };
         Summary::collect(self.app.world_mut(), &self.loaded, self.seed, end, wall_time_s, log_path, log_error)
+    }
+
+    /// Whether the run's log has met a write error (it may lag the failing write by a chunk).
+    fn log_failed(&self) -> bool {
+        self.app.world().get_resource::<safeflight_log::McapLog>().is_some_and(|l| l.recorder().has_failed())
     }
 
     fn progress(&self, start: Instant) -> Progress {

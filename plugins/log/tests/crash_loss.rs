@@ -107,6 +107,7 @@ fn a_full_disk_leaves_the_file_readable_to_within_a_second_of_the_failure() {
     let failed_at_s = failed_at_s.expect("the disk fills up");
     assert!(finish_log(app.world_mut()).is_err(), "the write error is reported");
     let readable_s = readable_until_s(&disk.bytes());
+    eprintln!("the log failed at {failed_at_s:.2} s, readable to {readable_s:.2} s");
     // The step thread learns of a failed chunk at the next close: one period (and a step) late.
     let observed_late_s = LogSettings::default().chunk_period_s + DT_S;
     assert!(
