@@ -17,10 +17,12 @@ const MOMENTS_MS: [u64; 4] = [0, 3, 30, 200];
 /// Simulated time a killed run may lose [s].
 const MAX_LOSS_S: f64 = 1.0;
 
-/// A hover that never ends by itself (until `--duration`).
+/// A hover that never ends by itself (in practice).
 fn endless_hover(dir: &common::TempDir) -> PathBuf {
     let path = dir.path("endless.ron");
-    let text = include_str!("../scenarios/hover.ron").replace("hold_s: 10.0", "hold_s: 1e9");
+    let text = include_str!("../scenarios/hover.ron")
+        .replace("hold_s: 10.0", "hold_s: 1e9")
+        .replace("duration_s: 10.0", "duration_s: 100000.0");
     std::fs::write(&path, text).unwrap();
     path
 }
@@ -147,4 +149,47 @@ fn sigkill_at_a_random_moment_leaves_a_log_readable_to_within_a_second() {
              reached {progress_s:.2} s"
         );
     }
+}
+
+#[test]
+fn compare_stops_on_sigterm_with_both_logs_finished() {
+    let dir = common::TempDir::new("signals-compare");
+    let scenario = endless_hover(&dir);
+    let out_dir = dir.path("compare");
+    let child = Command::new(env!("CARGO_BIN_EXE_safeflight"))
+        .arg("compare")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&out_dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_handlers(child.id());
+    std::thread::sleep(Duration::from_millis(100));
+    send("TERM", child.id());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(143), "{}", String::from_utf8_lossy(&out.stderr));
+    for log in ["filtered.mcap", "bare.mcap"] {
+        read_indexed(&std::fs::read(out_dir.join(log)).unwrap());
+    }
+}
+
+#[test]
+fn commands_that_cannot_stop_part_way_end_at_once_on_sigterm() {
+    use std::os::unix::process::ExitStatusExt;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_safeflight"))
+        .args(["bench", "--repetitions", "100000"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for_handlers(child.id());
+    std::thread::sleep(Duration::from_millis(50));
+    let sent = Instant::now();
+    send("TERM", child.id());
+    let status = child.wait().unwrap();
+    // Killed by the signal, or (if it came before the command started) exit 143.
+    assert!(status.signal() == Some(15) || status.code() == Some(143), "{status:?}");
+    assert!(sent.elapsed() < Duration::from_secs(2), "ended {:?} after the signal", sent.elapsed());
 }
