@@ -363,6 +363,13 @@ fn compare(scenario: Option<&str>, out: &std::path::Path, seed: Option<u64>) -> 
         Ok(l) => l,
         Err(code) => return code,
     };
+    if !loaded.scenario.filter.enabled {
+        eprintln!(
+            "error: {}: the scenario's safety filter is off (`filter.enabled: false`): its filtered and bare runs would be the same run; set `filter: (enabled: true)` to compare them",
+            loaded.origin
+        );
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
     match crate::compare::compare(&loaded, seed, out, crate::signals::stop_requested()) {
         Ok(mut c) => {
             let filtered = out.join("filtered.mcap");

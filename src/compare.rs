@@ -27,10 +27,7 @@ pub fn compare(
     interrupt: &AtomicBool,
 ) -> Result<Comparison, String> {
     if !loaded.scenario.filter.enabled {
-        return Err(format!(
-            "{}: the scenario's safety filter is off (`filter.enabled: false`), so its filtered and bare runs would be the same run; set `filter: (enabled: true)` to compare them",
-            loaded.origin
-        ));
+        return Err(format!("{}: the scenario's safety filter is off: nothing to compare", loaded.origin));
     }
     std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
     let mut files = Vec::new();

@@ -152,3 +152,13 @@ fn a_scaling_case_runs_in_its_own_process_and_reports_its_own_peak_memory() {
     let help = safeflight().arg("--help").output().unwrap();
     assert!(!String::from_utf8_lossy(&help.stdout).contains("bench-case"));
 }
+
+#[test]
+fn compare_refuses_a_scenario_whose_filter_is_off() {
+    let dir = common::TempDir::new("cli-compare-off");
+    let out = safeflight().current_dir(&dir.0).args(["compare", "hover", "--out", "cmp"]).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("filter.enabled"), "{stderr}");
+    assert!(!dir.path("cmp").join("filtered.mcap").exists(), "nothing written");
+}
