@@ -173,8 +173,9 @@ pub struct RunArgs {
     /// Run without the safety filter even if the scenario enables it (the bare LQR).
     #[arg(long)]
     pub no_filter: bool,
-    /// Threads for the drones' safety filters and replans (default: one per core; results are identical).
-    #[arg(long, value_name = "N")]
+    /// Threads for the drones' safety filters and replans, at least 1 (default: one per core;
+    /// results are identical).
+    #[arg(long, value_name = "N", value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1024))]
     pub threads: Option<usize>,
     /// Duration [s] instead of the scenario's.
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
@@ -316,13 +317,38 @@ fn dispatch(command: Command) -> ExitCode {
         }
         Command::Scenarios => {
             for (name, text) in BUILTIN_SCENARIOS {
-                let first =
-                    text.lines().find(|l| l.starts_with("//")).unwrap_or("").trim_start_matches("//").trim();
-                emit(&format!("{name:<24} {first}\n"));
+                emit(&format!("{name:<24} {}\n", description(text)));
             }
             ExitCode::SUCCESS
         }
     }
+}
+
+/// A scenario file's leading comment (its description, over as many lines as it takes), as
+/// one paragraph wrapped to 100 columns behind a 25-column name.
+fn description(text: &str) -> String {
+    let words: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|l| l.starts_with("//"))
+        .flat_map(|l| l.trim_start_matches('/').split_whitespace())
+        .collect();
+    let (indent, width) = (25, 100);
+    let mut out = String::new();
+    let mut col = indent;
+    for w in words {
+        if col > indent && col + 1 + w.len() > width {
+            out.push('\n');
+            out.push_str(&" ".repeat(indent));
+            col = indent;
+        } else if col > indent {
+            out.push(' ');
+            col += 1;
+        }
+        out.push_str(w);
+        col += w.len();
+    }
+    out
 }
 
 fn plan(

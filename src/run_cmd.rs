@@ -77,8 +77,8 @@ pub(crate) fn run(args: RunArgs) -> ExitCode {
     };
     let every = progress_every.unwrap_or(if tty { PROGRESS_EVERY_TTY } else { PROGRESS_EVERY_PIPE });
     let summary = sim.run(crate::signals::stop_requested(), every, &mut progress);
-    if show_progress && tty {
-        eprintln!();
+    if show_progress {
+        print_final_progress(&summary, tty);
     }
     emit(&summary.to_text());
     report(&summary, args.summary_json.as_deref().zip(summary_file.as_mut()))
@@ -141,6 +141,18 @@ fn report(summary: &Summary, summary_file: Option<(&Path, &mut File)>) -> ExitCo
         return ExitCode::from(code);
     }
     if summary.completed { ExitCode::SUCCESS } else { ExitCode::from(EXIT_FAILURE) }
+}
+
+/// The progress line's last word: where the run ended (it may end before its duration, when
+/// every drone has finished; the bar is then full, not stuck where it stopped).
+fn print_final_progress(summary: &Summary, tty: bool) {
+    let mut err = std::io::stderr().lock();
+    let line = format!("{:.2} s simulated; ended: {}", summary.sim_time_s, summary.end);
+    let _ = if tty {
+        writeln!(err, "\r[{}] {line}{}", "#".repeat(30), " ".repeat(20))
+    } else {
+        writeln!(err, "progress: done, {line}")
+    };
 }
 
 fn print_progress(p: &Progress, tty: bool) {

@@ -162,3 +162,42 @@ fn compare_refuses_a_scenario_whose_filter_is_off() {
     assert!(stderr.contains("filter.enabled"), "{stderr}");
     assert!(!dir.path("cmp").join("filtered.mcap").exists(), "nothing written");
 }
+
+#[test]
+fn plan_follows_a_waypoint_route_leg_by_leg() {
+    let out = safeflight().args(["plan", "paper_maze_waypoints", "--json"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let reports: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let r = &reports[0];
+    let loaded = safeflight::scenario::LoadedScenario::builtin("paper_maze_waypoints").unwrap().unwrap();
+    let safeflight::scenario::MissionSpec::Waypoints(route) = &loaded.scenario.drones[0].mission else {
+        panic!("a waypoint scenario")
+    };
+    assert_eq!(r["legs"].as_u64(), Some(route.waypoints.len() as u64));
+    let path: Vec<[f64; 3]> = serde_json::from_value(r["path"].clone()).unwrap();
+    // Every waypoint is on the path, in order.
+    let mut from = 0;
+    for wp in &route.waypoints {
+        let at = path[from..]
+            .iter()
+            .position(|p| (0..3).all(|i| (p[i] - wp.position[i]).abs() < 1e-9))
+            .unwrap_or_else(|| panic!("waypoint {:?} not on the path after point {from}", wp.position));
+        from += at;
+    }
+}
+
+#[test]
+fn small_outputs_say_what_they_mean() {
+    // `--threads 0` is refused, not silently one.
+    let out = safeflight().args(["run", "hover", "--no-log", "--threads", "0"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--threads"));
+    // `scenarios` prints each description whole, not its first line.
+    let out = safeflight().arg("scenarios").output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("This variant flies a hand-written waypoint route"), "{text}");
+    // A run that ends before its duration ends its progress with where it ended.
+    let out = safeflight().args(["run", "hover", "--no-log", "--duration", "60"]).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.trim_end().ends_with("ended: every drone finished"), "{stderr}");
+}

@@ -21,15 +21,15 @@ const MAX_LOSS_S: f64 = 1.0;
 fn endless_hover(dir: &common::TempDir) -> PathBuf {
     let path = dir.path("endless.ron");
     let text = include_str!("../scenarios/hover.ron")
-        .replace("hold_s: 10.0", "hold_s: 1e9")
-        .replace("duration_s: 10.0", "duration_s: 100000.0");
+        .replace("hold_s: 10.0", "hold_s: 86400.0")
+        .replace("duration_s: 10.0", "duration_s: 86400.0");
     std::fs::write(&path, text).unwrap();
     path
 }
 
 fn spawn_run(scenario: &Path, log: &Path, extra: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_safeflight"))
-        .args(["run", "--duration", "100000", "--out"])
+        .args(["run", "--duration", "86400", "--out"])
         .arg(log)
         .args(extra)
         .arg(scenario)
@@ -155,6 +155,10 @@ fn sigkill_at_a_random_moment_leaves_a_log_readable_to_within_a_second() {
 fn compare_stops_on_sigterm_with_both_logs_finished() {
     let dir = common::TempDir::new("signals-compare");
     let scenario = endless_hover(&dir);
+    // compare needs a filter to compare against the bare run.
+    let text = std::fs::read_to_string(&scenario).unwrap();
+    std::fs::write(&scenario, text.replacen("    drones:", "    filter: (enabled: true),\n    drones:", 1))
+        .unwrap();
     let out_dir = dir.path("compare");
     let child = Command::new(env!("CARGO_BIN_EXE_safeflight"))
         .arg("compare")
