@@ -131,10 +131,9 @@ pub fn thread_cpu_time_s() -> Option<f64> {
     Some(ns as f64 * 1e-9)
 }
 
-/// The median of `values` (sorted in place; not empty).
+/// The median of `values` (not empty).
 fn median(values: &mut [f64]) -> f64 {
-    values.sort_by(f64::total_cmp);
-    values[values.len() / 2]
+    safeflight_core::stats::median(values).expect("at least one repetition")
 }
 
 /// Runs a whole scenario `repetitions` times (no log, the filters on this thread) and reports

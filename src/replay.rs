@@ -12,6 +12,7 @@
 //! `assets/filter/psf_replay.ron`, the problem of `shared/fixtures/psf_replay`. The filter runs
 //! with no obstacle in a 2 km room: the fixture's problems leave the position free.
 
+use safeflight_core::stats;
 use safeflight_filter::{FilterOutcome, FilterRequest, FilterSettings, FreeSpace, PredictiveFilter, Room};
 use safeflight_vehicle::{Input, QuadrotorModel, State, VehicleParams};
 use serde::Deserialize;
@@ -215,12 +216,10 @@ pub fn answers_csv(answers: &[Answer]) -> String {
     out
 }
 
-fn quantile(mut v: Vec<f64>, p: f64) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
+/// [`safeflight_core::stats`], NaN for no samples (printed as such).
+fn quantile(v: Vec<f64>, p: f64) -> f64 {
+    let q = if p == 0.5 { stats::median(&v) } else { stats::quantile(&v, p) };
+    q.unwrap_or(f64::NAN)
 }
 
 /// Agreement with the recorded answers and the step times, in a few lines. An input intervenes

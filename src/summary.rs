@@ -63,15 +63,15 @@ pub struct PlannerSummary {
 
 impl PlannerSummary {
     fn from(log: &safeflight_replan::PlannerLog) -> Self {
-        let mut ms = log.plan_ms.clone();
-        ms.sort_by(f64::total_cmp);
-        let median = if ms.is_empty() { 0.0 } else { ms[ms.len() / 2] };
+        let ms = &log.plan_ms;
+        let median = safeflight_core::stats::median(ms).unwrap_or(0.0);
+        let max = safeflight_core::stats::quantile(ms, 1.0).unwrap_or(0.0);
         Self {
             replans: log.replans,
             adopted: log.adopted,
             failures: log.failures,
             failure_reasons: log.failure_reasons.iter().map(|(k, v)| ((*k).to_owned(), *v)).collect(),
-            plan_ms: PlanTimes { median, max: ms.last().copied().unwrap_or(0.0) },
+            plan_ms: PlanTimes { median, max },
             last_cost_m: log.last_cost_m,
         }
     }
@@ -124,7 +124,12 @@ impl FilterSummary {
             solver_failures: stats.solver_failures,
             uncertified_steps: stats.uncertified_steps,
             qp_steps: stats.qp_solves,
-            solve_us: SolveTimes { median: q(0.5), p90: q(0.9), p99: q(0.99), max: q(1.0) },
+            solve_us: SolveTimes {
+                median: safeflight_core::stats::median(&stats.solve_times_us).unwrap_or(0.0),
+                p90: q(0.9),
+                p99: q(0.99),
+                max: q(1.0),
+            },
             chattering: stats.chattering(),
         }
     }

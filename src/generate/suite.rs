@@ -6,6 +6,7 @@ use super::{Family, GenerateOptions, generate};
 use crate::app::RunOptions;
 use crate::scenario::LoadedScenario;
 use crate::simulation::Simulation;
+use safeflight_core::stats::{median, quantile};
 use serde::Serialize;
 use std::fmt::Write;
 use std::sync::Mutex;
@@ -177,16 +178,6 @@ pub fn fly_all(sources: &[(WorldSource, std::ops::RangeInclusive<u64>)], threads
     results.into_inner().expect("threads joined").into_iter().map(|r| r.expect("every job ran")).collect()
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    v.sort_by(f64::total_cmp);
-    (!v.is_empty()).then(|| v[v.len() / 2])
-}
-
-fn quantile(mut v: Vec<f64>, p: f64) -> Option<f64> {
-    v.sort_by(f64::total_cmp);
-    (!v.is_empty()).then(|| v[((v.len() - 1) as f64 * p).round() as usize])
-}
-
 /// The suite's table: per family, filtered against bare on the same worlds; the misses with
 /// their causes; the filter's step time in the forest.
 pub fn table(runs: &[WorldRun]) -> String {
@@ -218,7 +209,7 @@ pub fn table(runs: &[WorldRun]) -> String {
         let f: Vec<&WorldRun> = runs.iter().filter(|r| r.family == fam && r.filtered).collect();
         let b: Vec<&WorldRun> = runs.iter().filter(|r| r.family == fam && !r.filtered).collect();
         let reached = |v: &[&WorldRun]| v.iter().filter(|r| r.time_to_goal_s.is_some()).count();
-        let times = |v: &[&WorldRun]| median(v.iter().filter_map(|r| r.time_to_goal_s).collect());
+        let times = |v: &[&WorldRun]| median(&v.iter().filter_map(|r| r.time_to_goal_s).collect::<Vec<_>>());
         let ratios: Vec<f64> = f
             .iter()
             .filter_map(|rf| {
@@ -239,7 +230,7 @@ pub fn table(runs: &[WorldRun]) -> String {
             format!("{}/{}", reached(&f), f.len()),
             format!("{}/{}", reached(&b), b.len()),
             format!("{} / {}", fmt_t(times(&f)), fmt_t(times(&b))),
-            median(ratios).map_or("-".into(), |r| format!("{r:.2}")),
+            median(&ratios).map_or("-".into(), |r| format!("{r:.2}")),
             format!("{}/{}", sum(&f, |r| r.collisions as u64), sum(&b, |r| r.collisions as u64)),
             format!("{}/{}", sum(&f, |r| r.violation_steps), sum(&b, |r| r.violation_steps)),
             sum(&f, |r| r.uncertified_steps),
@@ -265,7 +256,7 @@ pub fn table(runs: &[WorldRun]) -> String {
         100.0 * reached as f64 / all_f.len().max(1) as f64,
         all_b.iter().filter(|r| r.time_to_goal_s.is_some()).count(),
         all_b.len(),
-        median(ratios_all).map_or("-".into(), |r| format!("{r:.2}")),
+        median(&ratios_all).map_or("-".into(), |r| format!("{r:.2}")),
         all_f.iter().map(|r| r.collisions).sum::<usize>(),
         all_f.iter().map(|r| r.violation_steps).sum::<u64>(),
         all_f.iter().map(|r| r.uncertified_steps).sum::<u64>(),
@@ -286,7 +277,7 @@ pub fn table(runs: &[WorldRun]) -> String {
     }
     let forest: Vec<f64> =
         runs.iter().filter(|r| r.family == "forest").flat_map(|r| r.filter_step_us.iter().copied()).collect();
-    if let (Some(m), Some(p99)) = (quantile(forest.clone(), 0.5), quantile(forest.clone(), 0.99)) {
+    if let (Some(m), Some(p99)) = (median(&forest), quantile(&forest, 0.99)) {
         let _ = writeln!(
             out,
             "filter step in the forest: median {m:.0} us, p99 {p99:.0} us over {} steps (wall clock)",

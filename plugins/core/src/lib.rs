@@ -11,6 +11,7 @@ mod components;
 mod journal;
 mod plugin;
 mod schedule;
+pub mod stats;
 mod telemetry;
 mod threads;
 

@@ -71,9 +71,8 @@ fn reference(motion: Motion, t: f64) -> State {
 }
 
 fn quantile(v: &[f64], p: f64) -> f64 {
-    let mut v = v.to_vec();
-    v.sort_by(f64::total_cmp);
-    v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
+    let q = if p == 0.5 { safeflight_core::stats::median(v) } else { safeflight_core::stats::quantile(v, p) };
+    q.unwrap_or(f64::NAN)
 }
 
 fn run(label: &str, motion: Motion, settings: FilterSettings) {

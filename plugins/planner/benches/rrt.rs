@@ -17,9 +17,8 @@ use safeflight_planner::{
     Trajectory, TrajectorySettings, paper_maze, plan, plan_warm,
 };
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+fn median(v: Vec<f64>) -> f64 {
+    safeflight_core::stats::median(&v).unwrap_or(f64::NAN)
 }
 
 /// Which end of the distribution is the worst.

@@ -7,9 +7,8 @@ use nalgebra::Vector3;
 use rand::SeedableRng;
 use safeflight_planner::*;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+fn median(v: Vec<f64>) -> f64 {
+    safeflight_core::stats::median(&v).unwrap_or(f64::NAN)
 }
 
 fn main() {

@@ -84,13 +84,4 @@ impl FilterStats {
     }
 }
 
-/// Nearest-rank quantile of `values` (`p` in 0..=1).
-pub fn quantile(values: &[f64], p: f64) -> Option<f64> {
-    if values.is_empty() {
-        return None;
-    }
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    let rank = ((p.clamp(0.0, 1.0) * v.len() as f64).ceil() as usize).clamp(1, v.len());
-    Some(v[rank - 1])
-}
+pub use safeflight_core::stats::quantile;
