@@ -142,6 +142,13 @@ pub enum Command {
         /// print how they did.
         #[arg(long, value_name = "N", conflicts_with = "scaling")]
         worlds: Option<u64>,
+        /// Instead: fly the paper maze under force boxes of 0, 2, 5 and 10 mN (seeds 1..=N),
+        /// filtered and bare; print the table and write the figure to `--figure`.
+        #[arg(long, value_name = "N", conflicts_with_all = ["scaling", "worlds"])]
+        disturbance: Option<u64>,
+        /// Where `--disturbance` writes its figure (PNG).
+        #[arg(long, value_name = "FILE.png", default_value = "out/disturbance.png")]
+        figure: std::path::PathBuf,
     },
     /// One case of `bench --scaling`, run in its own process so that its peak memory is its
     /// own; prints the result as JSON (used by `bench --scaling`, not meant to be typed).
@@ -266,6 +273,35 @@ fn dispatch(command: Command) -> ExitCode {
                 emit(&crate::generate::suite::table(&runs));
             }
             ExitCode::SUCCESS
+        }
+        Command::Bench { disturbance: Some(n), figure, .. } => {
+            if n == 0 {
+                eprintln!("error: --disturbance = 0: must be >= 1 (seeds 1..=N)");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+            if let Some(dir) = figure.parent().filter(|d| !d.as_os_str().is_empty())
+                && let Err(e) = std::fs::create_dir_all(dir)
+            {
+                eprintln!("error: cannot create {}: {e}", dir.display());
+                return ExitCode::from(EXIT_FAILURE);
+            }
+            let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+            eprintln!(
+                "flying the paper maze under 0, 2, 5 and 10 mN, seeds 1..={n}, filtered and bare, on {cores} threads"
+            );
+            let runs = crate::disturbance_sweep::sweep(n, cores);
+            let tallies = crate::disturbance_sweep::tally(&runs, n);
+            emit(&crate::disturbance_sweep::table(&tallies, n));
+            match crate::disturbance_sweep::figure(&tallies, &figure) {
+                Ok(()) => {
+                    emit(&format!("figure: {}\n", figure.display()));
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(EXIT_FAILURE)
+                }
+            }
         }
         Command::Bench { repetitions, json, scaling, .. } => {
             let report = crate::bench::run_suite(repetitions.max(1));

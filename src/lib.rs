@@ -9,6 +9,7 @@ pub mod app;
 pub mod bench;
 pub mod cli;
 pub mod compare;
+pub mod disturbance_sweep;
 pub mod generate;
 pub mod plan_cmd;
 pub mod plot;

@@ -30,6 +30,8 @@ pub struct WorldRun {
     pub violation_steps: u64,
     /// Filter fallbacks (the last certified plan's next input, or a hover hold).
     pub fallbacks: u64,
+    /// Steps on which the filter changed the command.
+    pub interventions: u64,
     /// Fallback steps before any plan was certified.
     pub uncertified_steps: u64,
     /// Replans that failed.
@@ -73,6 +75,9 @@ pub enum WorldSource {
     Generated(Family),
     /// The built-in paper maze (the seed changes its disturbance and planner streams).
     PaperMaze,
+    /// `paper_maze_gusts` (the maze with a terminal set sized for gusts) under a force box of
+    /// this many millinewtons per axis.
+    GustyMaze(u32),
 }
 
 impl WorldSource {
@@ -81,6 +86,7 @@ impl WorldSource {
         match self {
             WorldSource::Generated(f) => f.name(),
             WorldSource::PaperMaze => "paper_maze",
+            WorldSource::GustyMaze(_) => "paper_maze_gusts",
         }
     }
 
@@ -94,6 +100,18 @@ impl WorldSource {
             }
             WorldSource::PaperMaze => {
                 LoadedScenario::builtin("paper_maze").expect("a built-in scenario").map_err(|e| e.to_string())
+            }
+            WorldSource::GustyMaze(milli_newtons) => {
+                let (_, text) = crate::scenario::BUILTIN_SCENARIOS
+                    .iter()
+                    .find(|(n, _)| *n == "paper_maze_gusts")
+                    .expect("a built-in scenario");
+                let f = f64::from(milli_newtons) * 1e-3;
+                let shipped = "force_box_n: (0.005, 0.005, 0.005)";
+                assert!(text.contains(shipped), "paper_maze_gusts states its force box as {shipped}");
+                let text = text.replace(shipped, &format!("force_box_n: ({f:?}, {f:?}, {f:?})"));
+                LoadedScenario::from_text(&text, &format!("paper_maze_gusts at {milli_newtons} mN"), None)
+                    .map_err(|e| e.to_string())
             }
         }
     }
@@ -114,6 +132,7 @@ pub fn fly_source(source: WorldSource, seed: u64, filtered: bool) -> WorldRun {
         collisions: 0,
         violation_steps: 0,
         fallbacks: 0,
+        interventions: 0,
         uncertified_steps: 0,
         replan_failures: 0,
         end: String::new(),
@@ -146,6 +165,7 @@ pub fn fly_source(source: WorldSource, seed: u64, filtered: bool) -> WorldRun {
     run.replan_failures = d.planner.as_ref().map_or(0, |p| p.failures);
     if let Some(f) = &d.filter {
         run.fallbacks = f.fallbacks;
+        run.interventions = f.interventions;
         run.uncertified_steps = f.uncertified_steps;
     }
     let world = sim.app_mut().world_mut();

@@ -29,7 +29,7 @@ mod error;
 mod figures;
 mod layout;
 mod read;
-mod style;
+pub(crate) mod style;
 
 pub use data::{CORRIDOR_SAMPLE_S, DroneData, RunData, Scene, SceneBox, Series, TimedPath};
 pub use error::PlotError;
