@@ -5,7 +5,7 @@ use super::PlotOptions;
 use super::data::{DroneData, RunData};
 use super::error::PlotError;
 use super::style;
-use plotters::coord::Shift;
+use plotters::coord::{CoordTranslate, Shift};
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -20,7 +20,7 @@ pub type DrawError<DB> = DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>
 pub type Area<DB> = DrawingArea<DB, Shift>;
 
 /// Width of the legend column [px].
-pub const LEGEND_W: u32 = 290;
+pub const LEGEND_W: u32 = 320;
 
 /// What one figure of one drone is drawn from.
 pub struct Input<'a> {
@@ -36,32 +36,63 @@ pub struct Input<'a> {
     pub opts: &'a PlotOptions,
 }
 
+/// How one run's traces are drawn: its colour and whether dashed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Look {
+    /// Colour: red filtered, blue bare LQR (the paper's Fig. 4), orange for an overlay of the
+    /// plotted run's own kind.
+    pub color: RGBColor,
+    /// The overlay is dashed.
+    pub dashed: bool,
+}
+
+impl Look {
+    /// Its legend sample at `width` px.
+    pub fn sample(self, width: u32) -> Sample {
+        if self.dashed { Sample::Dashed(self.color, width) } else { Sample::Line(self.color, width) }
+    }
+}
+
+/// What a run is, for a legend: `"filtered (filter on)"` or `"bare LQR (filter off)"`.
+fn kind(drone: &DroneData) -> &'static str {
+    if drone.filtered() { "filtered (filter on)" } else { "bare LQR (filter off)" }
+}
+
 impl Input<'_> {
     /// `"<drone>: <what> (<scenario>, seed <seed>)"`.
     pub fn title(&self, what: &str) -> String {
         format!("{}: {what}  ({}, seed {})", self.drone.name, self.run.scenario, self.run.seed)
     }
 
-    /// Legend label of the run plotted: [`PlotOptions::run_label`] ("filtered") when it had a
-    /// filter and is compared with a run without one, "flown" when alone, else its seed.
-    pub fn run_label(&self) -> String {
-        match self.overlay {
-            None => "flown".into(),
-            Some(o) if self.drone.filter.is_some() && o.filter.is_none() => self.opts.run_label.clone(),
-            Some(_) => format!("seed {}", self.run.seed),
-        }
+    /// How the run plotted is drawn: solid, red if filtered, blue if not.
+    pub fn run_look(&self) -> Look {
+        let color = if self.drone.filtered() { style::FILTERED } else { style::BARE };
+        Look { color, dashed: false }
     }
 
-    /// Legend label of the overlay: [`PlotOptions::overlay_label`] ("bare LQR") for a run without
-    /// a filter against a filtered one, else the overlay's seed.
-    pub fn overlay_label(&self) -> String {
-        match (self.overlay, self.overlay_run) {
-            (Some(o), _) if self.drone.filter.is_some() && o.filter.is_none() => {
-                self.opts.overlay_label.clone()
-            }
-            (_, Some(run)) => format!("overlay: seed {}", run.seed),
-            _ => "overlay".into(),
+    /// How the overlay is drawn: dashed, in the colour of its kind, or orange when it is of the
+    /// plotted run's kind.
+    pub fn overlay_look(&self) -> Look {
+        let color = match self.overlay {
+            Some(o) if o.filtered() == self.drone.filtered() => style::OTHER_RUN,
+            Some(o) if o.filtered() => style::FILTERED,
+            _ => style::BARE,
+        };
+        Look { color, dashed: true }
+    }
+
+    /// The legend entries of the run and its overlay, each named by what it is (read from its
+    /// log: its filter channel, its scenario and seed).
+    pub fn run_entries(&self, width: u32) -> Vec<(Sample, String)> {
+        let mut e = vec![
+            (self.run_look().sample(width), kind(self.drone).to_owned()),
+            (Sample::Text, format!("{}, seed {}", self.run.scenario, self.run.seed)),
+        ];
+        if let (Some(o), Some(run)) = (self.overlay, self.overlay_run) {
+            e.push((self.overlay_look().sample(width), format!("overlay: {}", kind(o))));
+            e.push((Sample::Text, format!("{}, seed {}", run.scenario, run.seed)));
         }
+        e
     }
 }
 
@@ -154,4 +185,26 @@ pub fn sample_period(time_s: &[f64]) -> f64 {
     }
     d.sort_by(f64::total_cmp);
     d[d.len() / 2]
+}
+
+/// Draws `points` as one run's line: dashed for an overlay, else as separate segments (see
+/// [`style::segments`]).
+pub fn draw_line<DB: DrawingBackend, CT: CoordTranslate>(
+    area: &DrawingArea<DB, CT>,
+    points: &[CT::From],
+    look: Look,
+    width: u32,
+) -> DrawResult<DB>
+where
+    CT::From: Clone,
+{
+    let line = style::solid(look.color, width);
+    if look.dashed {
+        area.draw(&DashedPathElement::new(points.to_vec(), style::DASH.0, style::DASH.1, line))
+    } else {
+        for segment in style::segments(points, line) {
+            area.draw(&segment)?;
+        }
+        Ok(())
+    }
 }

@@ -28,53 +28,75 @@ mod data;
 mod error;
 mod figures;
 mod layout;
+mod marks;
+mod quantities;
 mod read;
 mod style;
 
 pub use data::{CORRIDOR_SAMPLE_S, DroneData, RunData, Scene, SceneBox, Series, TimedPath};
+pub use quantities::{Motor, Trace};
 pub use error::PlotError;
 pub use read::read_run;
 
-use figures::{Angles, Inputs, Plane, Position3d, SolveTimes, TopView, Velocity};
+use figures::{Angles, BodyRates, Inputs, Plane, Position3d, SolveTimes, TopView, Velocity};
 use layout::{Input, write_figure};
 use std::path::{Path, PathBuf};
 
-/// What the figures show beyond the log.
+/// What the figures show beyond the log: the limits of the scenario the run flew (read from
+/// the scenario attached to the log by `safeflight plot`; the defaults are the paper's angle
+/// bounds and nothing else).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlotOptions {
-    /// Bounds of |roll|, |pitch|, |yaw| \[rad\] (the safe set; not in the log yet). Default the
-    /// paper's `[0.2, 0.05, 0.2]`.
+    /// Bounds of |roll|, |pitch|, |yaw| \[rad\] (the constraint set C). Default the paper's
+    /// `[0.2, 0.05, 0.2]`.
     pub bounds_rad: [f64; 3],
+    /// Bounds of |p|, |q|, |r| [rad/s] in C, when the scenario's filter has them.
+    pub body_rate_bounds_radps: Option<[f64; 3]>,
+    /// Bounds of |vx|, |vy|, |vz| [m/s] in C, when the scenario's filter has them.
+    pub velocity_bounds_mps: Option<[f64; 3]>,
+    /// The filter's terminal set S_T (what every plan reaches at the end of its horizon), when
+    /// the run had a filter.
+    pub terminal_set: Option<TerminalSet>,
     /// Intervention norm above which a step counts as a filter intervention \[N\]. Default 1e-6.
     pub intervention_threshold_n: f64,
-    /// Legend label of the run next to an overlay. Default "filtered".
-    pub run_label: String,
-    /// Legend label of the overlay. Default "bare LQR".
-    pub overlay_label: String,
-    /// The clearances each drone kept, by drone name (from the scenario attached to the log):
-    /// drawn around the obstacles of the top view.
-    pub clearances: std::collections::BTreeMap<String, DroneClearances>,
+    /// Each drone's radii, speed limit and motor bounds, by drone name.
+    pub drones: std::collections::BTreeMap<String, DroneLimits>,
 }
 
-/// The radii a drone kept from every surface \[m\] (see `safeflight_free_space`).
+/// The filter's terminal set S_T, per axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TerminalSet {
+    /// |vx|, |vy|, |vz| bounds [m/s].
+    pub speed_mps: [f64; 3],
+    /// |p|, |q|, |r| bounds [rad/s].
+    pub body_rate_radps: [f64; 3],
+}
+
+/// What bounds one drone \[m, m/s, N\] (see `safeflight_free_space` for the radii).
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct DroneClearances {
-    /// The vehicle's collision radius.
+pub struct DroneLimits {
+    /// The vehicle's collision radius \[m\]: its centre closer than this to a surface is a
+    /// collision.
     pub vehicle_m: f64,
-    /// The safety filter's radius (the vehicle's plus its clearance), when it ran.
+    /// The safety filter's radius (the vehicle's plus its clearance) \[m\], when it ran.
     pub filter_m: Option<f64>,
-    /// The planner's radius (the vehicle's plus its margin), when it planned.
+    /// The planner's radius (the vehicle's plus its margin) \[m\], when it planned.
     pub planner_m: Option<f64>,
+    /// Speed limit of the planned trajectory or of the waypoint reference [m/s], if any.
+    pub max_speed_mps: Option<f64>,
+    /// Smallest and largest thrust of one motor \[N\].
+    pub motor_thrust_n: Option<(f64, f64)>,
 }
 
 impl Default for PlotOptions {
     fn default() -> Self {
         Self {
             bounds_rad: [0.2, 0.05, 0.2],
+            body_rate_bounds_radps: None,
+            velocity_bounds_mps: None,
+            terminal_set: None,
             intervention_threshold_n: 1e-6,
-            run_label: "filtered".into(),
-            overlay_label: "bare LQR".into(),
-            clearances: Default::default(),
+            drones: Default::default(),
         }
     }
 }
@@ -111,6 +133,7 @@ pub fn plot_run(
         };
         let stem = |what: &str| format!("{}_{what}", file_safe(&drone.name));
         written.extend(write_figure(&Angles(&input), out_dir, &stem("angles"))?);
+        written.extend(write_figure(&BodyRates(&input), out_dir, &stem("body_rates"))?);
         written.extend(write_figure(&Velocity(&input, Plane::Xy), out_dir, &stem("velocity_xy"))?);
         written.extend(write_figure(&Velocity(&input, Plane::Xz), out_dir, &stem("velocity_xz"))?);
         written.extend(write_figure(&Position3d(&input), out_dir, &stem("position_3d"))?);

@@ -20,16 +20,20 @@ pub fn register_font() {
     });
 }
 
-/// The flown trajectory (the run being plotted; "filtered" when compared).
-pub const FLOWN: RGBColor = RGBColor(31, 119, 180);
-/// The comparison run ("bare LQR").
-pub const OVERLAY: RGBColor = RGBColor(214, 39, 40);
+/// A run flown with the safety filter: red, as the paper's Fig. 4 ("dotted red: u_safe").
+pub const FILTERED: RGBColor = RGBColor(214, 39, 40);
+/// A run flown by the bare LQR: blue, as the paper's Fig. 4 ("dotted blue: u_des").
+pub const BARE: RGBColor = RGBColor(31, 119, 180);
+/// An overlay of the same kind as the run plotted (another seed or scenario).
+pub const OTHER_RUN: RGBColor = RGBColor(255, 127, 14);
 /// Planned paths and references.
 pub const PLANNED: RGBColor = RGBColor(0, 0, 0);
 /// Earlier (superseded) planned paths.
 pub const EARLIER: RGBColor = RGBColor(150, 150, 150);
-/// The bounds of the safe set.
-pub const BOUND: RGBColor = RGBColor(220, 0, 0);
+/// The bounds of the constraint set (the paper's "red line"; darker than a filtered run).
+pub const BOUND: RGBColor = RGBColor(130, 0, 0);
+/// The filter's terminal set S_T and its radius.
+pub const TERMINAL: RGBColor = RGBColor(40, 150, 70);
 /// Shading of the safe band.
 pub const SAFE_FILL: RGBColor = RGBColor(214, 242, 214);
 /// Shading outside the safe band.
@@ -40,10 +44,6 @@ pub const INTERVENTION: RGBColor = RGBColor(148, 52, 180);
 pub const WALL: RGBColor = RGBColor(205, 110, 70);
 /// The room's outline.
 pub const ROOM: RGBColor = RGBColor(110, 110, 110);
-/// Colours of the four motors.
-pub const MOTORS: [RGBColor; 4] =
-    [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(255, 127, 14), RGBColor(148, 103, 189)];
-
 /// Title of a figure [px].
 pub fn title_font() -> TextStyle<'static> {
     (FONT, 26).into_font().into()

@@ -3,7 +3,9 @@
 use crate::plot::data::{DroneData, SceneBox, TimedPath};
 use crate::plot::layout::{self, DrawResult, Figure, Input, Sample};
 use crate::plot::style::{self, DASH};
-use plotters::coord::Shift;
+use crate::plot::marks;
+use plotters::coord::{CoordTranslate, Shift};
+use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use std::ops::Range;
 
@@ -12,8 +14,8 @@ pub struct Position3d<'a>(pub &'a Input<'a>);
 
 pub(super) type P3 = [f64; 3];
 
-/// Positions `[x, y, z]` of a state or reference series, finite samples only.
-pub(super) fn positions(s: &crate::plot::data::Series) -> Vec<P3> {
+/// Positions `[x, y, z]` of a reference series, finite samples only.
+pub(super) fn reference_positions(s: &crate::plot::data::Series) -> Vec<P3> {
     let (Some(x), Some(y), Some(z)) = (s.column("x"), s.column("y"), s.column("z")) else {
         return Vec::new();
     };
@@ -32,8 +34,8 @@ pub(super) fn top(points: &[P3]) -> Vec<[f64; 2]> {
 
 /// The bounds of the scene: the room if drawn, else everything plotted, padded.
 pub(super) fn bounds(input: &Input<'_>) -> [Range<f64>; 3] {
-    let mut points: Vec<P3> = positions(&input.drone.state);
-    points.extend(input.overlay.map(|o| positions(&o.state)).unwrap_or_default());
+    let mut points: Vec<P3> = input.drone.positions().1;
+    points.extend(input.overlay.map(|o| o.positions().1).unwrap_or_default());
     points.extend(input.drone.planned_paths.iter().flat_map(|p| p.points.iter().copied()));
     if let Some((lo, hi)) = input.run.scene.room {
         points.extend([lo, hi]);
@@ -48,36 +50,55 @@ pub(super) fn bounds(input: &Input<'_>) -> [Range<f64>; 3] {
     })
 }
 
-/// The planned paths to draw: the earlier ones and the latest, or the reference when the run
-/// had no planner.
+/// The planned paths to draw. Each is an adopted RRT* plan, from the reference where it was
+/// adopted to the goal (the planner logs a path only when it replaces the trajectory).
 pub(super) struct Paths<'a> {
-    pub earlier: &'a [TimedPath],
-    pub latest: Option<Vec<P3>>,
-    pub label: &'static str,
+    /// The first plan (from the start), drawn dotted.
+    pub first: Option<&'a TimedPath>,
+    /// The plans adopted between the first and the last, faint.
+    pub between: &'a [TimedPath],
+    /// The last plan adopted (the one the drone flew to the goal), or the reference without a
+    /// planner.
+    pub last: Option<Vec<P3>>,
+    /// Legend label of `last`.
+    pub label: String,
 }
 
 pub(super) fn paths(d: &DroneData) -> Paths<'_> {
-    match d.planned_paths.split_last() {
-        Some((last, earlier)) => {
-            Paths { earlier, latest: Some(last.points.clone()), label: "RRT* path (latest)" }
+    let plans = &d.planned_paths;
+    match plans.len() {
+        0 => {
+            let r = reference_positions(&d.reference);
+            Paths { first: None, between: &[], last: (!r.is_empty()).then_some(r), label: "reference (planned)".into() }
         }
-        None => {
-            let r = positions(&d.reference);
-            Paths { earlier: &[], latest: (!r.is_empty()).then_some(r), label: "reference (planned)" }
-        }
+        1 => Paths {
+            first: None,
+            between: &[],
+            last: Some(plans[0].points.clone()),
+            label: format!("RRT* plan (t = {:.1} s)", plans[0].time_s),
+        },
+        n => Paths {
+            first: Some(&plans[0]),
+            between: &plans[1..n - 1],
+            last: Some(plans[n - 1].points.clone()),
+            label: format!("last plan, adopted at {:.1} s", plans[n - 1].time_s),
+        },
     }
 }
 
 pub(super) fn legend_entries(input: &Input<'_>, p: &Paths<'_>) -> Vec<(Sample, String)> {
-    let mut e = vec![(Sample::Line(style::FLOWN, 2), input.run_label())];
-    if input.overlay.is_some() {
-        e.push((Sample::Dashed(style::OVERLAY, 2), input.overlay_label()));
+    let mut e = input.run_entries(3);
+    if let Some(first) = p.first {
+        e.push((Sample::Dashed(style::PLANNED, 1), format!("first RRT* plan (t = {:.1} s)", first.time_s)));
     }
-    if p.latest.is_some() {
-        e.push((Sample::Dashed(style::PLANNED, 2), p.label.to_owned()));
+    if !p.between.is_empty() {
+        e.push((Sample::Dashed(style::EARLIER, 1), format!("{} plans adopted between", p.between.len())));
     }
-    if !p.earlier.is_empty() {
-        e.push((Sample::Dashed(style::EARLIER, 1), format!("earlier RRT* paths ({})", p.earlier.len())));
+    if p.last.is_some() {
+        e.push((Sample::Dashed(style::PLANNED, 2), p.label.clone()));
+        if p.first.is_some() {
+            e.push((Sample::Text, "(each plan: reference → goal)".to_owned()));
+        }
     }
     if !input.run.scene.obstacles.is_empty() {
         e.push((Sample::Box(style::WALL), "walls".to_owned()));
@@ -85,7 +106,6 @@ pub(super) fn legend_entries(input: &Input<'_>, p: &Paths<'_>) -> Vec<(Sample, S
     if input.run.scene.room.is_some() {
         e.push((Sample::Line(style::ROOM, 1), "room".to_owned()));
     }
-    e.push((Sample::Dot(BLACK), "start (dot), end (cross)".to_owned()));
     e
 }
 
@@ -180,26 +200,76 @@ impl Figure for Position3d<'_> {
                     .map(|e| PathElement::new(vec![v(&e[0]), v(&e[1])], style::solid(style::WALL, 1))),
             )?;
         }
+        // Depth cues: the walls' footprints and the trajectory's shadow on the floor, and drop
+        // lines from the trajectory to the floor every few seconds.
+        let floor = z.start;
+        let on_floor = |p: &P3| (p[0], floor, p[1]);
+        for b in &input.run.scene.obstacles {
+            let (lo, hi) = (b.min(), b.max());
+            let foot = [[lo[0], lo[1], 0.0], [hi[0], lo[1], 0.0], [hi[0], hi[1], 0.0], [lo[0], hi[1], 0.0]];
+            let foot: Vec<_> = foot.iter().map(on_floor).collect();
+            chart.draw_series([Polygon::new(foot, style::WALL.mix(0.45))])?;
+        }
+        let (times, flown) = input.drone.positions();
+        let shadow: Vec<_> = style::decimate(&flown, span).iter().map(on_floor).collect();
+        chart.draw_series(style::segments(&shadow, style::solid(SHADOW, 2)))?;
+        let duration = times.last().copied().unwrap_or(1.0) - times.first().copied().unwrap_or(0.0);
+        let every = marks::arrow_every_s(duration);
+        let mut next = times.first().copied().unwrap_or(0.0);
+        for (t, q) in times.iter().zip(&flown) {
+            if *t >= next {
+                chart.draw_series([PathElement::new(vec![v(q), on_floor(q)], style::solid(SHADOW, 1))])?;
+                next += every;
+            }
+        }
         let p = paths(input.drone);
-        for earlier in p.earlier {
-            let pts: Vec<_> = earlier.points.iter().map(v).collect();
-            chart.draw_series(DashedLineSeries::new(pts, 6, 5, style::solid(style::EARLIER, 1)))?;
-        }
-        if let Some(latest) = &p.latest {
-            let pts: Vec<_> = latest.iter().map(v).collect();
-            chart.draw_series(DashedLineSeries::new(pts, DASH.0, DASH.1, style::solid(style::PLANNED, 2)))?;
-        }
-        let flown = style::decimate(&positions(&input.drone.state), span);
-        let flown_3d: Vec<_> = flown.iter().map(v).collect();
-        chart.draw_series(style::segments(&flown_3d, style::solid(style::FLOWN, 3)))?;
+        draw_paths(chart.plotting_area(), &p, v)?;
+        let plot = chart.plotting_area();
         if let Some(o) = input.overlay {
-            let pts: Vec<_> = style::decimate(&positions(&o.state), span).iter().map(v).collect();
-            chart.draw_series(DashedLineSeries::new(pts, DASH.0, DASH.1, style::solid(style::OVERLAY, 2)))?;
+            let (ot, op) = o.positions();
+            let pts: Vec<_> = style::decimate(&op, span).iter().map(v).collect();
+            layout::draw_line(plot, &pts, input.overlay_look(), 2)?;
+            let all: Vec<_> = op.iter().map(v).collect();
+            marks::draw_arrows(plot, &ot, &all, every, input.overlay_look().color)?;
         }
+        let flown_3d: Vec<_> = style::decimate(&flown, span).iter().map(v).collect();
+        layout::draw_line(plot, &flown_3d, input.run_look(), 3)?;
+        let all: Vec<_> = flown.iter().map(v).collect();
+        marks::draw_arrows(plot, &times, &all, every, input.run_look().color)?;
         if let (Some(first), Some(last)) = (flown.first(), flown.last()) {
-            chart.draw_series([Circle::new(v(first), 6, BLACK.filled())])?;
-            chart.draw_series([Cross::new(v(last), 8, BLACK.stroke_width(3))])?;
+            marks::draw_ends(plot, v(first), v(last))?;
         }
-        layout::legend(&legend_area, &legend_entries(input, &p))
+        let mut entries = legend_entries(input, &p);
+        entries.push((Sample::Line(SHADOW, 2), "shadow on the floor; drop".to_owned()));
+        entries.push((Sample::Text, format!("lines and arrows every {every} s")));
+        entries.push((Sample::Text, "ring: start, square: end".to_owned()));
+        layout::legend(&legend_area, &entries)
     }
+}
+
+/// Colour of the trajectory's shadow and drop lines in the 3D view.
+const SHADOW: RGBColor = RGBColor(150, 150, 150);
+
+/// Draws the plans of `p` (first dotted, those between faint, the last dashed) through `proj`.
+pub(super) fn draw_paths<DB: DrawingBackend, CT: CoordTranslate>(
+    area: &DrawingArea<DB, CT>,
+    p: &Paths<'_>,
+    proj: impl Fn(&P3) -> CT::From,
+) -> DrawResult<DB>
+where
+    CT::From: Clone,
+{
+    for between in p.between {
+        let pts: Vec<_> = between.points.iter().map(&proj).collect();
+        area.draw(&DashedPathElement::new(pts, 6, 5, style::solid(style::EARLIER, 1)))?;
+    }
+    if let Some(first) = p.first {
+        let pts: Vec<_> = first.points.iter().map(&proj).collect();
+        area.draw(&DashedPathElement::new(pts, 3, 4, style::solid(style::PLANNED, 1)))?;
+    }
+    if let Some(last) = &p.last {
+        let pts: Vec<_> = last.iter().map(&proj).collect();
+        area.draw(&DashedPathElement::new(pts, DASH.0, DASH.1, style::solid(style::PLANNED, 2)))?;
+    }
+    Ok(())
 }

@@ -68,14 +68,14 @@ impl Figure for SolveTimes<'_> {
             .x_label_formatter(&xt)
             .y_label_formatter(&style::log_ticks)
             .draw()?;
-        chart.draw_series(points.iter().map(|&p| Circle::new(p, 2, style::FLOWN.mix(0.7).filled())))?;
+        chart.draw_series(points.iter().map(|&p| Circle::new(p, 2, style::FILTERED.mix(0.7).filled())))?;
         chart.draw_series(LineSeries::new(
             [(x.start, median), (x.end, median)],
             style::solid(style::BOUND, 2),
         ))?;
         let p90 = sorted.get(sorted.len() * 9 / 10).copied().unwrap_or(median);
         let entries = vec![
-            (Sample::Dot(style::FLOWN), format!("{field}, {} steps", points.len())),
+            (Sample::Dot(style::FILTERED), format!("{field}, {} steps", points.len())),
             (Sample::Line(style::BOUND, 2), format!("median {median:.1} {u}")),
             (Sample::Text, format!("p90 {p90:.1} {u}")),
             (Sample::Text, format!("max {hi:.1} {u}")),

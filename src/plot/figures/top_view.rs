@@ -1,11 +1,13 @@
-//! Fig. 6: the trajectory from the top, with the walls, the room, the clearances the plant, the
-//! filter and the planner keep around every obstacle, and the filter's corridor planes.
+//! Fig. 6: the trajectory from the top, with the walls, the room, the zones the plant, the
+//! filter and the planner keep the drone's centre out of around every obstacle, the vehicle at
+//! true size along its trajectory, and the filter's corridor planes.
 
-use super::position::{P3, bounds, legend_entries, paths, positions, top};
-use crate::plot::DroneClearances;
+use super::position::{P3, bounds, draw_paths, legend_entries, paths, top};
+use crate::plot::DroneLimits;
+use crate::plot::marks;
 use crate::plot::data::SceneBox;
 use crate::plot::layout::{self, DrawResult, Figure, Input, Sample};
-use crate::plot::style::{self, DASH};
+use crate::plot::style;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -65,26 +67,22 @@ impl Figure for TopView<'_> {
                 vec![(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1]), (lo[0], lo[1])];
             chart.draw_series([PathElement::new(outline, style::solid(style::ROOM, 2))])?;
         }
-        chart.draw_series(input.run.scene.obstacles.iter().map(|b| {
-            let (lo, hi) = (b.min(), b.max());
-            Rectangle::new([(lo[0], lo[1]), (hi[0], hi[1])], style::WALL.mix(0.85).filled())
-        }))?;
-        let clearances = input.opts.clearances.get(&input.drone.name);
-        if let Some(c) = clearances {
-            for b in &input.run.scene.obstacles {
-                chart.draw_series([PathElement::new(
-                    grown_outline(b, c.vehicle_m),
-                    style::solid(style::WALL, 1),
-                )])?;
-                if let Some(r) = c.filter_m {
-                    chart.draw_series([PathElement::new(grown_outline(b, r), style::solid(FILTER, 1))])?;
-                }
-                if let Some(r) = c.planner_m {
-                    let pts = grown_outline(b, r);
-                    chart.draw_series(DashedLineSeries::new(pts, 4, 4, style::solid(style::EARLIER, 1)))?;
-                }
+        // The zones around every wall where the drone's centre must not be, widest first: the
+        // planner's radius, the filter's, the vehicle's (closer is a collision).
+        let limits = input.opts.drones.get(&input.drone.name);
+        if let Some(l) = limits {
+            let zones = [(l.planner_m, PLANNER_ZONE), (l.filter_m, FILTER_ZONE), (Some(l.vehicle_m), CONTACT_ZONE)];
+            for (r, color) in zones {
+                let Some(r) = r else { continue };
+                chart.draw_series(
+                    input.run.scene.obstacles.iter().map(|b| Polygon::new(grown_outline(b, r), color.filled())),
+                )?;
             }
         }
+        chart.draw_series(input.run.scene.obstacles.iter().map(|b| {
+            let (lo, hi) = (b.min(), b.max());
+            Rectangle::new([(lo[0], lo[1]), (hi[0], hi[1])], style::WALL.filled())
+        }))?;
         for corridor in &input.drone.corridors {
             chart.draw_series(corridor.points.chunks_exact(2).map(|s| {
                 PathElement::new(vec![(s[0][0], s[0][1]), (s[1][0], s[1][1])], style::solid(FILTER, 2))
@@ -92,44 +90,71 @@ impl Figure for TopView<'_> {
         }
         let p = paths(input.drone);
         let xy = |q: &P3| (q[0], q[1]);
-        for earlier in p.earlier {
-            let pts: Vec<_> = earlier.points.iter().map(xy).collect();
-            chart.draw_series(DashedLineSeries::new(pts, 6, 5, style::solid(style::EARLIER, 1)))?;
+        draw_paths(chart.plotting_area(), &p, xy)?;
+        let plot = chart.plotting_area();
+        let (times, positions) = input.drone.positions();
+        let duration = times.last().copied().unwrap_or(1.0) - times.first().copied().unwrap_or(0.0);
+        let every = marks::arrow_every_s(duration);
+        let flat: Vec<(f64, f64)> = positions.iter().map(xy).collect();
+        if let Some(l) = limits {
+            // The vehicle at true size (equal aspect), every `every` s and at the end.
+            let mut next = times.first().copied().unwrap_or(0.0);
+            let at_size = times.iter().zip(&flat).filter(|(t, _)| {
+                let due = **t >= next;
+                if due {
+                    next += every;
+                }
+                due
+            });
+            let discs: Vec<(f64, f64)> = at_size.map(|(_, q)| *q).chain(flat.last().copied()).collect();
+            let color = input.run_look().color;
+            for q in &discs {
+                plot.draw(&Polygon::new(marks::circle(*q, l.vehicle_m), color.mix(0.25)))?;
+                plot.draw(&PathElement::new(marks::circle(*q, l.vehicle_m), style::solid(color, 1)))?;
+            }
         }
-        if let Some(latest) = &p.latest {
-            let pts: Vec<_> = latest.iter().map(xy).collect();
-            chart.draw_series(DashedLineSeries::new(pts, DASH.0, DASH.1, style::solid(style::PLANNED, 2)))?;
-        }
-        let flown: Vec<(f64, f64)> = style::decimate(&top(&positions(&input.drone.state)), span)
-            .into_iter()
-            .map(|[a, b]| (a, b))
-            .collect();
-        chart.draw_series(style::segments(&flown, style::solid(style::FLOWN, 3)))?;
         if let Some(o) = input.overlay {
-            let pts: Vec<_> =
-                style::decimate(&top(&positions(&o.state)), span).into_iter().map(|[a, b]| (a, b)).collect();
-            chart.draw_series(DashedLineSeries::new(pts, DASH.0, DASH.1, style::solid(style::OVERLAY, 2)))?;
+            let (ot, op) = o.positions();
+            let pts: Vec<_> = style::decimate(&top(&op), span).into_iter().map(|[a, b]| (a, b)).collect();
+            layout::draw_line(plot, &pts, input.overlay_look(), 2)?;
+            let all: Vec<_> = op.iter().map(xy).collect();
+            marks::draw_arrows(plot, &ot, &all, every, input.overlay_look().color)?;
         }
-        if let (Some(&first), Some(&last)) = (flown.first(), flown.last()) {
-            chart.draw_series([Circle::new(first, 6, BLACK.filled())])?;
-            chart.draw_series([Cross::new(last, 8, BLACK.stroke_width(3))])?;
+        let flown: Vec<(f64, f64)> =
+            style::decimate(&top(&positions), span).into_iter().map(|[a, b]| (a, b)).collect();
+        layout::draw_line(plot, &flown, input.run_look(), 3)?;
+        marks::draw_arrows(plot, &times, &flat, every, input.run_look().color)?;
+        if let (Some(&first), Some(&last)) = (flat.first(), flat.last()) {
+            marks::draw_ends(plot, first, last)?;
         }
         let mut entries = legend_entries(input, &p);
-        entries.extend(clearance_entries(clearances, input));
+        entries.extend(limit_entries(limits, input, every));
         layout::legend(&legend_area, &entries)
     }
 }
 
-/// Legend entries of the clearance outlines and the corridor.
-fn clearance_entries(c: Option<&DroneClearances>, input: &Input<'_>) -> Vec<(Sample, String)> {
+/// Fill of the zone within the vehicle's radius of a wall (a collision).
+const CONTACT_ZONE: RGBColor = RGBColor(232, 170, 140);
+/// Fill of the zone within the filter's radius.
+const FILTER_ZONE: RGBColor = RGBColor(190, 228, 195);
+/// Fill of the zone within the planner's radius.
+const PLANNER_ZONE: RGBColor = RGBColor(228, 228, 228);
+
+/// Legend entries of the zones, the vehicle discs and the corridor.
+fn limit_entries(l: Option<&DroneLimits>, input: &Input<'_>, every: f64) -> Vec<(Sample, String)> {
     let mut e = Vec::new();
-    if let Some(c) = c.filter(|_| !input.run.scene.obstacles.is_empty()) {
-        e.push((Sample::Line(style::WALL, 1), format!("vehicle radius {} m (contact)", c.vehicle_m)));
-        if let Some(r) = c.filter_m {
-            e.push((Sample::Line(FILTER, 1), format!("filter radius {r:.3} m")));
-        }
-        if let Some(r) = c.planner_m {
-            e.push((Sample::Dashed(style::EARLIER, 1), format!("planner radius {r:.3} m")));
+    if let Some(l) = l {
+        e.push((Sample::Dot(input.run_look().color), format!("vehicle, radius {} m,", l.vehicle_m)));
+        e.push((Sample::Text, format!("every {every} s; arrows: time")));
+        if !input.run.scene.obstacles.is_empty() {
+            e.push((Sample::Text, "centre of the drone kept out of:".to_owned()));
+            e.push((Sample::Box(CONTACT_ZONE), format!("{} m: contact (collision)", l.vehicle_m)));
+            if let Some(r) = l.filter_m {
+                e.push((Sample::Box(FILTER_ZONE), format!("{r:.3} m: filter radius")));
+            }
+            if let Some(r) = l.planner_m {
+                e.push((Sample::Box(PLANNER_ZONE), format!("{r:.3} m: planner radius")));
+            }
         }
     }
     if !input.drone.corridors.is_empty() {
@@ -138,5 +163,6 @@ fn clearance_entries(c: Option<&DroneClearances>, input: &Input<'_>) -> Vec<(Sam
             format!("filter corridor planes (every {} s)", crate::plot::CORRIDOR_SAMPLE_S),
         ));
     }
+    e.push((Sample::Text, "ring: start, square: end".to_owned()));
     e
 }

@@ -2,6 +2,7 @@
 
 use crate::plot::data::DroneData;
 use crate::plot::layout::{self, DrawResult, Figure, Input, Sample};
+use crate::plot::marks;
 use crate::plot::style::{self, DASH};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -16,6 +17,14 @@ pub enum Plane {
 }
 
 impl Plane {
+    /// Index of the vertical axis' velocity (vy 1, vz 2).
+    fn axis(self) -> usize {
+        match self {
+            Plane::Xy => 1,
+            Plane::Xz => 2,
+        }
+    }
+
     fn vertical(self) -> &'static str {
         match self {
             Plane::Xy => "vy",
@@ -27,9 +36,24 @@ impl Plane {
 /// The velocity trajectory of one drone in one plane.
 pub struct Velocity<'a>(pub &'a Input<'a>, pub Plane);
 
+/// `(vx, v)` of `d`'s state (or reference) with their times, both finite.
+fn plane_points(d: &DroneData, plane: Plane, reference: bool) -> (Vec<f64>, Vec<(f64, f64)>) {
+    let (h, v) = if reference {
+        (d.reference_velocity(0), d.reference_velocity(plane.axis()))
+    } else {
+        (d.velocity(0), d.velocity(plane.axis()))
+    };
+    h.time_s
+        .iter()
+        .zip(h.values.iter().zip(v.values))
+        .filter(|(_, (a, b))| a.is_finite() && b.is_finite())
+        .map(|(t, (a, b))| (*t, (*a, *b)))
+        .unzip()
+}
+
 impl Figure for Velocity<'_> {
     fn size(&self) -> (u32, u32) {
-        (1200, 850)
+        (1250, 900)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
@@ -41,17 +65,24 @@ impl Figure for Velocity<'_> {
         };
         let (area, legend_area) = layout::page(root, &input.title(name))?;
         let (d, overlay) = (input.drone, input.overlay);
-        let sets: Vec<(&[f64], &[f64])> = [Some(d), overlay]
-            .into_iter()
-            .flatten()
-            .flat_map(|dd| [columns(&dd.state, v), columns(&dd.reference, v)])
-            .collect();
-        let xs = style::span(sets.iter().flat_map(|(a, _)| a.iter().copied()));
-        let ys = style::span(sets.iter().flat_map(|(_, b)| b.iter().copied()));
-        let x = style::padded(xs.unwrap_or((-0.1, 0.1)), 0.06, 0.02);
-        let y = style::padded(ys.unwrap_or((-0.1, 0.1)), 0.06, 0.02);
+        let (times, flown) = plane_points(d, plane, false);
+        let (_, reference) = plane_points(d, plane, true);
+        let other = overlay.map(|o| plane_points(o, plane, false));
+        let limits = input.opts.drones.get(&d.name);
+        let speed = limits.and_then(|l| l.max_speed_mps);
+        let terminal = input.opts.terminal_set.as_ref().filter(|_| d.filtered()).map(|t| t.speed_mps);
+        let box_of = |b: [f64; 3]| (b[0], b[plane.axis()]);
+        let c_box = input.opts.velocity_bounds_mps.map(box_of);
+        let mut all: Vec<(f64, f64)> = flown.iter().chain(&reference).copied().collect();
+        all.extend(other.iter().flat_map(|o| o.1.iter().copied()));
+        let vertical_speed = if plane == Plane::Xy { 1.0 } else { 0.0 };
+        all.extend(speed.map(|s| [(-s, -s * vertical_speed), (s, s * vertical_speed)]).into_iter().flatten());
+        all.extend(c_box.map(|(a, b)| [(-a, -b), (a, b)]).into_iter().flatten());
+        let x = style::padded(style::span(all.iter().map(|p| p.0)).unwrap_or((-0.1, 0.1)), 0.06, 0.02);
+        let y = style::padded(style::span(all.iter().map(|p| p.1)).unwrap_or((-0.1, 0.1)), 0.06, 0.02);
+        let (w, h) = area.dim_in_pixel();
+        let (x, y) = style::equal_aspect(x, y, w.saturating_sub(85 + 40), h.saturating_sub(55 + 30));
         let (xt, yt) = (style::ticks(&x), style::ticks(&y));
-        let diag = (x.end - x.start, y.end - y.start);
         let mut chart = ChartBuilder::on(&area)
             .margin(15)
             .margin_right(25)
@@ -64,97 +95,54 @@ impl Figure for Velocity<'_> {
             .x_label_formatter(&xt)
             .y_label_formatter(&yt)
             .draw()?;
-        let (rx, ry) = columns(&d.reference, v);
-        for run in style::line_runs(rx, ry, &x, &y) {
-            chart.draw_series(DashedLineSeries::new(
-                run,
-                DASH.0,
-                DASH.1,
-                style::PLANNED.mix(0.55).stroke_width(1),
-            ))?;
-        }
-        let (sx, sy) = columns(&d.state, v);
-        for run in style::line_runs(sx, sy, &x, &y) {
-            chart.draw_series(style::segments(&run, style::solid(style::FLOWN, 2)))?;
-        }
-        if let Some(o) = overlay {
-            let (ox, oy) = columns(&o.state, v);
-            for run in style::line_runs(ox, oy, &x, &y) {
-                chart.draw_series(DashedLineSeries::new(
-                    run,
-                    DASH.0,
-                    DASH.1,
-                    style::solid(style::OVERLAY, 2),
-                ))?;
+        let mut entries = input.run_entries(2);
+        if let Some(s) = speed {
+            let inside = |p: &(f64, f64)| if y.contains(&p.1) { *p } else { (f64::NAN, f64::NAN) };
+            let ring: Vec<(f64, f64)> = marks::circle((0.0, 0.0), s).iter().map(inside).collect();
+            let (rx, ry): (Vec<f64>, Vec<f64>) = ring.into_iter().unzip();
+            for run in style::runs(&rx, &ry) {
+                chart.draw_series(DashedLineSeries::new(run, 8, 5, style::solid(BLACK, 1)))?;
             }
+            entries.push((Sample::Dashed(BLACK, 1), format!("speed limit of the plan {s} m/s")));
         }
-        let marked = intervention_points(input, d, v);
-        chart.draw_series(
-            spread(&marked, diag).into_iter().map(|p| Circle::new(p, 3, style::INTERVENTION.filled())),
-        )?;
-        let ends = style::runs(sx, sy).concat();
-        if let (Some(&first), Some(&last)) = (ends.first(), ends.last()) {
-            chart.draw_series([Circle::new(first, 6, BLACK.filled())])?;
-            chart.draw_series([Cross::new(last, 8, BLACK.stroke_width(3))])?;
+        if let Some((a, b)) = c_box {
+            let outline = vec![(-a, -b), (a, -b), (a, b), (-a, b), (-a, -b)];
+            chart.draw_series([PathElement::new(outline, style::solid(style::BOUND, 2))])?;
+            entries.push((Sample::Line(style::BOUND, 2), format!("velocity bound |vx| ≤ {a}, |{v}| ≤ {b}")));
         }
-        let mut entries = vec![(Sample::Line(style::FLOWN, 2), input.run_label())];
-        if overlay.is_some() {
-            entries.push((Sample::Dashed(style::OVERLAY, 2), input.overlay_label()));
+        if let Some(t) = terminal {
+            let (a, b) = box_of(t);
+            let outline = vec![(-a, -b), (a, -b), (a, b), (-a, b), (-a, -b)];
+            chart.draw_series(DashedLineSeries::new(outline, 6, 4, style::solid(style::TERMINAL, 2)))?;
+            entries.push((Sample::Dashed(style::TERMINAL, 2), format!("terminal set S_T (|v| ≤ {a} m/s)")));
+        }
+        for run in style::line_runs(&reference.iter().map(|p| p.0).collect::<Vec<_>>(), &reference.iter().map(|p| p.1).collect::<Vec<_>>(), &x, &y) {
+            chart.draw_series(DashedLineSeries::new(run, DASH.0, DASH.1, style::PLANNED.mix(0.55).stroke_width(1)))?;
         }
         entries.push((Sample::Dashed(RGBColor(110, 110, 110), 1), "reference (planned)".to_owned()));
-        if d.intervention().is_some() {
-            let n = d.intervention().map_or(0, |i| i.1.len());
-            entries.push((
-                Sample::Dot(style::INTERVENTION),
-                format!("filter intervenes ({} of {n} steps)", marked.len()),
-            ));
+        let plot = chart.plotting_area();
+        let line = |pts: &[(f64, f64)]| {
+            let (a, b): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
+            style::line_runs(&a, &b, &x, &y).concat()
+        };
+        layout::draw_line(plot, &line(&flown), input.run_look(), 2)?;
+        let every = marks::arrow_every_s(times.last().copied().unwrap_or(1.0) - times.first().copied().unwrap_or(0.0));
+        if let Some((ot, op)) = &other {
+            layout::draw_line(plot, &line(op), input.overlay_look(), 2)?;
+            marks::draw_arrows(plot, ot, op, every, input.overlay_look().color)?;
         }
-        entries.push((Sample::Dot(BLACK), "start (dot), end (cross)".to_owned()));
+        marks::draw_arrows(plot, &times, &flown, every, input.run_look().color)?;
+        if let Some((_, t, norm)) = d.intervention() {
+            let threshold = input.opts.intervention_threshold_n;
+            let n = norm.iter().filter(|n| **n > threshold).count();
+            entries.push((Sample::Text, format!("filter intervened on {n} of {} steps", t.len())));
+        }
+        if let (Some(&first), Some(&last)) = (flown.first(), flown.last()) {
+            marks::draw_ends(chart.plotting_area(), first, last)?;
+        }
+        entries.push((Sample::Text, format!("arrows: direction of time, every {every} s")));
+        entries.push((Sample::Text, "ring: start, square: end".to_owned()));
         layout::legend(&legend_area, &entries)
     }
 }
 
-/// `(vx, v)` columns of a state or reference series (empty if absent).
-fn columns<'s>(s: &'s crate::plot::data::Series, v: &str) -> (&'s [f64], &'s [f64]) {
-    let (x, y) = (s.column("vx").unwrap_or(&[]), s.column(v).unwrap_or(&[]));
-    let n = x.len().min(y.len());
-    (&x[..n], &y[..n])
-}
-
-/// The drone's `(vx, v)` at the samples where the filter intervened.
-fn intervention_points(input: &Input<'_>, d: &DroneData, v: &str) -> Vec<(f64, f64)> {
-    let Some((_, t, norm)) = d.intervention() else {
-        return Vec::new();
-    };
-    let threshold = input.opts.intervention_threshold_n;
-    let (sx, sy) = columns(&d.state, v);
-    let times: Vec<f64> = t.iter().zip(norm).filter(|(_, n)| **n > threshold).map(|(t, _)| *t).collect();
-    // State and filter are logged at the same steps; match by time.
-    let mut out = Vec::with_capacity(times.len());
-    let mut j = 0;
-    for t in times {
-        while j < d.state.time_s.len() && d.state.time_s[j] < t - 1e-9 {
-            j += 1;
-        }
-        if j < sx.len() && (d.state.time_s[j] - t).abs() < 1e-6 && sx[j].is_finite() && sy[j].is_finite() {
-            out.push((sx[j], sy[j]));
-        }
-    }
-    out
-}
-
-/// The points of `points` at least 2 % of the axes (`span` = widths of the x and y ranges) from
-/// the previously kept one: markers that do not hide the line.
-fn spread(points: &[(f64, f64)], span: (f64, f64)) -> Vec<(f64, f64)> {
-    let mut kept: Vec<(f64, f64)> = Vec::new();
-    for &p in points {
-        let far = kept.last().is_none_or(|q| {
-            let (dx, dy) = ((p.0 - q.0) / span.0, (p.1 - q.1) / span.1);
-            dx * dx + dy * dy > 0.02 * 0.02
-        });
-        if far {
-            kept.push(p);
-        }
-    }
-    kept
-}
