@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 /// drone's radii, speed limit and motor bounds. The defaults when the log has no scenario.
 pub fn options_for(run: &RunData) -> PlotOptions {
     let mut opts = PlotOptions::default();
-    let Some(Ok(loaded)) = run.scenario_text.as_deref().map(|t| LoadedScenario::from_text(t, "attached", None))
+    let Some(Ok(loaded)) =
+        run.scenario_text.as_deref().map(|t| LoadedScenario::from_text(t, "attached", None))
     else {
         return opts;
     };

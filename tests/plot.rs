@@ -4,7 +4,8 @@
 //! Outputs go to `$TMPDIR/safeflight_plot_tests/<test>/` and are left there for inspection.
 
 use nalgebra::Vector3;
-use safeflight::plot::{PlotError, PlotOptions, RunData, plot_run, read_run};
+use safeflight::plot::{Motor, PlotError, PlotOptions, RunData, Trace, plot_run, read_run};
+use safeflight::plot_cli::options_for;
 use safeflight::{RunOptions, Simulation, scenario::LoadedScenario};
 use safeflight_core::{Obstacle, Reference, Room, TelemetryPath};
 use safeflight_log::{LogSettings, McapRecorder, RunInfo, ScenePath};
@@ -127,7 +128,8 @@ fn filtered_log(dir: &Path) -> PathBuf {
 /// Every written file: a PNG that starts with the PNG signature and is not trivially small, an
 /// SVG that holds an `<svg` element.
 fn assert_figures(files: &[PathBuf], drones: &[&str], with_filter: bool) {
-    let mut stems = vec!["angles", "velocity_xy", "velocity_xz", "position_3d", "top_view", "inputs"];
+    let mut stems =
+        vec!["angles", "body_rates", "velocity_xy", "velocity_xz", "position_3d", "top_view", "inputs"];
     if with_filter {
         stems.push("solve_times");
     }
@@ -310,4 +312,186 @@ fn plotting_into_a_file_path_is_an_error_not_a_panic() {
     std::fs::write(&blocker, "x").unwrap();
     let err = plot_run(&run, None, &blocker.join("figures"), &PlotOptions::default()).unwrap_err();
     assert!(matches!(err, PlotError::CreateDir { .. }), "{err}");
+}
+
+/// `topic -> field -> (time [s], value)` of every numeric JSON field, read straight from the
+/// MCAP file: the oracle the figures' series are checked against.
+type RawLog = BTreeMap<String, BTreeMap<String, Vec<(f64, f64)>>>;
+
+fn raw_log(path: &Path) -> RawLog {
+    let bytes = std::fs::read(path).unwrap();
+    let mut out = RawLog::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        let Ok(serde_json::Value::Object(fields)) = serde_json::from_slice(&message.data) else { continue };
+        let topic = out.entry(message.channel.topic.clone()).or_default();
+        for (name, value) in fields {
+            if let Some(v) = value.as_f64() {
+                topic.entry(name).or_default().push((message.log_time as f64 * 1e-9, v));
+            }
+        }
+    }
+    out
+}
+
+/// `trace` is exactly the raw log's `topic`/`field`, sample by sample, in `unit`.
+fn assert_trace(trace: Trace<'_>, raw: &RawLog, topic: &str, field: &str, unit: &str) {
+    let expected = &raw[topic][field];
+    assert_eq!(trace.unit, unit, "{topic}.{field}");
+    assert!(trace.field.ends_with(&format!(".{field}")), "{} for {field}", trace.field);
+    assert_eq!(trace.values.len(), expected.len(), "{topic}.{field}");
+    for ((t, v), (et, ev)) in trace.time_s.iter().zip(trace.values).zip(expected) {
+        assert!((t - et).abs() < 1e-9 && (v - ev).abs() < 1e-12, "{topic}.{field} at {et}: {v} != {ev}");
+    }
+}
+
+/// Root mean square of `a - b`, relative to that of `b`.
+fn relative_rms(a: &[f64], b: &[f64]) -> f64 {
+    let err: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum();
+    let size: f64 = b.iter().map(|y| y * y).sum();
+    (err / size.max(1e-300)).sqrt()
+}
+
+/// Central differences of `values` over `time_s` (the interior samples).
+fn derivative(time_s: &[f64], values: &[f64]) -> Vec<f64> {
+    (1..values.len() - 1).map(|i| (values[i + 1] - values[i - 1]) / (time_s[i + 1] - time_s[i - 1])).collect()
+}
+
+#[test]
+fn every_figure_plots_the_logged_field_in_its_unit() {
+    let d = dir("series");
+    let path = log_of("paper_maze", Variant { wall_clock: true, ..Default::default() }, &d);
+    let (run, raw) = (read(&path), raw_log(&path));
+    let cf1 = run.drone("cf1").unwrap();
+    // Angles and body rates (the angles and body-rate figures), velocities (the phase plots),
+    // the reference's velocity, the motor thrusts (the input figure).
+    for (i, axis) in ["roll", "pitch", "yaw"].into_iter().enumerate() {
+        assert_trace(cf1.attitude(i), &raw, "/cf1/state", axis, "rad");
+    }
+    for (i, axis) in ["p", "q", "r"].into_iter().enumerate() {
+        assert_trace(cf1.body_rate(i), &raw, "/cf1/state", axis, "rad/s");
+    }
+    for (i, axis) in ["vx", "vy", "vz"].into_iter().enumerate() {
+        assert_trace(cf1.velocity(i), &raw, "/cf1/state", axis, "m/s");
+        assert_trace(cf1.reference_velocity(i), &raw, "/cf1/reference", axis, "m/s");
+    }
+    for m in 0..4 {
+        let f = format!("f{}", m + 1);
+        assert_trace(cf1.motor_thrust(m, Motor::Desired), &raw, "/cf1/u_des", &f, "N");
+        assert_trace(cf1.motor_thrust(m, Motor::Applied), &raw, "/cf1/u_safe", &f, "N");
+    }
+    // The units hold physically: the velocity is the derivative of the position, the body rates
+    // those of the angles (small angles), the four thrusts carry the weight (27 g).
+    let (t, positions) = cf1.positions();
+    assert_eq!(positions.len(), raw["/cf1/state"]["x"].len());
+    for axis in 0..3 {
+        let p: Vec<f64> = positions.iter().map(|q| q[axis]).collect();
+        assert!((p[7] - raw["/cf1/state"][["x", "y", "z"][axis]][7].1).abs() < 1e-12);
+        let v = &cf1.velocity(axis).values[1..t.len() - 1];
+        let rms = relative_rms(&derivative(&t, &p), v);
+        assert!(rms < 0.1, "d{axis}/dt against v{axis}: relative rms {rms}");
+    }
+    for axis in 0..3 {
+        let rate = &cf1.body_rate(axis).values[1..t.len() - 1];
+        let rms = relative_rms(&derivative(&t, cf1.attitude(axis).values), rate);
+        assert!(rms < 0.35, "angle {axis} rate: relative rms {rms}");
+    }
+    let total: Vec<f64> = (0..cf1.u_safe.len())
+        .map(|k| (0..4).map(|m| cf1.motor_thrust(m, Motor::Applied).values[k]).sum())
+        .collect();
+    let mean = total.iter().sum::<f64>() / total.len() as f64;
+    assert!((mean - 0.027 * 9.81).abs() < 0.03 * 0.027 * 9.81, "mean total thrust {mean} N");
+    // The intervention panel: the filter's norm ‖u_safe − u_des‖ [N], step by step.
+    let (field, it, norm) = cf1.intervention().unwrap();
+    assert_eq!(field, "intervention_n");
+    assert_eq!(it.len(), raw["/cf1/filter"]["intervention_n"].len());
+    for (k, n) in norm.iter().enumerate() {
+        let diff: f64 = (0..4)
+            .map(|m| {
+                cf1.motor_thrust(m, Motor::Applied).values[k] - cf1.motor_thrust(m, Motor::Desired).values[k]
+            })
+            .map(|x| x * x)
+            .sum::<f64>()
+            .sqrt();
+        assert!((n - diff).abs() < 1e-9, "step {k}: intervention {n} N, ‖u_safe − u_des‖ = {diff} N");
+    }
+    // The solve-time figure: the wall-clock timing field, never a count.
+    let (field, _, solve) = cf1.solve_time().unwrap();
+    assert_eq!(field, "wall_solve_us");
+    assert_eq!(solve.len(), raw["/cf1/filter"]["wall_solve_us"].len());
+    // The plans of the top and 3D views: every adopted plan, the last one the last adopted.
+    let planner = &raw["/cf1/planner"]["adopted"];
+    let adopted: Vec<f64> = planner.iter().filter(|(_, a)| *a == 1.0).map(|(t, _)| *t).collect();
+    assert_eq!(cf1.planned_paths.len(), adopted.len());
+    let last = cf1.planned_paths.last().unwrap();
+    assert!((last.time_s - adopted.last().unwrap()).abs() < 1e-9);
+    let goal = last.points.last().unwrap();
+    assert!(
+        (goal[0] - 1.0).abs() < 0.06 && (goal[1] - 1.2).abs() < 0.06,
+        "a plan ends at the goal: {goal:?}"
+    );
+}
+
+/// The text of figure `name` of `dir` (its SVG).
+fn svg_text(dir: &Path, name: &str) -> String {
+    std::fs::read_to_string(dir.join(format!("{name}.svg"))).unwrap()
+}
+
+#[test]
+fn the_limits_come_from_the_attached_scenario_and_are_drawn() {
+    let d = dir("limits");
+    let filtered = read(&log_of("paper_maze", Variant::default(), &d));
+    let bare = read(&log_of("paper_maze", Variant { no_filter: true, ..Default::default() }, &d));
+    let opts = options_for(&filtered);
+    assert_eq!(opts.bounds_rad, [0.2, 0.05, 0.2]);
+    let cf1 = &opts.drones["cf1"];
+    assert_eq!(cf1.max_speed_mps, Some(0.5));
+    assert!((cf1.vehicle_m - 0.07).abs() < 1e-12);
+    assert!((cf1.planner_m.unwrap() - 0.11).abs() < 1e-12);
+    let (lo, hi) = cf1.motor_thrust_n.unwrap();
+    assert!(lo >= 0.0 && hi > 0.027 * 9.81 / 4.0, "{lo}..{hi} N");
+    let terminal = opts.terminal_set.as_ref().expect("a filtered run has a terminal set");
+    assert_eq!(terminal.body_rate_radps, [0.1; 3]);
+    assert!(opts.body_rate_bounds_radps.is_none(), "paper_maze bounds no rate");
+    let bare_opts = options_for(&bare);
+    assert!(bare_opts.terminal_set.is_none() && bare_opts.drones["cf1"].filter_m.is_none());
+
+    let out = d.join("figures");
+    plot_run(&filtered, Some(&bare), &out, &opts).unwrap();
+    let inputs = svg_text(&out, "cf1_inputs");
+    assert!(inputs.contains(&format!("motor bounds (U) {lo:.4}..{hi:.4} N")), "motor bounds in the legend");
+    assert!(svg_text(&out, "cf1_body_rates").contains("S_T: |q| ≤ 0.10 rad/s"));
+    let velocity = svg_text(&out, "cf1_velocity_xy");
+    assert!(velocity.contains("speed limit of the plan 0.5 m/s") && velocity.contains("terminal set S_T"));
+    let top = svg_text(&out, "cf1_top_view");
+    assert!(top.contains("vehicle, radius 0.07 m") && top.contains("0.110 m: planner radius"));
+    let last = filtered.drone("cf1").unwrap().planned_paths.last().unwrap().time_s;
+    assert!(top.contains(&format!("last plan, adopted at {last:.1} s")), "the last plan says what it is");
+    assert!(svg_text(&out, "cf1_angles").contains("safety-filter intervention"));
+}
+
+#[test]
+fn an_overlay_is_labelled_by_its_own_log() {
+    let d = dir("labels");
+    let filtered = read(&log_of("paper_maze", Variant::default(), &d));
+    let other = read(&log_of(
+        "paper_maze_waypoints",
+        Variant { seed: Some(2), no_filter: true, ..Default::default() },
+        &d,
+    ));
+    let out = d.join("bare_other_scenario");
+    plot_run(&filtered, Some(&other), &out, &options_for(&filtered)).unwrap();
+    for figure in ["cf1_angles", "cf1_velocity_xz", "cf1_top_view", "cf1_position_3d", "cf1_body_rates"] {
+        let text = svg_text(&out, figure);
+        assert!(text.contains("filtered (filter on)") && text.contains("paper_maze, seed 1"), "{figure}");
+        assert!(text.contains("overlay: bare LQR (filter off)"), "{figure}");
+        assert!(text.contains("paper_maze_waypoints, seed 2"), "{figure}");
+    }
+    // A filtered overlay of another scenario is not called "bare LQR".
+    let other = read(&log_of("step_tracking", Variant::default(), &d));
+    let out = d.join("filtered_other_scenario");
+    plot_run(&filtered, Some(&other), &out, &options_for(&filtered)).unwrap();
+    let text = svg_text(&out, "cf1_angles");
+    assert!(text.contains("overlay: filtered (filter on)") && !text.contains("bare LQR"));
+    assert!(text.contains("step_tracking, seed 0"));
 }

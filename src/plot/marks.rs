@@ -90,7 +90,11 @@ mod test {
     #[test]
     fn about_ten_arrows_at_round_spacings() {
         for (duration, every) in [(15.0, 2.0), (30.0, 5.0), (8.0, 1.0), (4.0, 0.5), (100.0, 10.0)] {
-            assert!((arrow_every_s(duration) - every).abs() < 1e-9, "{duration}: {}", arrow_every_s(duration));
+            assert!(
+                (arrow_every_s(duration) - every).abs() < 1e-9,
+                "{duration}: {}",
+                arrow_every_s(duration)
+            );
         }
     }
 }

@@ -34,8 +34,8 @@ mod read;
 mod style;
 
 pub use data::{CORRIDOR_SAMPLE_S, DroneData, RunData, Scene, SceneBox, Series, TimedPath};
-pub use quantities::{Motor, Trace};
 pub use error::PlotError;
+pub use quantities::{Motor, Trace};
 pub use read::read_run;
 
 use figures::{Angles, BodyRates, Inputs, Plane, Position3d, SolveTimes, TopView, Velocity};

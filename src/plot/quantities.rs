@@ -30,7 +30,8 @@ const RATES: [(&str, &str); 3] = [("p", "state.p"), ("q", "state.q"), ("r", "sta
 const VELOCITIES: [(&str, &str); 3] = [("vx", "state.vx"), ("vy", "state.vy"), ("vz", "state.vz")];
 const REFERENCE_VELOCITIES: [(&str, &str); 3] =
     [("vx", "reference.vx"), ("vy", "reference.vy"), ("vz", "reference.vz")];
-const DESIRED: [(&str, &str); 4] = [("f1", "u_des.f1"), ("f2", "u_des.f2"), ("f3", "u_des.f3"), ("f4", "u_des.f4")];
+const DESIRED: [(&str, &str); 4] =
+    [("f1", "u_des.f1"), ("f2", "u_des.f2"), ("f3", "u_des.f3"), ("f4", "u_des.f4")];
 const APPLIED: [(&str, &str); 4] =
     [("f1", "u_safe.f1"), ("f2", "u_safe.f2"), ("f3", "u_safe.f3"), ("f4", "u_safe.f4")];
 

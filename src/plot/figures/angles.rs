@@ -20,7 +20,8 @@ impl Figure for Angles<'_> {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         let input = self.0;
-        let (plots, legend_area) = layout::page(root, &input.title("attitude, the angle bounds, the filter"))?;
+        let (plots, legend_area) =
+            layout::page(root, &input.title("attitude, the angle bounds, the filter"))?;
         let (d, overlay) = (input.drone, input.overlay);
         let x = time_range(input);
         let has_filter = d.intervention().is_some();
@@ -76,18 +77,26 @@ fn draw_interventions<DB: DrawingBackend>(
     let mut chart = ChartBuilder::on(area)
         .margin(8)
         .margin_right(20)
-        .caption(format!("safety-filter intervention ‖u_safe − u_des‖ (log field {field})"), style::caption_font())
+        .caption(
+            format!("safety-filter intervention ‖u_safe − u_des‖ (log field {field})"),
+            style::caption_font(),
+        )
         .x_label_area_size(50)
         .y_label_area_size(80)
         .build_cartesian_2d(x.clone(), y.clone())?;
     let (xt, yt) = (style::ticks(x), style::ticks(&y));
     let mut mesh = chart.configure_mesh();
     style::house_mesh(&mut mesh);
-    mesh.y_desc("intervention [N]").x_desc("time [s]").x_label_formatter(&xt).y_label_formatter(&yt).y_labels(4);
+    mesh.y_desc("intervention [N]")
+        .x_desc("time [s]")
+        .x_label_formatter(&xt)
+        .y_label_formatter(&yt)
+        .y_labels(4);
     mesh.draw()?;
     let half = 0.5 * layout::sample_period(t);
     chart.draw_series(
-        bars.iter().map(|&(t, n)| Rectangle::new([(t - half, 0.0), (t + half, n)], style::INTERVENTION.filled())),
+        bars.iter()
+            .map(|&(t, n)| Rectangle::new([(t - half, 0.0), (t + half, n)], style::INTERVENTION.filled())),
     )?;
     Ok((bars.len(), t.len()))
 }

@@ -29,7 +29,9 @@ impl Figure for BodyRates<'_> {
             let bound = opts.body_rate_bounds_radps.map(|b| b[i]);
             let limits = match (bound, terminal) {
                 (Some(b), _) => format!("   (constraint |{name}| ≤ {b:.2} rad/s)"),
-                (None, Some(t)) => format!("   (no rate constraint; S_T: |{name}| ≤ {:.2} rad/s)", t.body_rate_radps[i]),
+                (None, Some(t)) => {
+                    format!("   (no rate constraint; S_T: |{name}| ≤ {:.2} rad/s)", t.body_rate_radps[i])
+                }
                 (None, None) => "   (no rate constraint)".to_owned(),
             };
             let p = Panel {

@@ -49,7 +49,10 @@ impl Figure for Inputs<'_> {
             }
             mesh.draw()?;
             for b in bounds.map(|(lo, hi)| [lo, hi]).into_iter().flatten() {
-                chart.draw_series(LineSeries::new([(x.start, b), (x.end, b)], style::solid(style::BOUND, 2)))?;
+                chart.draw_series(LineSeries::new(
+                    [(x.start, b), (x.end, b)],
+                    style::solid(style::BOUND, 2),
+                ))?;
             }
             let plot = chart.plotting_area();
             let applied_trace = d.motor_thrust(i, Motor::Applied);

@@ -2,8 +2,8 @@
 
 use crate::plot::data::{DroneData, SceneBox, TimedPath};
 use crate::plot::layout::{self, DrawResult, Figure, Input, Sample};
-use crate::plot::style::{self, DASH};
 use crate::plot::marks;
+use crate::plot::style::{self, DASH};
 use plotters::coord::{CoordTranslate, Shift};
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
@@ -69,7 +69,12 @@ pub(super) fn paths(d: &DroneData) -> Paths<'_> {
     match plans.len() {
         0 => {
             let r = reference_positions(&d.reference);
-            Paths { first: None, between: &[], last: (!r.is_empty()).then_some(r), label: "reference (planned)".into() }
+            Paths {
+                first: None,
+                between: &[],
+                last: (!r.is_empty()).then_some(r),
+                label: "reference (planned)".into(),
+            }
         }
         1 => Paths {
             first: None,

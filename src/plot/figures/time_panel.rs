@@ -28,12 +28,18 @@ pub struct Panel<'a> {
 /// The time axis of a figure: the run's and the overlay's state times.
 pub fn time_range(input: &Input<'_>) -> Range<f64> {
     let span = |t: &[f64]| style::span(t.iter().copied());
-    let times = style::union(span(&input.drone.state.time_s), input.overlay.and_then(|o| span(&o.state.time_s)));
+    let times =
+        style::union(span(&input.drone.state.time_s), input.overlay.and_then(|o| span(&o.state.time_s)));
     style::padded(times.unwrap_or((0.0, 1.0)), 0.0, 1e-3)
 }
 
 /// Draws `p` on `area` over the times `x`.
-pub fn draw_panel<DB: DrawingBackend>(area: &Area<DB>, input: &Input<'_>, x: &Range<f64>, p: &Panel<'_>) -> DrawResult<DB> {
+pub fn draw_panel<DB: DrawingBackend>(
+    area: &Area<DB>,
+    input: &Input<'_>,
+    x: &Range<f64>,
+    p: &Panel<'_>,
+) -> DrawResult<DB> {
     let values = p.own.values.iter().chain(p.other.iter().flat_map(|o| o.values));
     let extent = style::span(values.map(|v| v.abs())).map_or(0.0, |s| s.1);
     let limit = p.bound.or(p.terminal).unwrap_or(0.0);

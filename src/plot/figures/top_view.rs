@@ -4,9 +4,9 @@
 
 use super::position::{P3, bounds, draw_paths, legend_entries, paths, top};
 use crate::plot::DroneLimits;
-use crate::plot::marks;
 use crate::plot::data::SceneBox;
 use crate::plot::layout::{self, DrawResult, Figure, Input, Sample};
+use crate::plot::marks;
 use crate::plot::style;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -71,11 +71,17 @@ impl Figure for TopView<'_> {
         // planner's radius, the filter's, the vehicle's (closer is a collision).
         let limits = input.opts.drones.get(&input.drone.name);
         if let Some(l) = limits {
-            let zones = [(l.planner_m, PLANNER_ZONE), (l.filter_m, FILTER_ZONE), (Some(l.vehicle_m), CONTACT_ZONE)];
+            let zones =
+                [(l.planner_m, PLANNER_ZONE), (l.filter_m, FILTER_ZONE), (Some(l.vehicle_m), CONTACT_ZONE)];
             for (r, color) in zones {
                 let Some(r) = r else { continue };
                 chart.draw_series(
-                    input.run.scene.obstacles.iter().map(|b| Polygon::new(grown_outline(b, r), color.filled())),
+                    input
+                        .run
+                        .scene
+                        .obstacles
+                        .iter()
+                        .map(|b| Polygon::new(grown_outline(b, r), color.filled())),
                 )?;
             }
         }

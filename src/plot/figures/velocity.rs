@@ -116,8 +116,18 @@ impl Figure for Velocity<'_> {
             chart.draw_series(DashedLineSeries::new(outline, 6, 4, style::solid(style::TERMINAL, 2)))?;
             entries.push((Sample::Dashed(style::TERMINAL, 2), format!("terminal set S_T (|v| ≤ {a} m/s)")));
         }
-        for run in style::line_runs(&reference.iter().map(|p| p.0).collect::<Vec<_>>(), &reference.iter().map(|p| p.1).collect::<Vec<_>>(), &x, &y) {
-            chart.draw_series(DashedLineSeries::new(run, DASH.0, DASH.1, style::PLANNED.mix(0.55).stroke_width(1)))?;
+        for run in style::line_runs(
+            &reference.iter().map(|p| p.0).collect::<Vec<_>>(),
+            &reference.iter().map(|p| p.1).collect::<Vec<_>>(),
+            &x,
+            &y,
+        ) {
+            chart.draw_series(DashedLineSeries::new(
+                run,
+                DASH.0,
+                DASH.1,
+                style::PLANNED.mix(0.55).stroke_width(1),
+            ))?;
         }
         entries.push((Sample::Dashed(RGBColor(110, 110, 110), 1), "reference (planned)".to_owned()));
         let plot = chart.plotting_area();
@@ -126,7 +136,9 @@ impl Figure for Velocity<'_> {
             style::line_runs(&a, &b, &x, &y).concat()
         };
         layout::draw_line(plot, &line(&flown), input.run_look(), 2)?;
-        let every = marks::arrow_every_s(times.last().copied().unwrap_or(1.0) - times.first().copied().unwrap_or(0.0));
+        let every = marks::arrow_every_s(
+            times.last().copied().unwrap_or(1.0) - times.first().copied().unwrap_or(0.0),
+        );
         if let Some((ot, op)) = &other {
             layout::draw_line(plot, &line(op), input.overlay_look(), 2)?;
             marks::draw_arrows(plot, ot, op, every, input.overlay_look().color)?;
@@ -145,4 +157,3 @@ impl Figure for Velocity<'_> {
         layout::legend(&legend_area, &entries)
     }
 }
-
