@@ -5,15 +5,18 @@
 //!
 //! | file | content | paper |
 //! |---|---|---|
-//! | `<drone>_angles` | roll, pitch, yaw against time; safe set shaded green, violations red, bounds as red lines, filter interventions along the time axis | Fig. 4 |
-//! | `<drone>_velocity_xy`, `<drone>_velocity_xz` | vx against vy and vz, with the reference velocity | Fig. 5a,b |
-//! | `<drone>_position_3d` | 3D trajectory, walls as boxes, RRT* paths dashed black | Fig. 5c |
-//! | `<drone>_top_view` | x-y view with the walls filled, the room, paths and trajectories | Fig. 6 |
-//! | `<drone>_inputs` | u_des and u_safe per motor against time | |
-//! | `<drone>_solve_times` | the filter's solve time per step and its median (only with a filter channel) | |
+//! | `<drone>_angles` | roll, pitch, yaw against time; safe set shaded green, violations red, bounds as dark red lines; under them, once, the filter's intervention ‖u_safe − u_des‖ \[N\] on its own axis | Fig. 4 |
+//! | `<drone>_body_rates` | p, q, r against time with the constraint set's rate bounds (when the scenario has them) and the terminal set's rate bound (with a filter) | Fig. 4 ("angular velocities") |
+//! | `<drone>_velocity_xy`, `<drone>_velocity_xz` | vx against vy and vz at true aspect, with the reference velocity, arrows of time, the start (ring) and end (square), the plan's speed limit and the terminal set's speed box | Fig. 5a,b |
+//! | `<drone>_position_3d` | 3D trajectory, looking along the walls, with its shadow and drop lines to the floor and the adopted RRT* plans | Fig. 5c |
+//! | `<drone>_top_view` | x-y view with the walls, the zones within the vehicle's, the filter's and the planner's radii, the vehicle at true size every few seconds, the first and last adopted plans | Fig. 6 |
+//! | `<drone>_inputs` | u_des and u_safe per motor against time, within the motor bounds | |
+//! | `<drone>_solve_times` | the filter's solve time per step and its median (only with a timing field) | |
 //!
-//! With an overlay (the bare-LQR run of a comparison), the overlay's drone of the same name is
-//! drawn dashed red and the legends read "bare LQR" against "filtered".
+//! Colours follow the paper's Fig. 4: a filtered run red, a bare-LQR run blue (whether a log
+//! had the filter is read from its `/<drone>/filter` channel). The overlay is dashed, labelled
+//! by its own log (filter on or off, scenario, seed), and orange when it is of the plotted
+//! run's kind.
 //!
 //! ```no_run
 //! # use safeflight::plot::{read_run, plot_run, PlotOptions};

@@ -163,8 +163,8 @@ impl Figure for Position3d<'_> {
         let mut chart =
             ChartBuilder::on(&area).margin(20).build_cartesian_3d(x.clone(), z.clone(), y.clone())?;
         chart.with_projection(|mut pb| {
-            pb.yaw = 0.6;
-            pb.pitch = 0.5;
+            pb.yaw = 1.2;
+            pb.pitch = 0.4;
             pb.scale = 0.85;
             pb.into_matrix()
         });
@@ -179,12 +179,15 @@ impl Figure for Position3d<'_> {
             .z_formatter(&|x| format!("{x:.1}"))
             .draw()?;
         // Axis names at the ends of the axes' label rows.
-        let (xm, ym) = (0.5 * (x.start + x.end), 0.5 * (y.start + y.end));
+        // Axis names beside the tick labels plotters draws at this view: x along the top right
+        // edge, y along the front, z up the right.
+        let (xm, ym, zm) = (0.5 * (x.start + x.end), 0.5 * (y.start + y.end), 0.5 * (z.start + z.end));
+        let (dy, dz) = (y.end - y.start, z.end - z.start);
         let font = style::axis_font();
         chart.draw_series([
-            Text::new("x [m]", (xm, z.start, y.end + 0.14 * (y.end - y.start)), font.clone()),
+            Text::new("x [m]", (xm, z.end + 0.12 * dz, y.start - 0.12 * dy), font.clone()),
             Text::new("y [m]", (x.end + 0.12 * (x.end - x.start), z.start, ym), font.clone()),
-            Text::new("z [m]", (x.start, z.end + 0.06 * (z.end - z.start), y.end), font.clone()),
+            Text::new("z [m]", (x.end, zm, y.start - 0.13 * dy), font.clone()),
         ])?;
         if let Some((lo, hi)) = input.run.scene.room {
             chart.draw_series(
@@ -205,7 +208,7 @@ impl Figure for Position3d<'_> {
                     .map(|e| PathElement::new(vec![v(&e[0]), v(&e[1])], style::solid(style::WALL, 1))),
             )?;
         }
-        // Depth cues: the walls' footprints and the trajectory's shadow on the floor, and drop
+        // Depth cues (the view looks along the walls, not through them): the walls' footprints and the trajectory's shadow on the floor, and drop
         // lines from the trajectory to the floor every few seconds.
         let floor = z.start;
         let on_floor = |p: &P3| (p[0], floor, p[1]);
