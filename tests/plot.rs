@@ -462,7 +462,9 @@ fn the_limits_come_from_the_attached_scenario_and_are_drawn() {
     assert!(inputs.contains(&format!("motor bounds (U) {lo:.4}..{hi:.4} N")), "motor bounds in the legend");
     assert!(svg_text(&out, "cf1_body_rates").contains("S_T: |q| ≤ 0.10 rad/s"));
     let velocity = svg_text(&out, "cf1_velocity_xy");
-    assert!(velocity.contains("speed limit of the plan 0.5 m/s") && velocity.contains("terminal set S_T"));
+    assert!(
+        velocity.contains("speed limit of the reference 0.5 m/s") && velocity.contains("terminal set S_T")
+    );
     let top = svg_text(&out, "cf1_top_view");
     assert!(top.contains("vehicle, radius 0.07 m") && top.contains("0.110 m: planner radius"));
     let last = filtered.drone("cf1").unwrap().planned_paths.last().unwrap().time_s;

@@ -45,19 +45,67 @@ where
         if len < 3.0 {
             continue;
         }
-        let (ux, uy) = (dx / len, dy / len);
-        let at = |along: f64, across: f64| {
-            ((along * ux - across * uy).round() as i32, (along * uy + across * ux).round() as i32)
-        };
-        let head = vec![at(12.0, 0.0), at(-7.0, 8.0), at(-3.0, 0.0), at(-7.0, -8.0)];
-        let outline: Vec<_> = head.iter().copied().chain([head[0]]).collect();
-        area.draw(
-            &(EmptyElement::at(points[i].clone())
-                + Polygon::new(head, color.filled())
-                + PathElement::new(outline, BLACK.stroke_width(1))),
-        )?;
+        draw_head(area, points[i].clone(), dx, dy, color)?;
     }
     Ok(())
+}
+
+/// `count` arrowheads spread evenly along the drawn length of `points` (in pixels), pointing
+/// where the trajectory goes: the direction of time on a phase plot, where a trajectory can
+/// move fast through one region and linger in another.
+pub fn draw_arrows_along<DB: DrawingBackend, CT: CoordTranslate>(
+    area: &DrawingArea<DB, CT>,
+    points: &[CT::From],
+    count: usize,
+    color: RGBColor,
+) -> DrawResult<DB>
+where
+    CT::From: Clone,
+{
+    let px: Vec<(f64, f64)> =
+        points.iter().map(|p| area.map_coordinate(p)).map(|(x, y)| (f64::from(x), f64::from(y))).collect();
+    let mut length = vec![0.0; px.len()];
+    for i in 1..px.len() {
+        length[i] = length[i - 1] + (px[i].0 - px[i - 1].0).hypot(px[i].1 - px[i - 1].1);
+    }
+    let total = length.last().copied().unwrap_or(0.0);
+    if total < 30.0 {
+        return Ok(());
+    }
+    for k in 1..=count {
+        let at = total * k as f64 / (count + 1) as f64;
+        let i = length.partition_point(|l| *l < at).min(px.len() - 1);
+        let before = length.partition_point(|l| *l < at - 6.0).min(i);
+        let after = length.partition_point(|l| *l < at + 6.0).min(px.len() - 1);
+        let (dx, dy) = (px[after].0 - px[before].0, px[after].1 - px[before].1);
+        draw_head(area, points[i].clone(), dx, dy, color)?;
+    }
+    Ok(())
+}
+
+/// One arrowhead at `at` pointing along the pixel direction `(dx, dy)`, if it has one.
+fn draw_head<DB: DrawingBackend, CT: CoordTranslate>(
+    area: &DrawingArea<DB, CT>,
+    at_point: CT::From,
+    dx: f64,
+    dy: f64,
+    color: RGBColor,
+) -> DrawResult<DB> {
+    let len = dx.hypot(dy);
+    if len < 1e-9 {
+        return Ok(());
+    }
+    let (ux, uy) = (dx / len, dy / len);
+    let at = |along: f64, across: f64| {
+        ((along * ux - across * uy).round() as i32, (along * uy + across * ux).round() as i32)
+    };
+    let head = vec![at(12.0, 0.0), at(-7.0, 8.0), at(-3.0, 0.0), at(-7.0, -8.0)];
+    let outline: Vec<_> = head.iter().copied().chain([head[0]]).collect();
+    area.draw(
+        &(EmptyElement::at(at_point)
+            + Polygon::new(head, color.filled())
+            + PathElement::new(outline, BLACK.stroke_width(1))),
+    )
 }
 
 /// The start as a ring and the end as a filled square: both visible when they coincide (a

@@ -33,22 +33,25 @@ impl Plane {
     }
 }
 
+/// Arrowheads along each velocity trajectory.
+const ARROWS: usize = 14;
+
 /// The velocity trajectory of one drone in one plane.
 pub struct Velocity<'a>(pub &'a Input<'a>, pub Plane);
 
-/// `(vx, v)` of `d`'s state (or reference) with their times, both finite.
-fn plane_points(d: &DroneData, plane: Plane, reference: bool) -> (Vec<f64>, Vec<(f64, f64)>) {
+/// `(vx, v)` of `d`'s state (or reference), in log order, where both are finite.
+fn plane_points(d: &DroneData, plane: Plane, reference: bool) -> Vec<(f64, f64)> {
     let (h, v) = if reference {
         (d.reference_velocity(0), d.reference_velocity(plane.axis()))
     } else {
         (d.velocity(0), d.velocity(plane.axis()))
     };
-    h.time_s
+    h.values
         .iter()
-        .zip(h.values.iter().zip(v.values))
-        .filter(|(_, (a, b))| a.is_finite() && b.is_finite())
-        .map(|(t, (a, b))| (*t, (*a, *b)))
-        .unzip()
+        .zip(v.values)
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .map(|(a, b)| (*a, *b))
+        .collect()
 }
 
 impl Figure for Velocity<'_> {
@@ -65,8 +68,8 @@ impl Figure for Velocity<'_> {
         };
         let (area, legend_area) = layout::page(root, &input.title(name))?;
         let (d, overlay) = (input.drone, input.overlay);
-        let (times, flown) = plane_points(d, plane, false);
-        let (_, reference) = plane_points(d, plane, true);
+        let flown = plane_points(d, plane, false);
+        let reference = plane_points(d, plane, true);
         let other = overlay.map(|o| plane_points(o, plane, false));
         let limits = input.opts.drones.get(&d.name);
         let speed = limits.and_then(|l| l.max_speed_mps);
@@ -74,7 +77,7 @@ impl Figure for Velocity<'_> {
         let box_of = |b: [f64; 3]| (b[0], b[plane.axis()]);
         let c_box = input.opts.velocity_bounds_mps.map(box_of);
         let mut all: Vec<(f64, f64)> = flown.iter().chain(&reference).copied().collect();
-        all.extend(other.iter().flat_map(|o| o.1.iter().copied()));
+        all.extend(other.iter().flat_map(|o| o.iter().copied()));
         let vertical_speed = if plane == Plane::Xy { 1.0 } else { 0.0 };
         all.extend(speed.map(|s| [(-s, -s * vertical_speed), (s, s * vertical_speed)]).into_iter().flatten());
         all.extend(c_box.map(|(a, b)| [(-a, -b), (a, b)]).into_iter().flatten());
@@ -103,7 +106,7 @@ impl Figure for Velocity<'_> {
             for run in style::runs(&rx, &ry) {
                 chart.draw_series(DashedLineSeries::new(run, 8, 5, style::solid(BLACK, 1)))?;
             }
-            entries.push((Sample::Dashed(BLACK, 1), format!("speed limit of the plan {s} m/s")));
+            entries.push((Sample::Dashed(BLACK, 1), format!("speed limit of the reference {s} m/s")));
         }
         if let Some((a, b)) = c_box {
             let outline = vec![(-a, -b), (a, -b), (a, b), (-a, b), (-a, -b)];
@@ -136,14 +139,11 @@ impl Figure for Velocity<'_> {
             style::line_runs(&a, &b, &x, &y).concat()
         };
         layout::draw_line(plot, &line(&flown), input.run_look(), 2)?;
-        let every = marks::arrow_every_s(
-            times.last().copied().unwrap_or(1.0) - times.first().copied().unwrap_or(0.0),
-        );
-        if let Some((ot, op)) = &other {
+        if let Some(op) = &other {
             layout::draw_line(plot, &line(op), input.overlay_look(), 2)?;
-            marks::draw_arrows(plot, ot, op, every, input.overlay_look().color)?;
+            marks::draw_arrows_along(plot, op, ARROWS, input.overlay_look().color)?;
         }
-        marks::draw_arrows(plot, &times, &flown, every, input.run_look().color)?;
+        marks::draw_arrows_along(plot, &flown, ARROWS, input.run_look().color)?;
         if let Some((_, t, norm)) = d.intervention() {
             let threshold = input.opts.intervention_threshold_n;
             let n = norm.iter().filter(|n| **n > threshold).count();
@@ -152,7 +152,7 @@ impl Figure for Velocity<'_> {
         if let (Some(&first), Some(&last)) = (flown.first(), flown.last()) {
             marks::draw_ends(chart.plotting_area(), first, last)?;
         }
-        entries.push((Sample::Text, format!("arrows: direction of time, every {every} s")));
+        entries.push((Sample::Text, "arrows: direction of time".to_owned()));
         entries.push((Sample::Text, "ring: start, square: end".to_owned()));
         layout::legend(&legend_area, &entries)
     }
