@@ -5,15 +5,18 @@
 //!
 //! | file | content | paper |
 //! |---|---|---|
-//! | `<drone>_angles` | roll, pitch, yaw against time; safe set shaded green, violations red, bounds as red lines, filter interventions along the time axis | Fig. 4 |
-//! | `<drone>_velocity_xy`, `<drone>_velocity_xz` | vx against vy and vz, with the reference velocity | Fig. 5a,b |
-//! | `<drone>_position_3d` | 3D trajectory, walls as boxes, RRT* paths dashed black | Fig. 5c |
-//! | `<drone>_top_view` | x-y view with the walls filled, the room, paths and trajectories | Fig. 6 |
-//! | `<drone>_inputs` | u_des and u_safe per motor against time | |
-//! | `<drone>_solve_times` | the filter's solve time per step and its median (only with a filter channel) | |
+//! | `<drone>_angles` | roll, pitch, yaw against time; safe set shaded green, violations red, bounds as dark red lines; under them, once, the filter's intervention ‖u_safe − u_des‖ \[N\] on its own axis | Fig. 4 |
+//! | `<drone>_body_rates` | p, q, r against time with the constraint set's rate bounds (when the scenario has them) and the terminal set's rate bound (with a filter) | Fig. 4 ("angular velocities") |
+//! | `<drone>_velocity_xy`, `<drone>_velocity_xz` | vx against vy and vz at true aspect, with the reference velocity, arrows of time, the start (ring) and end (square), the plan's speed limit and the terminal set's speed box | Fig. 5a,b |
+//! | `<drone>_position_3d` | 3D trajectory, looking along the walls, with its shadow and drop lines to the floor and the adopted RRT* plans | Fig. 5c |
+//! | `<drone>_top_view` | x-y view with the walls, the zones within the vehicle's, the filter's and the planner's radii, the vehicle at true size every few seconds, the first and last adopted plans | Fig. 6 |
+//! | `<drone>_inputs` | u_des and u_safe per motor against time, within the motor bounds | |
+//! | `<drone>_solve_times` | the filter's solve time per step and its median (only with a timing field) | |
 //!
-//! With an overlay (the bare-LQR run of a comparison), the overlay's drone of the same name is
-//! drawn dashed red and the legends read "bare LQR" against "filtered".
+//! Colours follow the paper's Fig. 4: a filtered run red, a bare-LQR run blue (whether a log
+//! had the filter is read from its `/<drone>/filter` channel). The overlay is dashed, labelled
+//! by its own log (filter on or off, scenario, seed), and orange when it is of the plotted
+//! run's kind.
 //!
 //! ```no_run
 //! # use safeflight::plot::{read_run, plot_run, PlotOptions};
@@ -28,53 +31,75 @@ mod data;
 mod error;
 mod figures;
 mod layout;
+mod marks;
+mod quantities;
 mod read;
 pub(crate) mod style;
 
 pub use data::{CORRIDOR_SAMPLE_S, DroneData, RunData, Scene, SceneBox, Series, TimedPath};
 pub use error::PlotError;
+pub use quantities::{Motor, Trace};
 pub use read::read_run;
 
-use figures::{Angles, Inputs, Plane, Position3d, SolveTimes, TopView, Velocity};
+use figures::{Angles, BodyRates, Inputs, Plane, Position3d, SolveTimes, TopView, Velocity};
 use layout::{Input, write_figure};
 use std::path::{Path, PathBuf};
 
-/// What the figures show beyond the log.
+/// What the figures show beyond the log: the limits of the scenario the run flew (read from
+/// the scenario attached to the log by `safeflight plot`; the defaults are the paper's angle
+/// bounds and nothing else).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlotOptions {
-    /// Bounds of |roll|, |pitch|, |yaw| \[rad\] (the safe set; not in the log yet). Default the
-    /// paper's `[0.2, 0.05, 0.2]`.
+    /// Bounds of |roll|, |pitch|, |yaw| \[rad\] (the constraint set C). Default the paper's
+    /// `[0.2, 0.05, 0.2]`.
     pub bounds_rad: [f64; 3],
+    /// Bounds of |p|, |q|, |r| [rad/s] in C, when the scenario's filter has them.
+    pub body_rate_bounds_radps: Option<[f64; 3]>,
+    /// Bounds of |vx|, |vy|, |vz| [m/s] in C, when the scenario's filter has them.
+    pub velocity_bounds_mps: Option<[f64; 3]>,
+    /// The filter's terminal set S_T (what every plan reaches at the end of its horizon), when
+    /// the run had a filter.
+    pub terminal_set: Option<TerminalSet>,
     /// Intervention norm above which a step counts as a filter intervention \[N\]. Default 1e-6.
     pub intervention_threshold_n: f64,
-    /// Legend label of the run next to an overlay. Default "filtered".
-    pub run_label: String,
-    /// Legend label of the overlay. Default "bare LQR".
-    pub overlay_label: String,
-    /// The clearances each drone kept, by drone name (from the scenario attached to the log):
-    /// drawn around the obstacles of the top view.
-    pub clearances: std::collections::BTreeMap<String, DroneClearances>,
+    /// Each drone's radii, speed limit and motor bounds, by drone name.
+    pub drones: std::collections::BTreeMap<String, DroneLimits>,
 }
 
-/// The radii a drone kept from every surface \[m\] (see `safeflight_free_space`).
+/// The filter's terminal set S_T, per axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TerminalSet {
+    /// |vx|, |vy|, |vz| bounds [m/s].
+    pub speed_mps: [f64; 3],
+    /// |p|, |q|, |r| bounds [rad/s].
+    pub body_rate_radps: [f64; 3],
+}
+
+/// What bounds one drone \[m, m/s, N\] (see `safeflight_free_space` for the radii).
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct DroneClearances {
-    /// The vehicle's collision radius.
+pub struct DroneLimits {
+    /// The vehicle's collision radius \[m\]: its centre closer than this to a surface is a
+    /// collision.
     pub vehicle_m: f64,
-    /// The safety filter's radius (the vehicle's plus its clearance), when it ran.
+    /// The safety filter's radius (the vehicle's plus its clearance) \[m\], when it ran.
     pub filter_m: Option<f64>,
-    /// The planner's radius (the vehicle's plus its margin), when it planned.
+    /// The planner's radius (the vehicle's plus its margin) \[m\], when it planned.
     pub planner_m: Option<f64>,
+    /// Speed limit of the planned trajectory or of the waypoint reference [m/s], if any.
+    pub max_speed_mps: Option<f64>,
+    /// Smallest and largest thrust of one motor \[N\].
+    pub motor_thrust_n: Option<(f64, f64)>,
 }
 
 impl Default for PlotOptions {
     fn default() -> Self {
         Self {
             bounds_rad: [0.2, 0.05, 0.2],
+            body_rate_bounds_radps: None,
+            velocity_bounds_mps: None,
+            terminal_set: None,
             intervention_threshold_n: 1e-6,
-            run_label: "filtered".into(),
-            overlay_label: "bare LQR".into(),
-            clearances: Default::default(),
+            drones: Default::default(),
         }
     }
 }
@@ -111,6 +136,7 @@ pub fn plot_run(
         };
         let stem = |what: &str| format!("{}_{what}", file_safe(&drone.name));
         written.extend(write_figure(&Angles(&input), out_dir, &stem("angles"))?);
+        written.extend(write_figure(&BodyRates(&input), out_dir, &stem("body_rates"))?);
         written.extend(write_figure(&Velocity(&input, Plane::Xy), out_dir, &stem("velocity_xy"))?);
         written.extend(write_figure(&Velocity(&input, Plane::Xz), out_dir, &stem("velocity_xz"))?);
         written.extend(write_figure(&Position3d(&input), out_dir, &stem("position_3d"))?);
