@@ -22,7 +22,7 @@ pub use components::{
 pub use journal::{Journal, JournalEntry, Severity};
 pub use plugin::{SimCorePlugin, pass_through_commands};
 pub use schedule::{SimStep, SimSystems};
-pub use telemetry::{PathKind, Telemetry, TelemetryPath, TelemetryRecord};
+pub use telemetry::{PathKind, Telemetry, TelemetryPath, TelemetryRecord, TelemetryValue};
 pub use threads::{DroneThreads, map_in_groups};
 
 /// Everything a plugin or a test usually needs.

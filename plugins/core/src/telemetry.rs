@@ -7,13 +7,55 @@
 use bevy_ecs::prelude::Component;
 use nalgebra::Vector3;
 
-/// One record: the numbers a plugin reported at one step.
+/// One value of a record: a number (with its unit in the field's name or docs), a flag, or the
+/// name of a state (an enum variant, e.g. the filter's `"SolvedByActiveSet"`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TelemetryValue {
+    /// A number (logged as a JSON number).
+    Number(f64),
+    /// A yes/no flag (logged as a JSON boolean).
+    Flag(bool),
+    /// A name from a fixed set (logged as a JSON string).
+    Name(&'static str),
+}
+
+impl TelemetryValue {
+    /// The number, the flag as 0 or 1, or `None` for a name.
+    pub fn as_f64(self) -> Option<f64> {
+        match self {
+            TelemetryValue::Number(x) => Some(x),
+            TelemetryValue::Flag(b) => Some(f64::from(u8::from(b))),
+            TelemetryValue::Name(_) => None,
+        }
+    }
+}
+
+impl From<f64> for TelemetryValue {
+    fn from(x: f64) -> Self {
+        TelemetryValue::Number(x)
+    }
+}
+
+impl From<bool> for TelemetryValue {
+    fn from(b: bool) -> Self {
+        TelemetryValue::Flag(b)
+    }
+}
+
+impl From<&'static str> for TelemetryValue {
+    fn from(name: &'static str) -> Self {
+        TelemetryValue::Name(name)
+    }
+}
+
+/// One record: the values a plugin reported at one step.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TelemetryRecord {
     /// Step at which the record was last written.
     pub step: u64,
-    /// Named values, in a fixed order (the order defines the log's schema).
-    pub fields: Vec<(&'static str, f64)>,
+    /// Named values, in a fixed order (the order and the kinds of the values define the log's
+    /// schema).
+    pub fields: Vec<(&'static str, TelemetryValue)>,
 }
 
 /// How the points of a [`TelemetryPath`] are joined.
@@ -51,7 +93,14 @@ pub struct Telemetry {
 
 impl Telemetry {
     /// Writes (or overwrites) the record of `topic` at `step`. Reuses the allocation.
-    pub fn set_record(&mut self, topic: &'static str, step: u64, fields: &[(&'static str, f64)]) {
+    ///
+    /// ```
+    /// # use safeflight_core::{Telemetry, TelemetryValue};
+    /// let mut t = Telemetry::default();
+    /// t.set_record("filter", 3, &[("intervention_n", 0.1.into()), ("intervened", true.into())]);
+    /// assert_eq!(t.records[0].1.fields[1].1, TelemetryValue::Flag(true));
+    /// ```
+    pub fn set_record(&mut self, topic: &'static str, step: u64, fields: &[(&'static str, TelemetryValue)]) {
         let record = match self.records.iter_mut().find(|(t, _)| *t == topic) {
             Some((_, r)) => r,
             None => {

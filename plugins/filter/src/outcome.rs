@@ -58,6 +58,38 @@ impl FilterStatus {
             FilterStatus::SolvedByActiveSet => 9,
         }
     }
+
+    /// The variant's name, as logged (`"SolvedByActiveSet"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            FilterStatus::DesiredCertified => "DesiredCertified",
+            FilterStatus::Solved => "Solved",
+            FilterStatus::SolvedByActiveSet => "SolvedByActiveSet",
+            FilterStatus::AlmostSolved => "AlmostSolved",
+            FilterStatus::SolutionRejected => "SolutionRejected",
+            FilterStatus::Infeasible => "Infeasible",
+            FilterStatus::MaxIterations => "MaxIterations",
+            FilterStatus::SolverFailure => "SolverFailure",
+            FilterStatus::NonFiniteInput => "NonFiniteInput",
+            FilterStatus::NotVerified => "NotVerified",
+        }
+    }
+
+    /// What happened, for a sentence: "the QP was infeasible".
+    pub fn describe(self) -> &'static str {
+        match self {
+            FilterStatus::DesiredCertified => "u_des was certified",
+            FilterStatus::Solved => "the QP was solved",
+            FilterStatus::SolvedByActiveSet => "the QP was solved by the active-set shortcut",
+            FilterStatus::AlmostSolved => "the QP was almost solved",
+            FilterStatus::SolutionRejected => "the solver's solution violated the constraints",
+            FilterStatus::Infeasible => "the QP was infeasible",
+            FilterStatus::MaxIterations => "the solver hit its iteration limit",
+            FilterStatus::SolverFailure => "the solver failed numerically",
+            FilterStatus::NonFiniteInput => "the state, input or region was not finite",
+            FilterStatus::NotVerified => "no plan passed the check on the prediction model",
+        }
+    }
 }
 
 /// Which backup was applied when nothing could be certified.
@@ -82,6 +114,26 @@ impl FallbackKind {
             FallbackKind::BackupPlan { .. } => 1,
             FallbackKind::HoverHold => 2,
             FallbackKind::NoCertifiedPlan => 3,
+        }
+    }
+
+    /// The variant's name, as logged (`"BackupPlan"`; the plan step is logged on its own).
+    pub fn name(self) -> &'static str {
+        match self {
+            FallbackKind::BackupPlan { .. } => "BackupPlan",
+            FallbackKind::HoverHold => "HoverHold",
+            FallbackKind::NoCertifiedPlan => "NoCertifiedPlan",
+        }
+    }
+
+    /// What was applied, for a sentence: "the backup plan (step 1)".
+    pub fn describe(self) -> String {
+        match self {
+            FallbackKind::BackupPlan { index } => format!("the backup plan (step {index})"),
+            FallbackKind::HoverHold => "a hover hold at the end of the backup plan".into(),
+            FallbackKind::NoCertifiedPlan => {
+                "a hover hold with no certified plan (nothing guarantees it)".into()
+            }
         }
     }
 }

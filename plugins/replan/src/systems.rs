@@ -157,14 +157,14 @@ fn apply_plan(
                 "planner",
                 clock.step,
                 &[
-                    ("found", 1.0),
-                    ("cost_m", found.cost),
-                    ("iterations", found.stats.iterations as f64),
-                    ("tree_size", found.stats.tree_size as f64),
-                    ("collision_checks", found.stats.collision_checks as f64),
-                    ("wall_plan_ms", ms),
-                    ("trajectory_s", trajectory.duration()),
-                    ("adopted", f64::from(u8::from(better))),
+                    ("found", true.into()),
+                    ("cost_m", found.cost.into()),
+                    ("iterations", (found.stats.iterations as f64).into()),
+                    ("tree_size", (found.stats.tree_size as f64).into()),
+                    ("collision_checks", (found.stats.collision_checks as f64).into()),
+                    ("wall_plan_ms", ms.into()),
+                    ("trajectory_s", trajectory.duration().into()),
+                    ("adopted", better.into()),
                 ],
             );
             if better {
@@ -179,7 +179,11 @@ fn apply_plan(
             flight.log.failures += 1;
             *flight.log.failure_reasons.entry(failure.kind).or_default() += 1;
             let reason = failure.message;
-            telemetry.set_record("planner", clock.step, &[("found", 0.0), ("wall_plan_ms", ms)]);
+            telemetry.set_record(
+                "planner",
+                clock.step,
+                &[("found", false.into()), ("wall_plan_ms", ms.into())],
+            );
             let kept = if flight.trajectory.is_some() {
                 "keeping the previous trajectory"
             } else {

@@ -7,7 +7,9 @@ use safeflight_core::{
     AppliedControl, DesiredControl, Drone, DroneThreads, Journal, MeasuredState, Obstacle, PathKind,
     Reference, Room, SceneFreeSpace, Severity, SimClock, Telemetry, map_in_groups,
 };
-use safeflight_filter::{FallbackKind, FilterRequest, FreeSpace, PredictiveFilter, StepCorridor};
+use safeflight_filter::{
+    FallbackKind, FilterRequest, FilterStatus, FreeSpace, PredictiveFilter, StepCorridor,
+};
 use safeflight_vehicle::{Input, State, StateExt};
 use std::sync::Arc;
 
@@ -81,6 +83,12 @@ fn corridor_marks(corridors: &[StepCorridor], out: &mut Vec<Vector3<f64>>) {
             }
         }
     }
+}
+
+/// The journal's sentence for a fallback: "safety filter fell back to the backup plan (step 1)
+/// because the QP was infeasible".
+fn fallback_message(fallback: FallbackKind, status: FilterStatus) -> String {
+    format!("safety filter fell back to {} because {}", fallback.describe(), status.describe())
 }
 
 /// Where the filter reads the free space from: the app's [`SceneFreeSpace`], or else the
@@ -176,7 +184,7 @@ pub fn filter_controls(
                 time_s,
                 Some(&drone.name),
                 severity,
-                format!("safety filter fallback {:?} after {:?}", out.fallback.expect("checked"), out.status),
+                fallback_message(out.fallback.expect("checked"), out.status),
             );
         }
         if let Some(tel) = telemetry {
@@ -184,13 +192,15 @@ pub fn filter_controls(
                 "filter",
                 step,
                 &[
-                    ("intervention_n", out.intervention_n),
-                    ("status", f64::from(out.status.code())),
-                    ("iterations", f64::from(out.iterations)),
-                    ("qp_solves", out.qp_solves as f64),
-                    ("active_set_steps", f64::from(out.active_set_steps)),
-                    ("wall_solve_us", out.solve_time_us),
-                    ("fallback", f64::from(out.fallback.map_or(0, |f| f.code()))),
+                    ("intervention_n", out.intervention_n.into()),
+                    ("intervened", out.intervened.into()),
+                    ("status", out.status.name().into()),
+                    ("certified", out.status.is_certified().into()),
+                    ("iterations", f64::from(out.iterations).into()),
+                    ("qp_solves", (out.qp_solves as f64).into()),
+                    ("active_set_steps", f64::from(out.active_set_steps).into()),
+                    ("wall_solve_us", out.solve_time_us.into()),
+                    ("fallback", out.fallback.map_or("None", FallbackKind::name).into()),
                 ],
             );
             points.clear();
@@ -208,8 +218,9 @@ pub fn filter_controls(
 mod test {
     use super::*;
     use bevy_ecs::system::RunSystemOnce;
+    use safeflight_core::TelemetryValue;
     use safeflight_core::Vehicle;
-    use safeflight_filter::{FilterSettings, FilterStatus, PredictiveFilter};
+    use safeflight_filter::{FilterSettings, PredictiveFilter};
     use safeflight_vehicle::{Input, QuadrotorModel, State, VehicleParams};
     use std::sync::Arc;
 
@@ -266,14 +277,17 @@ mod test {
         assert_eq!((stats.steps, stats.interventions, stats.fallbacks), (1, 1, 0));
         let tel = world.get::<Telemetry>(filtered).unwrap();
         let (_, rec) = tel.records.iter().find(|(t, _)| *t == "filter").unwrap();
-        let field = |name: &str| rec.fields.iter().find(|(n, _)| *n == name).unwrap().1;
+        let value = |name: &str| rec.fields.iter().find(|(n, _)| *n == name).unwrap().1;
+        let field = |name: &str| value(name).as_f64().unwrap();
         assert!(field("intervention_n") > 1e-3);
-        assert_eq!(field("status"), f64::from(FilterStatus::SolvedByActiveSet.code()));
+        assert_eq!(value("intervened"), TelemetryValue::Flag(true));
+        assert_eq!(value("status"), TelemetryValue::Name("SolvedByActiveSet"));
+        assert_eq!(value("certified"), TelemetryValue::Flag(true));
         assert_eq!(field("iterations"), 0.0, "the active-set method needs no Clarabel iteration");
         assert!(field("qp_solves") >= 1.0);
         assert!(field("active_set_steps") >= 1.0, "a cold start adds at least the violated row");
         assert!(field("wall_solve_us") > 0.0);
-        assert_eq!(field("fallback"), 0.0);
+        assert_eq!(value("fallback"), TelemetryValue::Name("None"));
         let (_, path) = tel.paths.iter().find(|(n, _)| *n == "predicted_plan").unwrap();
         assert_eq!(path.points.len(), 21);
         assert!(world.resource::<Journal>().entries.is_empty());
@@ -293,5 +307,11 @@ mod test {
         assert_eq!(journal.entries.len(), 1);
         assert_eq!(journal.entries[0].severity, Severity::Error);
         assert_eq!(journal.entries[0].drone.as_deref(), Some("a"));
+        let message = &journal.entries[0].message;
+        assert!(
+            message.starts_with("safety filter fell back to a hover hold with no certified plan"),
+            "{message}"
+        );
+        assert!(!message.contains('{') && !message.contains("NoCertifiedPlan"), "{message}");
     }
 }
