@@ -48,8 +48,9 @@ fn paper_maze_log_has_the_channels_schemas_counts_and_time_stamps() {
     assert_eq!(scene_schema, "foxglove.SceneUpdate");
     // Re-published every second of simulated time.
     assert_eq!(*scenes, steps.div_ceil(50), "{steps} steps: {by_topic:?}");
-    // Goal reached + mission finished.
-    assert!(by_topic["/cf1/status"].2 >= 2);
+    // Goal reached + mission finished, as foxglove.Log.
+    assert_eq!(by_topic["/events"].0, "foxglove.Log");
+    assert!(by_topic["/events"].2 >= 2);
 
     // Time stamps: simulation time, step x 20 ms, monotone per channel.
     let mut last: BTreeMap<String, u64> = BTreeMap::new();

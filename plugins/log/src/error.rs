@@ -17,6 +17,12 @@ pub enum SettingsError {
     /// `chunk_period_s` must be finite and > 0.
     #[error("chunk_period_s must be finite and > 0, got {0}")]
     ChunkPeriod(f64),
+    /// `trail_period_s` must be finite and > 0.
+    #[error("trail_period_s must be finite and > 0, got {0}")]
+    TrailPeriod(f64),
+    /// `trail_max_points` must be >= 2.
+    #[error("trail_max_points must be >= 2, got {0}")]
+    TrailMaxPoints(usize),
 }
 
 /// Why a log could not be written.
@@ -60,6 +66,14 @@ pub enum LogError {
         topic: String,
         /// The cause.
         source: serde_json::Error,
+    },
+    /// The Foxglove layout next to the log could not be written.
+    #[error("cannot write Foxglove layout {path}: {source}")]
+    Layout {
+        /// The layout file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
     },
     /// `finish` was called on a log that is already finished.
     #[error("log file {path} is already finished")]

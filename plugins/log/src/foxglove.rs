@@ -154,6 +154,49 @@ pub struct CubePrimitive {
     pub color: Color,
 }
 
+/// `foxglove.SpherePrimitive`: a sphere or ellipsoid.
+#[derive(Serialize, Debug)]
+pub struct SpherePrimitive {
+    /// Centre and orientation.
+    pub pose: Pose,
+    /// Diameter along each axis \[m\].
+    pub size: Vector3,
+    /// Colour.
+    pub color: Color,
+}
+
+/// `foxglove.CylinderPrimitive`: a cylinder whose flat faces are perpendicular to its z axis.
+#[derive(Serialize, Debug)]
+pub struct CylinderPrimitive {
+    /// Centre and orientation.
+    pub pose: Pose,
+    /// Size of the bounding box \[m\].
+    pub size: Vector3,
+    /// Diameter of the bottom face over the box's (0..1).
+    pub bottom_scale: f64,
+    /// Diameter of the top face over the box's (0..1).
+    pub top_scale: f64,
+    /// Colour.
+    pub color: Color,
+}
+
+/// `foxglove.ArrowPrimitive`: an arrow along +x of its pose.
+#[derive(Serialize, Debug)]
+pub struct ArrowPrimitive {
+    /// Position of the tail and orientation (identity: along +x).
+    pub pose: Pose,
+    /// Length of the shaft \[m\].
+    pub shaft_length: f64,
+    /// Diameter of the shaft \[m\].
+    pub shaft_diameter: f64,
+    /// Length of the head \[m\].
+    pub head_length: f64,
+    /// Diameter of the head \[m\].
+    pub head_diameter: f64,
+    /// Colour.
+    pub color: Color,
+}
+
 /// `foxglove.LineType`.
 #[derive(Clone, Copy, Debug)]
 pub enum LineType {
@@ -193,7 +236,8 @@ pub struct LinePrimitive<'a> {
     pub indices: EmptyArray,
 }
 
-/// `foxglove.SceneEntity` with cubes and lines (the other primitive lists are empty).
+/// `foxglove.SceneEntity` with arrows, cubes, spheres, cylinders and lines (the other primitive
+/// lists are empty).
 #[derive(Serialize, Debug)]
 pub struct SceneEntity<'a> {
     /// Time of the entity.
@@ -208,14 +252,14 @@ pub struct SceneEntity<'a> {
     pub frame_locked: bool,
     /// Key-value pairs shown on selection.
     pub metadata: &'a [KeyValuePair<'a>],
-    /// Unused.
-    pub arrows: EmptyArray,
+    /// Arrows.
+    pub arrows: &'a [ArrowPrimitive],
     /// Boxes.
     pub cubes: &'a [CubePrimitive],
-    /// Unused.
-    pub spheres: EmptyArray,
-    /// Unused.
-    pub cylinders: EmptyArray,
+    /// Spheres.
+    pub spheres: &'a [SpherePrimitive],
+    /// Cylinders.
+    pub cylinders: &'a [CylinderPrimitive],
     /// Lines.
     pub lines: &'a [LinePrimitive<'a>],
     /// Unused.

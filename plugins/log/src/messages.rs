@@ -1,8 +1,8 @@
-//! The safeflight messages: flat objects of numbers with a `timestamp`, built from the shared
-//! components (see [`crate::schemas`] for their schemas).
+//! The safeflight messages: flat objects with a `timestamp`, built from the shared components,
+//! and the journal's entries as `foxglove.Log` (see [`crate::schemas`] for their schemas).
 
 use crate::foxglove::Time;
-use safeflight_core::{JournalEntry, Reference};
+use safeflight_core::{JournalEntry, Reference, Severity, TelemetryValue};
 use safeflight_vehicle::{Input, State, StateIndex};
 use serde::{Serialize, Serializer, ser::SerializeMap};
 
@@ -85,38 +85,70 @@ impl ThrustMsg {
     }
 }
 
-/// `/<drone>/status`, `/events`.
-#[derive(Serialize, Debug)]
-pub struct EventMsg<'a> {
-    timestamp: Time,
-    step: u64,
-    time_s: f64,
-    severity: &'static str,
-    message: &'a str,
-}
-
-impl<'a> EventMsg<'a> {
-    /// From a journal entry, logged at `timestamp`.
-    pub fn new(timestamp: Time, e: &'a JournalEntry) -> Self {
-        Self { timestamp, step: e.step, time_s: e.time_s, severity: e.severity.as_str(), message: &e.message }
+/// `foxglove.Log` level of a journal severity (2 INFO, 3 WARNING, 4 ERROR).
+pub fn log_level(severity: Severity) -> u8 {
+    match severity {
+        Severity::Info => 2,
+        Severity::Warning => 3,
+        Severity::Error => 4,
     }
 }
 
-/// `/<drone>/<topic>`: a telemetry record, its fields in order after the `timestamp`.
+/// Source of the entries of no drone (`name` of a `foxglove.Log`).
+pub const RUN_LOG_NAME: &str = "safeflight";
+
+/// `/events`: one journal entry as a `foxglove.Log`, stamped with the entry's simulation time;
+/// `name` is its drone, or [`RUN_LOG_NAME`]; `file` and `line` are empty (no source location).
+#[derive(Serialize, Debug)]
+pub struct LogMsg<'a> {
+    timestamp: Time,
+    level: u8,
+    message: &'a str,
+    name: &'a str,
+    file: &'static str,
+    line: u32,
+}
+
+impl<'a> LogMsg<'a> {
+    /// From a journal entry.
+    pub fn new(e: &'a JournalEntry) -> Self {
+        Self {
+            timestamp: Time::from_ns(seconds_to_ns(e.time_s)),
+            level: log_level(e.severity),
+            message: &e.message,
+            name: e.drone.as_deref().unwrap_or(RUN_LOG_NAME),
+            file: "",
+            line: 0,
+        }
+    }
+}
+
+/// Simulation seconds to whole nanoseconds (rounded; negative or non-finite times give 0).
+pub fn seconds_to_ns(time_s: f64) -> u64 {
+    let ns = (time_s * 1e9).round();
+    if ns.is_finite() && ns > 0.0 { ns as u64 } else { 0 }
+}
+
+/// `/<drone>/<topic>`: a telemetry record, its fields in order after the `timestamp` (numbers,
+/// booleans and names as JSON numbers, booleans and strings).
 #[derive(Debug)]
-pub struct RecordMsg<'a> {
+pub struct RecordMsg<'a, V> {
     /// Time of the sample.
     pub timestamp: Time,
     /// Named values.
-    pub fields: &'a [(&'static str, f64)],
+    pub fields: &'a [(&'static str, V)],
 }
 
-impl Serialize for RecordMsg<'_> {
+impl<V: Copy + Into<TelemetryValue>> Serialize for RecordMsg<'_, V> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         let mut map = s.serialize_map(Some(self.fields.len() + 1))?;
         map.serialize_entry("timestamp", &self.timestamp)?;
         for (name, value) in self.fields {
-            map.serialize_entry(name, value)?;
+            match (*value).into() {
+                TelemetryValue::Number(x) => map.serialize_entry(name, &x)?,
+                TelemetryValue::Flag(b) => map.serialize_entry(name, &b)?,
+                TelemetryValue::Name(text) => map.serialize_entry(name, text)?,
+            }
         }
         map.end()
     }

@@ -1,13 +1,16 @@
 //! The MCAP writer: a plain struct, no ECS.
 
 use crate::background::Background;
+use crate::drone_marks::{DroneBody, GoalRegion, drone_color};
 use crate::foxglove::{FrameTransform, Quaternion, Time, Vector3};
-use crate::messages::{EventMsg, RecordMsg, ReferenceMsg, StateMsg, ThrustMsg};
-use crate::scene::{self, PathLine};
-use crate::schemas::{self, MESSAGE_ENCODING, SCHEMA_ENCODING, names};
+use crate::layout::LayoutDrone;
+use crate::messages::{LogMsg, RecordMsg, ReferenceMsg, StateMsg, ThrustMsg};
+use crate::scene::{self, DroneMarks, MarkIds, PathLine};
+use crate::schemas::{self, MESSAGE_ENCODING, SCHEMA_ENCODING, minify_json, names};
 use crate::{LogError, LogSettings};
 use mcap::records::{MessageHeader, Metadata};
-use safeflight_core::{JournalEntry, Obstacle, Reference, Room, TelemetryPath};
+use nalgebra::Vector3 as NaVector3;
+use safeflight_core::{JournalEntry, Obstacle, Reference, Room, TelemetryPath, TelemetryValue};
 use safeflight_vehicle::{Input, State, StateIndex};
 use serde::Serialize;
 use std::borrow::Cow;
@@ -24,7 +27,7 @@ pub const METADATA_NAME: &str = "safeflight";
 pub const TF_TOPIC: &str = "/tf";
 /// Topic of the scene (room, obstacles, paths).
 pub const SCENE_TOPIC: &str = "/scene";
-/// Topic of the events that concern no drone.
+/// Topic of the run's journal entries (`foxglove.Log`, `name` = the drone or `safeflight`).
 pub const EVENTS_TOPIC: &str = "/events";
 
 /// What identifies a run; written once, as metadata and an attachment.
@@ -57,6 +60,22 @@ pub struct ScenePath<'a> {
     pub path: &'a TelemetryPath,
 }
 
+/// What `/scene` draws of a drone besides its paths: its body (in its own frame), its start and
+/// goal, and its trail. Missing parts are not drawn.
+#[derive(Clone, Copy, Debug)]
+pub struct SceneDrone<'a> {
+    /// Owner.
+    pub drone: DroneId,
+    /// Start position \[m\], world frame.
+    pub start: Option<NaVector3<f64>>,
+    /// The region to reach.
+    pub goal: Option<GoalRegion>,
+    /// Size of the body.
+    pub body: Option<DroneBody>,
+    /// Positions flown \[m\], world frame, oldest first.
+    pub trail: &'a [NaVector3<f64>],
+}
+
 struct Channel {
     id: u16,
     sequence: u32,
@@ -65,7 +84,8 @@ struct Channel {
 
 struct RecordChannel {
     topic: &'static str,
-    fields: Vec<&'static str>,
+    /// The field names and kinds of values (the schema's).
+    fields: Vec<(&'static str, std::mem::Discriminant<TelemetryValue>)>,
     channel: usize,
 }
 
@@ -75,10 +95,11 @@ struct DroneChannels {
     reference: usize,
     u_des: usize,
     u_safe: usize,
-    status: usize,
     records: Vec<RecordChannel>,
     /// Entity ids of the drone's paths, formatted once.
     path_ids: Vec<(&'static str, String)>,
+    /// Entity ids of its body, start, goal and trail.
+    mark_ids: MarkIds,
 }
 
 /// Where the bytes go: a seekable stream (a buffered file in practice).
@@ -99,7 +120,6 @@ struct SchemaIds {
     state: u16,
     reference: u16,
     thrusts: u16,
-    event: u16,
 }
 
 /// Writes one run to one MCAP file: JSON messages with inlined JSON Schemas, zstd chunks, a
@@ -150,6 +170,7 @@ impl McapRecorder {
     /// Creates (truncates) the file at `path` and writes the run's metadata record
     /// ([`METADATA_NAME`]: scenario, seed, version, scenario_file), the scenario text as an
     /// attachment and the global channels `/tf`, `/scene`, `/events`.
+    /// Does not write the Foxglove layout (see [`crate::write_layout`]).
     pub fn create(path: impl AsRef<Path>, run: &RunInfo, settings: &LogSettings) -> Result<Self, LogError> {
         settings.validate()?;
         let path = path.as_ref().to_path_buf();
@@ -190,17 +211,18 @@ impl McapRecorder {
             events: 0,
             drones: Vec::new(),
         };
-        let tf = rec.add_schema(names::FRAME_TRANSFORM, &schemas::frame_transform());
-        let scene = rec.add_schema(names::SCENE_UPDATE, &schemas::scene_update());
+        let vendored = |text: &str| minify_json(text).into_bytes();
+        let tf = rec.add_schema(names::FRAME_TRANSFORM, vendored(schemas::FRAME_TRANSFORM_JSON));
+        let scene = rec.add_schema(names::SCENE_UPDATE, vendored(schemas::SCENE_UPDATE_JSON));
+        let log = rec.add_schema(names::LOG, vendored(schemas::LOG_JSON));
         rec.schemas = SchemaIds {
-            state: rec.add_schema(names::STATE, &schemas::state()),
-            reference: rec.add_schema(names::REFERENCE, &schemas::reference()),
-            thrusts: rec.add_schema(names::MOTOR_THRUSTS, &schemas::motor_thrusts()),
-            event: rec.add_schema(names::EVENT, &schemas::event()),
+            state: rec.add_schema(names::STATE, schemas::to_bytes(&schemas::state())),
+            reference: rec.add_schema(names::REFERENCE, schemas::to_bytes(&schemas::reference())),
+            thrusts: rec.add_schema(names::MOTOR_THRUSTS, schemas::to_bytes(&schemas::motor_thrusts())),
         };
         rec.tf = rec.add_channel(tf, TF_TOPIC.into());
         rec.scene = rec.add_channel(scene, SCENE_TOPIC.into());
-        rec.events = rec.add_channel(rec.schemas.event, EVENTS_TOPIC.into());
+        rec.events = rec.add_channel(log, EVENTS_TOPIC.into());
         Ok(rec)
     }
 
@@ -221,23 +243,23 @@ impl McapRecorder {
         self.out.as_ref().is_some_and(Background::failed)
     }
 
-    /// The handle of drone `name`; registers its channels `/<name>/state`, `reference`, `u_des`,
-    /// `u_safe` and `status` the first time.
+    /// The handle of drone `name`; registers its channels `/<name>/state`, `reference`, `u_des`
+    /// and `u_safe` the first time.
     pub fn drone(&mut self, name: &str) -> DroneId {
         if let Some(i) = self.drones.iter().position(|d| d.name == name) {
             return DroneId(i);
         }
         let s = &self.schemas;
-        let (state, reference, thrusts, event) = (s.state, s.reference, s.thrusts, s.event);
+        let (state, reference, thrusts) = (s.state, s.reference, s.thrusts);
         let drone = DroneChannels {
             name: name.to_owned(),
             state: self.add_channel(state, format!("/{name}/state")),
             reference: self.add_channel(reference, format!("/{name}/reference")),
             u_des: self.add_channel(thrusts, format!("/{name}/u_des")),
             u_safe: self.add_channel(thrusts, format!("/{name}/u_safe")),
-            status: self.add_channel(event, format!("/{name}/status")),
             records: Vec::new(),
             path_ids: Vec::new(),
+            mark_ids: MarkIds::new(name),
         };
         self.drones.push(drone);
         DroneId(self.drones.len() - 1)
@@ -281,32 +303,38 @@ impl McapRecorder {
         self.write(slot, time_ns, &ThrustMsg::new(Time::from_ns(time_ns), u));
     }
 
-    /// Writes a journal entry on `/<drone>/status`, or on `/events` when `drone` is `None`.
-    pub fn write_event(&mut self, drone: Option<DroneId>, time_ns: u64, entry: &JournalEntry) {
-        let slot = drone.map_or(self.events, |d| self.drones[d.0].status);
-        self.write(slot, time_ns, &EventMsg::new(Time::from_ns(time_ns), entry));
+    /// Writes a journal entry on `/events` as a `foxglove.Log` (level from the severity,
+    /// `name` = the entry's drone or `safeflight`, `timestamp` = the entry's simulation time),
+    /// logged at `time_ns`.
+    pub fn write_event(&mut self, time_ns: u64, entry: &JournalEntry) {
+        self.write(self.events, time_ns, &LogMsg::new(entry));
     }
 
-    /// Writes a telemetry record on `/<drone>/<topic>`; its schema lists the field names. A
-    /// record whose field names change gets a new schema (and channel) on the same topic.
-    pub fn write_record(
+    /// Writes a telemetry record on `/<drone>/<topic>`; its schema lists the field names and
+    /// types (numbers, booleans, names as strings). A record whose fields change (names or
+    /// kinds) gets a new schema (and channel) on the same topic.
+    pub fn write_record<V: Copy + Into<TelemetryValue>>(
         &mut self,
         drone: DroneId,
         time_ns: u64,
         topic: &'static str,
-        fields: &[(&'static str, f64)],
+        fields: &[(&'static str, V)],
     ) {
+        let kind = |v: &V| std::mem::discriminant(&(*v).into());
         let same_fields = |r: &RecordChannel| {
-            r.fields.len() == fields.len() && r.fields.iter().zip(fields).all(|(a, (b, _))| a == b)
+            r.fields.len() == fields.len()
+                && r.fields.iter().zip(fields).all(|((a, ka), (b, vb))| a == b && *ka == kind(vb))
         };
         let d = &self.drones[drone.0];
         let slot = match d.records.iter().position(|r| r.topic == topic) {
             Some(i) if same_fields(&d.records[i]) => d.records[i].channel,
             found => {
-                let names: Vec<&'static str> = fields.iter().map(|(n, _)| *n).collect();
-                let schema = self
-                    .add_schema(&format!("safeflight.telemetry.{topic}"), &schemas::telemetry(topic, &names));
+                let typed: Vec<(&'static str, TelemetryValue)> =
+                    fields.iter().map(|(n, v)| (*n, (*v).into())).collect();
+                let schema = schemas::to_bytes(&schemas::telemetry(topic, &typed));
+                let schema = self.add_schema(&format!("safeflight.telemetry.{topic}"), schema);
                 let channel = self.add_channel(schema, format!("/{}/{topic}", self.drones[drone.0].name));
+                let names = typed.iter().map(|(n, v)| (*n, std::mem::discriminant(v))).collect();
                 let record = RecordChannel { topic, fields: names, channel };
                 let records = &mut self.drones[drone.0].records;
                 match found {
@@ -319,15 +347,31 @@ impl McapRecorder {
         self.write(slot, time_ns, &RecordMsg { timestamp: Time::from_ns(time_ns), fields });
     }
 
-    /// Writes one `/scene` update: the room's 12 edges (entity `room`), each obstacle as a cube
-    /// (entity `obstacle/<name>`) and each path as a line strip (entity `<drone>/<path>`), all in
-    /// frame `world` with infinite lifetime. Pass no room and no obstacles to update only paths.
+    /// Writes one `/scene` update of the room, the obstacles and the paths, none of the drones'
+    /// marks: [`write_scene_with_drones`](Self::write_scene_with_drones) with no drones.
     pub fn write_scene(
         &mut self,
         time_ns: u64,
         room: Option<&Room>,
         obstacles: &[&Obstacle],
         paths: &[ScenePath<'_>],
+    ) {
+        self.write_scene_with_drones(time_ns, room, obstacles, paths, &[]);
+    }
+
+    /// Writes one `/scene` update: the room's 12 edges (entity `room`), each obstacle as a cube
+    /// (entity `obstacle/<name>`), each path as a line strip (entity `<drone>/<path>`), and of
+    /// each of `drones` its body (`<drone>/body`: collision sphere, arms and heading arrow in the
+    /// drone's frame, frame-locked), start (`<drone>/start`), goal region (`<drone>/goal`) and
+    /// trail (`<drone>/trail`), with infinite lifetime. Pass no room, no obstacles and no drones
+    /// to update only paths.
+    pub fn write_scene_with_drones(
+        &mut self,
+        time_ns: u64,
+        room: Option<&Room>,
+        obstacles: &[&Obstacle],
+        paths: &[ScenePath<'_>],
+        drones: &[SceneDrone<'_>],
     ) {
         for p in paths {
             let ids = &mut self.drones[p.drone.0].path_ids;
@@ -344,7 +388,19 @@ impl McapRecorder {
                 PathLine { id, path: p.path }
             })
             .collect();
-        scene::with_scene_update(time_ns, room, obstacles, &lines, |msg| {
+        let marks: Vec<DroneMarks> = drones
+            .iter()
+            .map(|d| DroneMarks {
+                frame: &self.drones[d.drone.0].name,
+                ids: &self.drones[d.drone.0].mark_ids,
+                color: drone_color(d.drone.0),
+                start: d.start,
+                goal: d.goal,
+                body: d.body,
+                trail: d.trail,
+            })
+            .collect();
+        scene::with_scene_update(time_ns, room, obstacles, &lines, &marks, |msg| {
             write_message(&mut self.out, &mut self.channels[self.scene], time_ns, msg);
         });
     }
@@ -374,8 +430,17 @@ impl McapRecorder {
         write_message(&mut self.out, &mut self.channels[slot], time_ns, msg);
     }
 
-    fn add_schema(&mut self, name: &str, schema: &serde_json::Value) -> u16 {
-        let data = schemas::to_bytes(schema);
+    /// The drones registered so far, in order of registration, for a Foxglove layout (with
+    /// whether each has written a `filter` record).
+    pub fn layout_drones(&self) -> Vec<LayoutDrone> {
+        let drone = |d: &DroneChannels| LayoutDrone {
+            name: d.name.clone(),
+            filter: d.records.iter().any(|r| r.topic == "filter"),
+        };
+        self.drones.iter().map(drone).collect()
+    }
+
+    fn add_schema(&mut self, name: &str, data: Vec<u8>) -> u16 {
         let key = (name.to_owned(), data);
         if let Some(&id) = self.registry.schemas.get(&key) {
             return id;

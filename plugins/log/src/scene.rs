@@ -1,10 +1,13 @@
 //! The scene drawn on `/scene`: the room's edges, the obstacles as boxes, the telemetry paths as
-//! line strips; every entity in frame `world`, with infinite lifetime and a stable id.
+//! line strips, and each drone's body, start, goal and trail (see [`crate::drone_marks`]);
+//! every entity with infinite lifetime and a stable id, in frame `world` except the bodies, which
+//! are locked to their drone's frame.
 
 use crate::WORLD_FRAME;
+use crate::drone_marks::{self, BodyPrimitives, DroneBody, GoalRegion};
 use crate::foxglove::{
     Color, CubePrimitive, Duration, EmptyArray, KeyValuePair, LinePrimitive, LineType, Pose, Quaternion,
-    SceneEntity, SceneUpdate, Time, Vector3,
+    SceneEntity, SceneUpdate, SpherePrimitive, Time, Vector3,
 };
 use nalgebra::Vector3 as NaVector3;
 use safeflight_core::{Obstacle, PathKind, Room, TelemetryPath};
@@ -15,13 +18,85 @@ pub(crate) struct PathLine<'a> {
     pub path: &'a TelemetryPath,
 }
 
-/// Builds the update (entity `room`, then `obstacle/<name>` in the given order, then the paths)
-/// and hands it to `f`. The entities borrow buffers that live only for this call.
+/// Entity ids of a drone's marks, formatted once: `<drone>/body`, `/start`, `/goal`, `/trail`.
+pub(crate) struct MarkIds {
+    pub body: String,
+    pub start: String,
+    pub goal: String,
+    pub trail: String,
+}
+
+impl MarkIds {
+    pub fn new(drone: &str) -> Self {
+        let id = |mark: &str| format!("{drone}/{mark}");
+        Self { body: id("body"), start: id("start"), goal: id("goal"), trail: id("trail") }
+    }
+}
+
+/// What to draw of one drone.
+pub(crate) struct DroneMarks<'a> {
+    /// The drone's frame (its name).
+    pub frame: &'a str,
+    pub ids: &'a MarkIds,
+    /// Colour of the drone.
+    pub color: Color,
+    pub start: Option<NaVector3<f64>>,
+    pub goal: Option<GoalRegion>,
+    pub body: Option<DroneBody>,
+    /// Trail points \[m\], world frame, oldest first.
+    pub trail: &'a [NaVector3<f64>],
+}
+
+/// An entity with no primitives.
+fn blank_entity<'a>(timestamp: Time, frame_id: &'a str, id: &'a str) -> SceneEntity<'a> {
+    SceneEntity {
+        timestamp,
+        frame_id,
+        id,
+        lifetime: Duration::default(),
+        frame_locked: false,
+        metadata: &[],
+        arrows: &[],
+        cubes: &[],
+        spheres: &[],
+        cylinders: &[],
+        lines: &[],
+        triangles: EmptyArray,
+        texts: EmptyArray,
+        models: EmptyArray,
+    }
+}
+
+/// The primitives of one drone's marks (owned here, borrowed by the entities).
+struct DronePrimitives<'a> {
+    marks: &'a DroneMarks<'a>,
+    body: Option<BodyPrimitives>,
+    start: Option<[SpherePrimitive; 1]>,
+    goal: Option<[SpherePrimitive; 1]>,
+    trail: Vec<Vector3>,
+}
+
+impl<'a> DronePrimitives<'a> {
+    fn new(marks: &'a DroneMarks<'a>) -> Self {
+        Self {
+            marks,
+            body: marks.body.map(|b| BodyPrimitives::new(&b, marks.color)),
+            start: marks.start.map(|p| [drone_marks::start_marker(&p, marks.color)]),
+            goal: marks.goal.map(|g| [drone_marks::goal_marker(&g)]),
+            trail: marks.trail.iter().map(Vector3::from).collect(),
+        }
+    }
+}
+
+/// Builds the update (entity `room`, then `obstacle/<name>` in the given order, then the paths,
+/// then each drone's body, start, goal and trail) and hands it to `f`. The entities borrow
+/// buffers that live only for this call.
 pub(crate) fn with_scene_update<R>(
     time_ns: u64,
     room: Option<&Room>,
     obstacles: &[&Obstacle],
     paths: &[PathLine<'_>],
+    drones: &[DroneMarks<'_>],
     f: impl FnOnce(&SceneUpdate<'_>) -> R,
 ) -> R {
     let timestamp = Time::from_ns(time_ns);
@@ -50,31 +125,40 @@ pub(crate) fn with_scene_update<R>(
             indices: EmptyArray,
         })
         .collect();
-    let entity = |id, metadata, cubes, lines| SceneEntity {
-        timestamp,
-        frame_id: WORLD_FRAME,
-        id,
-        lifetime: Duration::default(),
-        frame_locked: false,
-        metadata,
-        arrows: EmptyArray,
-        cubes,
-        spheres: EmptyArray,
-        cylinders: EmptyArray,
-        lines,
-        triangles: EmptyArray,
-        texts: EmptyArray,
-        models: EmptyArray,
-    };
-    let mut entities = Vec::with_capacity(1 + obstacles.len() + paths.len());
+    let prims: Vec<DronePrimitives> = drones.iter().map(DronePrimitives::new).collect();
+    let trail_lines: Vec<[LinePrimitive; 1]> =
+        prims.iter().map(|p| [drone_marks::trail_line(&p.trail, p.marks.color)]).collect();
+    let entity = |id| blank_entity(timestamp, WORLD_FRAME, id);
+    let mut entities = Vec::with_capacity(1 + obstacles.len() + paths.len() + 4 * drones.len());
     if let Some(line) = &room_line {
-        entities.push(entity("room", &[], &[], std::slice::from_ref(line)));
+        entities.push(SceneEntity { lines: std::slice::from_ref(line), ..entity("room") });
     }
     for ((cube, id), meta) in cubes.iter().zip(&obstacle_ids).zip(&obstacle_meta) {
-        entities.push(entity(id, meta, std::slice::from_ref(cube), &[]));
+        entities.push(SceneEntity { metadata: meta, cubes: std::slice::from_ref(cube), ..entity(id) });
     }
     for (p, line) in paths.iter().zip(&path_lines) {
-        entities.push(entity(p.id, &[], &[], std::slice::from_ref(line)));
+        entities.push(SceneEntity { lines: std::slice::from_ref(line), ..entity(p.id) });
+    }
+    for (p, trail) in prims.iter().zip(&trail_lines) {
+        let ids = p.marks.ids;
+        if let Some(b) = &p.body {
+            entities.push(SceneEntity {
+                frame_locked: true,
+                arrows: &b.heading,
+                spheres: &b.hull,
+                cylinders: &b.arms,
+                ..blank_entity(timestamp, p.marks.frame, &ids.body)
+            });
+        }
+        if let Some(start) = &p.start {
+            entities.push(SceneEntity { spheres: start, ..entity(&ids.start) });
+        }
+        if let Some(goal) = &p.goal {
+            entities.push(SceneEntity { spheres: goal, ..entity(&ids.goal) });
+        }
+        if !p.trail.is_empty() {
+            entities.push(SceneEntity { lines: trail, ..entity(&ids.trail) });
+        }
     }
     f(&SceneUpdate { deletions: EmptyArray, entities: &entities })
 }

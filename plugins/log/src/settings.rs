@@ -4,6 +4,8 @@ use crate::SettingsError;
 
 /// What the log writes and how often.
 ///
+/// Build it with `..Default::default()`: fields are added as the log grows.
+///
 /// ```
 /// use safeflight_log::LogSettings;
 /// let settings = LogSettings { every_n_steps: 5, ..Default::default() };
@@ -33,6 +35,17 @@ pub struct LogSettings {
     /// filter's solve time). Off by default: with them two runs of one seed are no longer
     /// byte-identical. The summary reports the timings either way.
     pub wall_clock_fields: bool,
+    /// Period [s of simulation time] at which each drone's position is added to its trail (the
+    /// flown path drawn in `/scene`, re-published with the scene every `scene_period_s`).
+    /// Rounded to a whole number of steps (at least one).
+    pub trail_period_s: f64,
+    /// Most points a trail keeps (the oldest are dropped), so that a long run's scene updates
+    /// stay small: at the defaults 1000 points of 0.1 s, the last 100 s of flight.
+    pub trail_max_points: usize,
+    /// Write a Foxglove layout for the run's drones next to the log (`run.mcap` ->
+    /// `run.layout.json`) at the first step. Only for a log created at a path that is a
+    /// regular file.
+    pub write_layout: bool,
 }
 
 impl Default for LogSettings {
@@ -43,6 +56,9 @@ impl Default for LogSettings {
             chunk_size_bytes: 1024 * 1024,
             chunk_period_s: 0.5,
             wall_clock_fields: false,
+            trail_period_s: 0.1,
+            trail_max_points: 1000,
+            write_layout: true,
         }
     }
 }
@@ -62,12 +78,23 @@ impl LogSettings {
         if !(self.chunk_period_s.is_finite() && self.chunk_period_s > 0.0) {
             return Err(SettingsError::ChunkPeriod(self.chunk_period_s));
         }
+        if !(self.trail_period_s.is_finite() && self.trail_period_s > 0.0) {
+            return Err(SettingsError::TrailPeriod(self.trail_period_s));
+        }
+        if self.trail_max_points < 2 {
+            return Err(SettingsError::TrailMaxPoints(self.trail_max_points));
+        }
         Ok(())
     }
 
     /// The scene period in whole steps of `dt_s` \[s\] (at least 1).
     pub fn scene_period_steps(&self, dt_s: f64) -> u64 {
         whole_steps(self.scene_period_s, dt_s)
+    }
+
+    /// The trail period in whole steps of `dt_s` \[s\] (at least 1).
+    pub fn trail_period_steps(&self, dt_s: f64) -> u64 {
+        whole_steps(self.trail_period_s, dt_s)
     }
 
     /// The chunk period in whole steps of `dt_s` \[s\] (at least 1).

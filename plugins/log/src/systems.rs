@@ -2,12 +2,16 @@
 //! [`Drone::index`] so that files are deterministic.
 
 use crate::McapLog;
-use crate::recorder::ScenePath;
+use crate::drone_marks::{DroneBody, GoalRegion};
+use crate::recorder::{SceneDrone, ScenePath};
 use bevy_ecs::prelude::*;
+use safeflight_core::TelemetryValue;
 use safeflight_core::{
-    AppliedControl, DesiredControl, Drone, Journal, MeasuredState, Obstacle, Reference, Room, SimClock,
-    Telemetry,
+    AppliedControl, DesiredControl, Drone, InitialState, Journal, MeasuredState, Obstacle, Reference, Room,
+    SimClock, Telemetry, Vehicle,
 };
+use safeflight_mission::Goal;
+use safeflight_vehicle::StateExt;
 
 /// Telemetry fields whose name starts with this prefix are wall-clock measurements (solve and
 /// planning times); they are logged only with [`crate::LogSettings::wall_clock_fields`].
@@ -39,7 +43,7 @@ pub fn log_drones(
     log: Option<ResMut<McapLog>>,
     drones: Query<DroneData>,
     mut order: Local<Vec<(usize, Entity)>>,
-    mut fields: Local<Vec<(&'static str, f64)>>,
+    mut fields: Local<Vec<(&'static str, TelemetryValue)>>,
 ) {
     let Some(mut log) = log else { return };
     let keep_wall_clock = log.settings.wall_clock_fields;
@@ -82,42 +86,87 @@ pub fn log_drones(
     }
 }
 
-/// Writes `/scene`: everything every `scene_period_s` (and at step 0), and in between the paths
-/// whose `step` is the current step.
+/// The per-drone components the scene reads (all optional but [`Drone`]).
+type SceneData = (
+    Entity,
+    &'static Drone,
+    Option<&'static Telemetry>,
+    Option<&'static MeasuredState>,
+    Option<&'static InitialState>,
+    Option<&'static Goal>,
+    Option<&'static Vehicle>,
+);
+
+/// Writes `/scene`: everything every `scene_period_s` (and at step 0): the room, the obstacles,
+/// the paths, each drone's body, start, goal and trail; in between the paths whose `step` is the
+/// current step. Every `trail_period_s` (and at step 0) each drone's measured position is added to
+/// its trail (at most `trail_max_points`, the oldest dropped).
 pub fn log_scene(
     clock: Res<SimClock>,
     log: Option<ResMut<McapLog>>,
     room: Option<Res<Room>>,
     obstacles: Query<&Obstacle>,
-    drones: Query<(Entity, &Drone, &Telemetry)>,
+    drones: Query<SceneData>,
     mut order: Local<Vec<(usize, Entity)>>,
 ) {
     let Some(mut log) = log else { return };
+    let log = &mut *log;
     let step = clock.step;
     let periodic = step.is_multiple_of(log.settings.scene_period_steps(clock.dt_s));
-    sort_drones(&mut order, drones.iter().map(|(e, d, _)| (e, d)));
+    if step.is_multiple_of(log.settings.trail_period_steps(clock.dt_s)) {
+        for (entity, .., measured, _, _, _) in &drones {
+            if let Some(x) = measured {
+                log.trails.add(entity, x.0.position(), log.settings.trail_max_points);
+            }
+        }
+    }
+    sort_drones(&mut order, drones.iter().map(|(e, d, ..)| (e, d)));
     let rec = &mut log.recorder;
     let mut paths = Vec::new();
+    let mut marks = Vec::new();
     for &(_, entity) in order.iter() {
-        let Ok((_, drone, telemetry)) = drones.get(entity) else {
+        let Ok((_, drone, telemetry, _, initial, goal, vehicle)) = drones.get(entity) else {
             continue;
         };
-        for (name, path) in &telemetry.paths {
+        let id = rec.drone(&drone.name);
+        for (name, path) in telemetry.iter().flat_map(|t| &t.paths) {
             if periodic || path.step == step {
-                paths.push(ScenePath { drone: rec.drone(&drone.name), name, path });
+                paths.push(ScenePath { drone: id, name, path });
             }
+        }
+        if periodic {
+            marks.push(SceneDrone {
+                drone: id,
+                start: initial.map(|x| x.0.position()),
+                goal: goal.map(|g| GoalRegion { center: g.center, radius_m: g.radius_m }),
+                body: vehicle.map(|v| DroneBody {
+                    collision_radius_m: v.0.params.collision_radius_m,
+                    arm_length_m: v.0.params.arm_length_m,
+                }),
+                trail: log.trails.points(entity),
+            });
         }
     }
     if periodic {
         let mut boxes: Vec<&Obstacle> = obstacles.iter().collect();
         boxes.sort_by(|a, b| a.name.cmp(&b.name));
-        rec.write_scene(clock.time_ns(), room.as_deref(), &boxes, &paths);
+        rec.write_scene_with_drones(clock.time_ns(), room.as_deref(), &boxes, &paths, &marks);
     } else if !paths.is_empty() {
         rec.write_scene(clock.time_ns(), None, &[], &paths);
     }
 }
 
-/// Writes the journal entries added this step: on `/<drone>/status`, or `/events`.
+/// Writes the Foxglove layout of the drones logged so far, once, after the first logged step
+/// (see [`crate::LogSettings::write_layout`]).
+pub fn write_layout_once(log: Option<ResMut<McapLog>>) {
+    if let Some(mut log) = log
+        && log.layout.is_some()
+    {
+        log.write_pending_layout();
+    }
+}
+
+/// Writes the journal entries added this step on `/events`.
 pub fn log_events(clock: Res<SimClock>, log: Option<ResMut<McapLog>>, journal: Option<Res<Journal>>) {
     if let (Some(mut log), Some(journal)) = (log, journal) {
         log.write_new_events(&journal, clock.time_ns());

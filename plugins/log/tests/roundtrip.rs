@@ -46,16 +46,15 @@ fn channels_schemas_counts_timestamps_and_metadata() {
     };
     expect("/tf", "foxglove.FrameTransform");
     expect("/scene", "foxglove.SceneUpdate");
-    expect("/events", "safeflight.Event");
+    expect("/events", "foxglove.Log");
     for d in ["cf1", "cf2"] {
         expect(&format!("/{d}/state"), "safeflight.State");
         expect(&format!("/{d}/reference"), "safeflight.Reference");
         expect(&format!("/{d}/u_des"), "safeflight.MotorThrusts");
         expect(&format!("/{d}/u_safe"), "safeflight.MotorThrusts");
-        expect(&format!("/{d}/status"), "safeflight.Event");
         expect(&format!("/{d}/filter"), "safeflight.telemetry.filter");
     }
-    assert_eq!(topics.len(), 3 + 2 * 6);
+    assert_eq!(topics.len(), 3 + 2 * 5);
     for schema in summary.schemas.values() {
         let text = std::str::from_utf8(&schema.data).unwrap();
         assert!(!text.contains("$ref"), "{}", schema.name);
@@ -73,9 +72,8 @@ fn channels_schemas_counts_timestamps_and_metadata() {
     assert_eq!(c["/tf"], 2 * n);
     // Periodic scene at steps 0, 50, 100 (1 s at 50 Hz), plus the path update at step 10.
     assert_eq!(c["/scene"], 4);
-    assert_eq!(c["/cf1/status"], 1);
-    assert_eq!(c.get("/cf2/status"), None);
-    assert_eq!(c["/events"], 1);
+    assert_eq!(c.get("/cf1/status"), None, "every journal entry is on /events");
+    assert_eq!(c["/events"], 2);
     let stats = summary.stats.as_ref().unwrap();
     assert_eq!(stats.message_count as usize, msgs.len());
     assert_eq!((stats.message_start_time, stats.message_end_time), (0, step_ns(STEPS - 1)));
@@ -102,12 +100,19 @@ fn channels_schemas_counts_timestamps_and_metadata() {
     let reference = &on(&msgs, "/cf2/reference")[0].json;
     assert_eq!(reference["x"], 4.0);
     let filter = &on(&msgs, "/cf1/filter")[3].json;
-    assert_eq!((filter["active"].as_f64(), filter["slack"].as_f64()), (Some(1.0), Some(0.003)));
-    let status = &on(&msgs, "/cf1/status")[0];
-    assert_eq!(status.log_time, step_ns(5));
-    assert_eq!((status.json["step"].as_u64(), status.json["severity"].as_str()), (Some(5), Some("warning")));
-    assert_eq!(status.json["message"], "collision with pillar_a");
-    assert_eq!(on(&msgs, "/events")[0].json["message"], "replanned");
+    assert_eq!((filter["active"].as_bool(), filter["slack"].as_f64()), (Some(true), Some(0.003)));
+    assert_eq!(filter["status"], "SolvedByActiveSet");
+    let events = on(&msgs, "/events");
+    let collision = &events[0];
+    assert_eq!(collision.log_time, step_ns(5));
+    assert_eq!(collision.json["timestamp"], serde_json::json!({ "sec": 0, "nsec": step_ns(5) }));
+    assert_eq!((collision.json["level"].as_u64(), collision.json["name"].as_str()), (Some(3), Some("cf1")));
+    assert_eq!(collision.json["message"], "collision with pillar_a");
+    assert_eq!(
+        (events[1].json["message"].as_str(), events[1].json["name"].as_str()),
+        (Some("replanned"), Some("safeflight"))
+    );
+    assert_eq!(events[1].log_time, step_ns(7));
 
     // Metadata and attachment.
     assert_eq!(summary.metadata_indexes.len(), 1);
@@ -174,11 +179,15 @@ fn tf_and_scene_messages_have_the_foxglove_fields() {
     assert_eq!(first["deletions"], Value::Array(vec![]));
     let entities = first["entities"].as_array().unwrap();
     let ids: Vec<&str> = entities.iter().map(|e| e["id"].as_str().unwrap()).collect();
-    assert_eq!(ids, ["room", "obstacle/pillar_a", "obstacle/pillar_b"]);
+    let marks = ["cf1/body", "cf1/start", "cf1/goal", "cf1/trail", "cf2/trail"];
+    assert_eq!(ids[..3], ["room", "obstacle/pillar_a", "obstacle/pillar_b"]);
+    assert_eq!(ids[3..], marks);
     for e in entities {
-        assert_eq!(e["frame_id"], "world");
+        // Only the body follows its drone's frame.
+        let body = e["id"] == "cf1/body";
+        assert_eq!(e["frame_id"], if body { "cf1" } else { "world" });
+        assert_eq!(e["frame_locked"], body);
         assert_eq!((e["lifetime"]["sec"].as_i64(), e["lifetime"]["nsec"].as_u64()), (Some(0), Some(0)));
-        assert_eq!(e["frame_locked"], false);
         for a in
             ["metadata", "arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models"]
         {
@@ -203,6 +212,22 @@ fn tf_and_scene_messages_have_the_foxglove_fields() {
     assert!(cube["color"]["a"].as_f64().unwrap() < 1.0);
     assert_eq!(entities[1]["metadata"][0]["value"], "pillar_a");
 
+    // cf1's body: the collision sphere (0.07 m radius), two arms, a heading arrow.
+    let body = &entities[3];
+    assert_eq!(body["spheres"][0]["size"]["x"], 0.14);
+    assert_eq!(
+        (body["cylinders"].as_array().unwrap().len(), body["arrows"].as_array().unwrap().len()),
+        (2, 1)
+    );
+    assert!(body["cubes"].as_array().unwrap().is_empty(), "the plot reader takes cubes for obstacles");
+    let start = &entities[4]["spheres"][0]["pose"]["position"];
+    assert_eq!((start["x"].as_f64(), start["z"].as_f64()), (Some(CF1_START[0]), Some(CF1_START[2])));
+    let goal = &entities[5]["spheres"][0];
+    assert_eq!(
+        (goal["pose"]["position"]["x"].as_f64(), goal["size"]["x"].as_f64()),
+        (Some(CF1_GOAL[0]), Some(0.4))
+    );
+
     // The path update carries only the path; the next periodic scene repeats it.
     let path_update = scenes[1].json["entities"].as_array().unwrap();
     assert_eq!(path_update.len(), 1);
@@ -210,9 +235,18 @@ fn tf_and_scene_messages_have_the_foxglove_fields() {
     let line = &path_update[0]["lines"][0];
     assert_eq!((line["type"].as_u64(), line["points"].as_array().unwrap().len()), (Some(0), 3));
     assert_eq!(line["color"]["g"], 0.9);
-    let later: Vec<&str> =
-        scenes[2].json["entities"].as_array().unwrap().iter().map(|e| e["id"].as_str().unwrap()).collect();
-    assert_eq!(later, ["room", "obstacle/pillar_a", "obstacle/pillar_b", "cf1/planned_path"]);
+    let later = scenes[2].json["entities"].as_array().unwrap();
+    let later_ids: Vec<&str> = later.iter().map(|e| e["id"].as_str().unwrap()).collect();
+    assert_eq!(later_ids[..4], ["room", "obstacle/pillar_a", "obstacle/pillar_b", "cf1/planned_path"]);
+    assert_eq!(later_ids[4..], marks);
+
+    // The trail at step 50: a position every 0.1 s (5 steps) from step 0, the last one now.
+    let trail = later.iter().find(|e| e["id"] == "cf1/trail").unwrap();
+    let points = trail["lines"][0]["points"].as_array().unwrap();
+    assert_eq!(points.len(), 11);
+    assert_eq!(trail["lines"][0]["type"], 0);
+    let last_x = points[10]["x"].as_f64().unwrap();
+    assert!((last_x - 0.5 * 50.0 * DT_S).abs() < 1e-12, "{last_x}");
     std::fs::remove_file(path).unwrap();
 }
 
@@ -234,7 +268,7 @@ fn decimation_thins_the_per_step_channels_only() {
     assert_eq!(c["/cf1/state"], 30);
     assert_eq!(c["/tf"], 60);
     assert_eq!(c["/cf2/filter"], 30);
-    assert_eq!((c["/cf1/status"], c["/events"], c["/scene"]), (1, 1, 4));
+    assert_eq!((c.get("/cf1/status"), c["/events"], c["/scene"]), (None, 2, 4));
     let times: Vec<u64> = on(&msgs, "/cf1/state").iter().map(|m| m.log_time).collect();
     assert_eq!(times[..3], [0, step_ns(4), step_ns(8)]);
     std::fs::remove_file(path).unwrap();
@@ -275,9 +309,13 @@ fn journal_entries_after_the_last_step_are_flushed_by_finish() {
     finish_log(app.world_mut()).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     let msgs = read_messages(&bytes);
-    let late = on(&msgs, "/cf2/status");
-    assert_eq!(late.len(), 1);
-    assert_eq!((late[0].log_time, late[0].json["severity"].as_str()), (step_ns(4), Some("error")));
+    let events = on(&msgs, "/events");
+    let late = events.last().unwrap();
+    assert_eq!(late.json["message"], "run aborted");
+    assert_eq!(
+        (late.log_time, late.json["level"].as_u64(), late.json["name"].as_str()),
+        (step_ns(4), Some(4), Some("cf2"))
+    );
     std::fs::remove_file(path).unwrap();
 }
 

@@ -59,7 +59,16 @@ fn fake_flight(
         *r = Reference::hover(Vector3::new(2.0 * s, 0.0, 1.0), 0.0);
         u_des.0 = Vector4::new(0.07, 0.071, 0.072, 0.073) * s;
         u_safe.0 = u_des.0 * 0.99;
-        tel.set_record("filter", k, &[("slack", 0.001 * k as f64), ("active", (k % 2) as f64)]);
+        let status = if k % 2 == 0 { "Solved" } else { "SolvedByActiveSet" };
+        tel.set_record(
+            "filter",
+            k,
+            &[
+                ("slack", (0.001 * k as f64).into()),
+                ("active", (k % 2 == 1).into()),
+                ("status", status.into()),
+            ],
+        );
         if k == PATH_STEP && drone.name == "cf1" {
             let pts = [Vector3::new(0.0, 0.0, 1.0), Vector3::new(1.0, 0.5, 1.2), Vector3::new(2.0, 0.0, 1.0)];
             tel.set_path("planned_path", k, &pts, [0.1, 0.9, 0.2, 1.0]);
@@ -73,8 +82,13 @@ fn fake_flight(
     }
 }
 
+/// cf1's start and goal.
+pub const CF1_START: [f64; 3] = [0.0, 0.0, 1.0];
+pub const CF1_GOAL: [f64; 3] = [4.0, 0.0, 1.0];
+
+/// cf1 has a start, a goal and a vehicle (its scene draws all its marks); cf2 has none of them.
 fn spawn_drone(world: &mut World, name: &str, index: usize) {
-    world.spawn((
+    let mut drone = world.spawn((
         Drone { name: name.into(), index },
         MeasuredState::default(),
         Reference::default(),
@@ -84,6 +98,16 @@ fn spawn_drone(world: &mut World, name: &str, index: usize) {
         Collisions::default(),
         Telemetry::default(),
     ));
+    if name == "cf1" {
+        let mut x0 = safeflight_vehicle::State::zeros();
+        x0.fixed_rows_mut::<3>(0).copy_from(&Vector3::from(CF1_START));
+        let model = safeflight_vehicle::QuadrotorModel::new(safeflight_vehicle::VehicleParams::crazyflie2());
+        drone.insert((
+            InitialState(x0),
+            Vehicle(std::sync::Arc::new(model)),
+            safeflight_mission::Goal { center: Vector3::from(CF1_GOAL), radius_m: 0.2, hold_s: 0.0 },
+        ));
+    }
 }
 
 /// The app: core + log (when `log` is given) + the fake flight; 2 drones (spawned in reverse
