@@ -146,25 +146,29 @@ pub fn figure(tallies: &[(u32, LevelTally, LevelTally)], path: &Path) -> Result<
             if with_bare {
                 let bare = series(|t| &t.2);
                 chart
-                    .draw_series(LineSeries::new(bare.clone(), style::solid(style::OVERLAY, 6)))?
+                    .draw_series(LineSeries::new(bare.clone(), style::solid(style::BARE, 6)))?
                     .label("bare LQR")
                     .legend(|(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], style::solid(style::OVERLAY, 6))
+                        PathElement::new(vec![(x, y), (x + 20, y)], style::solid(style::BARE, 6))
                     });
-                chart.draw_series(bare.iter().map(|p| Circle::new(*p, 7, style::OVERLAY.filled())))?;
+                chart.draw_series(bare.iter().map(|p| Circle::new(*p, 7, style::BARE.filled())))?;
             }
             let filtered = series(|t| &t.1);
             chart
-                .draw_series(LineSeries::new(filtered.clone(), style::solid(style::FLOWN, 2)))?
+                .draw_series(LineSeries::new(filtered.clone(), style::solid(style::FILTERED, 2)))?
                 .label("filtered")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style::solid(style::FLOWN, 2)));
-            chart.draw_series(filtered.iter().map(|p| Circle::new(*p, 4, style::FLOWN.filled())))?;
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], style::solid(style::FILTERED, 2))
+                });
+            chart.draw_series(filtered.iter().map(|p| Circle::new(*p, 4, style::FILTERED.filled())))?;
             let refused: Vec<f64> =
                 tallies.iter().filter(|t| t.1.refused.is_some()).map(|t| f64::from(t.0)).collect();
             chart
-                .draw_series(refused.iter().map(|x| Cross::new((*x, 0.0), 8, style::solid(style::FLOWN, 3))))?
+                .draw_series(
+                    refused.iter().map(|x| Cross::new((*x, 0.0), 8, style::solid(style::FILTERED, 3))),
+                )?
                 .label("filter refused (beyond its certified box)")
-                .legend(|(x, y)| Cross::new((x + 10, y), 6, style::solid(style::FLOWN, 2)));
+                .legend(|(x, y)| Cross::new((x + 10, y), 6, style::solid(style::FILTERED, 2)));
             chart
                 .configure_series_labels()
                 .label_font(style::label_font())

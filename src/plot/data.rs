@@ -68,10 +68,13 @@ pub struct DroneData {
 pub const CORRIDOR_SAMPLE_S: f64 = 1.0;
 
 impl DroneData {
-    /// The filter's intervention norm \[N\] over time: its first field whose name contains
-    /// "interven".
+    /// The filter's intervention norm \[N\] over time: `intervention_n`, or another field named
+    /// for an intervention in newtons (`..interven.._n`); never the `intervened` flag.
     pub fn intervention(&self) -> Option<(&str, &[f64], &[f64])> {
-        self.filter_field("interven")
+        let f = self.filter.as_ref()?;
+        let in_newtons = |n: &str| n.contains("interven") && n.ends_with("_n");
+        let (name, values) = f.find(|n| n == "intervention_n").or_else(|| f.find(in_newtons))?;
+        Some((name, &f.time_s, values))
     }
 
     /// The filter's solve time over time: its wall-clock field (`wall_solve_us` \[us\], logged
@@ -82,13 +85,6 @@ impl DroneData {
         let f = self.filter.as_ref()?;
         let timed = |n: &str| n.contains("solve") && ["_us", "_ms", "_ns"].iter().any(|u| n.ends_with(u));
         let (name, values) = f.find(|n| n == "wall_solve_us").or_else(|| f.find(timed))?;
-        Some((name, &f.time_s, values))
-    }
-
-    /// `(field name, time \[s\], values)` of the filter's first field whose name contains `part`.
-    fn filter_field(&self, part: &str) -> Option<(&str, &[f64], &[f64])> {
-        let f = self.filter.as_ref()?;
-        let (name, values) = f.find(|n| n.contains(part))?;
         Some((name, &f.time_s, values))
     }
 }
@@ -206,6 +202,8 @@ mod test {
         let counts =
             drone_with_filter(&[("intervention_n", 0.1), ("qp_solves", 1.0), ("active_set_steps", 4.0)]);
         assert!(counts.solve_time().is_none());
+        let flags = drone_with_filter(&[("intervened", 1.0), ("intervention_n", 0.02)]);
+        assert_eq!(flags.intervention().map(|(n, _, v)| (n, v[0])), Some(("intervention_n", 0.02)));
         let timed = drone_with_filter(&[("qp_solves", 1.0), ("wall_solve_us", 120.0)]);
         assert_eq!(timed.solve_time().map(|(n, _, v)| (n, v[0])), Some(("wall_solve_us", 120.0)));
         let other = drone_with_filter(&[("qp_solves", 1.0), ("solve_ms", 0.2)]);
