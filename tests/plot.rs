@@ -326,7 +326,8 @@ fn raw_log(path: &Path) -> RawLog {
         let Ok(serde_json::Value::Object(fields)) = serde_json::from_slice(&message.data) else { continue };
         let topic = out.entry(message.channel.topic.clone()).or_default();
         for (name, value) in fields {
-            if let Some(v) = value.as_f64() {
+            // Numbers, and flags as 0 or 1 (as the plot's reader reads them).
+            if let Some(v) = value.as_f64().or_else(|| value.as_bool().map(|b| f64::from(u8::from(b)))) {
                 topic.entry(name).or_default().push((message.log_time as f64 * 1e-9, v));
             }
         }
