@@ -46,7 +46,7 @@ pub struct RunOptions {
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
     /// The LQR design failed for a drone.
-    #[error("drone `{drone}`: LQR design failed: {source}")]
+    #[error("drone `{drone}`: the tracking LQR (`controller.lqr`) could not be designed: {source}")]
     Lqr {
         /// The drone.
         drone: String,
