@@ -78,19 +78,6 @@ fn read_indexed(bytes: &[u8]) -> u64 {
     n
 }
 
-/// Reads messages from the start until the file breaks off (a streaming reader on a truncated
-/// file); returns the latest log time [s].
-fn read_until_broken(bytes: &[u8]) -> f64 {
-    let mut latest_ns = 0;
-    for message in mcap::MessageStream::new(bytes).expect("an MCAP header") {
-        match message {
-            Ok(m) => latest_ns = latest_ns.max(m.log_time),
-            Err(_) => break,
-        }
-    }
-    latest_ns as f64 * 1e-9
-}
-
 #[test]
 fn stop_signals_at_any_moment_finish_the_log_and_exit_128_plus_the_signal() {
     let dir = common::TempDir::new("signals-stop");
@@ -139,7 +126,8 @@ fn sigkill_at_a_random_moment_leaves_a_log_readable_to_within_a_second() {
                 rest.split_once(" s simulated")?.0.trim().parse::<f64>().ok()
             })
             .unwrap_or_else(|| panic!("trial {trial}: no progress line before the kill: {stderr}"));
-        let logged_s = read_until_broken(&std::fs::read(&log).unwrap());
+        let logged_s =
+            safeflight_log::readable_until_s(&std::fs::read(&log).unwrap()).expect("an MCAP header");
         eprintln!(
             "trial {trial}: killed after {wait_ms} ms at >= {progress_s:.2} s, readable to {logged_s:.2} s"
         );

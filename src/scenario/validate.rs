@@ -2,6 +2,7 @@
 
 use super::ranges::{self, Invalid, count_within, finite, positive_up_to, within};
 use super::{FilterCostSpec, FilterSpec, MissionSpec, Scenario, Vec3};
+use safeflight_free_space::FreeSpace;
 use safeflight_vehicle::VehicleParams;
 use std::collections::HashSet;
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -29,10 +30,8 @@ fn fmt3(v: &Vec3) -> String {
 
 /// Where a sphere of `radius` at `p` conflicts with the room or an obstacle, if anywhere;
 /// `what` says where the radius comes from.
-fn placement_problem(s: &Scenario, p: &Vec3, radius: f64, what: &str) -> Option<String> {
-    // Validated before: a finite room and obstacles with positive extents.
-    let space = crate::app::free_space(s).ok()?;
-    let c = space.sphere_conflict(&(*p).into(), radius)?;
+fn placement_problem(space: Option<&FreeSpace>, p: &Vec3, radius: f64, what: &str) -> Option<String> {
+    let c = space?.sphere_conflict(&(*p).into(), radius)?;
     Some(format!("= {}: {c} ({what})", fmt3(p)))
 }
 
@@ -80,6 +79,9 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
     planner(s)?;
     filter(&s.filter)?;
     count_within("drones (count)", s.drones.len(), (1, ranges::MAX_DRONES))?;
+    // Built once for every placement below (the room and the obstacles are valid by now).
+    let space = crate::app::free_space(s).ok();
+    let space = space.as_deref();
     for (k, v) in vehicles.iter().enumerate() {
         vehicle_under_gravity(s, k, v)?;
     }
@@ -94,7 +96,7 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
         let (hold, why) = hold_radius(s, r);
         coordinates(&format!("{f}.start"), &d.start)?;
         within(&format!("{f}.start_yaw_rad"), d.start_yaw_rad, (-PI, PI), "rad")?;
-        if let Some(problem) = placement_problem(s, &d.start, hold, &why) {
+        if let Some(problem) = placement_problem(space, &d.start, hold, &why) {
             return Err((format!("{f}.start"), problem));
         }
         for (j, (other, ov)) in s.drones[..k].iter().zip(vehicles).enumerate() {
@@ -112,7 +114,7 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
                 ));
             }
         }
-        mission(s, &f, &d.mission, r, hold, &why)?;
+        mission(s, space, &f, &d.mission, r, hold, &why)?;
     }
     s.controller.lqr.validate().map_err(|block| {
         (format!("controller.lqr.{block}"), "weights must be finite and >= 0 (motor: > 0)".to_owned())
@@ -190,7 +192,15 @@ fn vehicle_under_gravity(s: &Scenario, k: usize, v: &VehicleParams) -> Result<()
     ))
 }
 
-fn mission(s: &Scenario, f: &str, m: &MissionSpec, r: f64, hold: f64, why: &str) -> Result<(), Invalid> {
+fn mission(
+    s: &Scenario,
+    space: Option<&FreeSpace>,
+    f: &str,
+    m: &MissionSpec,
+    r: f64,
+    hold: f64,
+    why: &str,
+) -> Result<(), Invalid> {
     let diag = room_diagonal(s);
     match m {
         MissionSpec::Waypoints(w) => {
@@ -207,7 +217,7 @@ fn mission(s: &Scenario, f: &str, m: &MissionSpec, r: f64, hold: f64, why: &str)
                     within(&format!("{f}.yaw_rad"), y, (-PI, PI), "rad")?;
                 }
                 within(&format!("{f}.hold_s"), wp.hold_s, ranges::HOLD_S, "s")?;
-                if let Some(problem) = placement_problem(s, &wp.position, hold, why) {
+                if let Some(problem) = placement_problem(space, &wp.position, hold, why) {
                     return Err((format!("{f}.position"), problem));
                 }
             }
@@ -217,7 +227,7 @@ fn mission(s: &Scenario, f: &str, m: &MissionSpec, r: f64, hold: f64, why: &str)
             coordinates(&format!("{f}.goal"), &p.goal)?;
             let margin = s.planner.safety_margin_m;
             let why = format!("the vehicle's radius {r} m plus the planner's margin {margin} m");
-            if let Some(problem) = placement_problem(s, &p.goal, r + margin, &why) {
+            if let Some(problem) = placement_problem(space, &p.goal, r + margin, &why) {
                 return Err((format!("{f}.goal"), problem));
             }
             positive_up_to(&format!("{f}.goal_radius_m"), p.goal_radius_m, diag, "m (the room's diagonal)")?;

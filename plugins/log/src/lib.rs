@@ -35,6 +35,7 @@ mod layout;
 mod messages;
 mod plugin;
 mod recorder;
+mod recovery;
 mod scene;
 pub mod schemas;
 mod settings;
@@ -50,6 +51,7 @@ pub use recorder::{
     DroneId, EVENTS_TOPIC, METADATA_NAME, McapRecorder, RunInfo, SCENE_TOPIC, SceneDrone, ScenePath,
     TF_TOPIC, WORLD_FRAME,
 };
+pub use recovery::readable_until_s;
 pub use settings::LogSettings;
 pub use systems::{
     WALL_CLOCK_PREFIX, close_chunk_on_period, log_drones, log_events, log_scene, write_layout_once,

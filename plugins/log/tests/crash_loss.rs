@@ -50,18 +50,6 @@ impl Seek for SmallDisk {
     }
 }
 
-/// The latest log time [s] a streaming reader reaches before the file breaks off.
-fn readable_until_s(bytes: &[u8]) -> f64 {
-    let mut latest_ns = 0;
-    for message in mcap::MessageStream::new(bytes).expect("an MCAP header") {
-        match message {
-            Ok(m) => latest_ns = latest_ns.max(m.log_time),
-            Err(_) => break,
-        }
-    }
-    latest_ns as f64 * 1e-9
-}
-
 fn app_logging_to(disk: &SmallDisk, settings: LogSettings) -> App {
     let rec = McapRecorder::with_writer(disk.clone(), "small-disk.mcap".into(), &run_info(), &settings)
         .expect("the header fits");
@@ -106,7 +94,7 @@ fn a_full_disk_leaves_the_file_readable_to_within_a_second_of_the_failure() {
     }
     let failed_at_s = failed_at_s.expect("the disk fills up");
     assert!(finish_log(app.world_mut()).is_err(), "the write error is reported");
-    let readable_s = readable_until_s(&disk.bytes());
+    let readable_s = safeflight_log::readable_until_s(&disk.bytes()).expect("an MCAP header");
     eprintln!("the log failed at {failed_at_s:.2} s, readable to {readable_s:.2} s");
     // The step thread learns of a failed chunk at the next close: one period (and a step) late.
     let observed_late_s = LogSettings::default().chunk_period_s + DT_S;
