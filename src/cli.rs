@@ -1,4 +1,4 @@
-//! The command line: `safeflight run | check | generate | plan | compare | plot | bench | scenarios`.
+//! The command line: `safeflight run | check | sweep | generate | plan | compare | plot | bench | scenarios`.
 //!
 //! The doc comments of the argument structs are clap's `--help` text, written for a terminal
 //! (`[s]`, `<scenario>`), not as rustdoc markup.
@@ -93,6 +93,10 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run an experiment: scenarios x settings x seeds, on every core or as a shard of a
+    /// cluster's job array; write the table (CSV, Parquet) and the report.
+    #[command(after_help = crate::sweep_cmd::SWEEP_AFTER_HELP)]
+    Sweep(crate::sweep_cmd::SweepArgs),
     /// List the built-in scenarios.
     Scenarios,
     /// Feed recorded safety-filter problems (CSV: k, x0..x11, udes0_N..udes3_N) to the filter in
@@ -146,6 +150,11 @@ pub enum Command {
         /// filtered and bare; print the table and write the figure to `--figure`.
         #[arg(long, value_name = "N", conflicts_with_all = ["scaling", "worlds"])]
         disturbance: Option<u64>,
+        /// Instead: the sweep's throughput: N paper_maze runs on one job and on every core (and
+        /// N/10 for the memory), each sweep in a child process; prints runs/s, the parallel
+        /// efficiency and the peak memory.
+        #[arg(long, value_name = "N", conflicts_with_all = ["scaling", "worlds", "disturbance"])]
+        sweep: Option<u64>,
         /// Where `--disturbance` writes its figure (PNG).
         #[arg(long, value_name = "FILE.png", default_value = "out/disturbance.png")]
         figure: std::path::PathBuf,
@@ -208,9 +217,12 @@ pub fn main_with(cli: Cli) -> ExitCode {
         eprintln!("warning: {e}");
     }
     let command = cli.command.unwrap_or(Command::Run(RunArgs::default()));
-    if !matches!(command, Command::Run(_) | Command::Compare { .. })
-        && let Some(code) = crate::signals::stop_at_once()
-    {
+    let polls_stop = match &command {
+        Command::Run(_) | Command::Compare { .. } => true,
+        Command::Sweep(args) => args.action.is_none(),
+        _ => false,
+    };
+    if !polls_stop && let Some(code) = crate::signals::stop_at_once() {
         eprintln!("error: stopped by signal {} before starting", code - 128);
         return ExitCode::from(code);
     }
@@ -225,6 +237,7 @@ pub fn main_with(cli: Cli) -> ExitCode {
 fn dispatch(command: Command) -> ExitCode {
     match command {
         Command::Run(args) => crate::run_cmd::run(args),
+        Command::Sweep(args) => crate::sweep_cmd::sweep_command(args),
         Command::Check { files } => check(&files),
         Command::ReplayFilter { problems, settings, out } => {
             replay_filter(&problems, settings.as_deref(), out.as_deref())
@@ -254,6 +267,29 @@ fn dispatch(command: Command) -> ExitCode {
                     ExitCode::from(EXIT_BAD_INPUT)
                 }
             }
+        }
+        Command::Bench { sweep: Some(n), json, .. } => {
+            if n == 0 {
+                eprintln!("error: --sweep = 0: must be >= 1 runs");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+            let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let scratch = std::env::temp_dir().join(format!("safeflight-bench-sweep-{}", std::process::id()));
+            eprintln!(
+                "sweeps of {n} paper_maze runs on 1 and {jobs} jobs, then {} on {jobs} jobs",
+                (n / 10).max(1)
+            );
+            let result = crate::sweep::bench::bench(n, jobs, &scratch);
+            let _ = std::fs::remove_dir_all(&scratch);
+            match result {
+                Ok(b) if json => emit(&(serde_json::to_string_pretty(&b).expect("serialises") + "\n")),
+                Ok(b) => emit(&crate::sweep::bench::text(&b)),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(EXIT_FAILURE);
+                }
+            }
+            ExitCode::SUCCESS
         }
         Command::Bench { worlds: Some(n), json, .. } => {
             let cores = std::thread::available_parallelism().map_or(1, |n| n.get());

@@ -20,6 +20,8 @@ pub mod scenario;
 pub mod signals;
 pub mod simulation;
 pub mod summary;
+pub mod sweep;
+mod sweep_cmd;
 
 pub use app::{RunOptions, build_app};
 pub use scenario::LoadedScenario;
