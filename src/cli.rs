@@ -150,9 +150,9 @@ pub enum Command {
         /// filtered and bare; print the table and write the figure to `--figure`.
         #[arg(long, value_name = "N", conflicts_with_all = ["scaling", "worlds"])]
         disturbance: Option<u64>,
-        /// Instead: the sweep's throughput: N paper_maze runs on one job and on every core (and
-        /// N/10 for the memory), each sweep in a child process; prints runs/s, the parallel
-        /// efficiency and the peak memory.
+        /// Instead: the sweep's throughput: three alternated pairs of N/4 paper_maze runs on one
+        /// job and on every core (the parallel efficiency), then N and N/10 runs on every core
+        /// (runs/s, peak memory); each sweep a child process.
         #[arg(long, value_name = "N", conflicts_with_all = ["scaling", "worlds", "disturbance"])]
         sweep: Option<u64>,
         /// Where `--disturbance` writes its figure (PNG).
@@ -276,8 +276,9 @@ fn dispatch(command: Command) -> ExitCode {
             let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
             let scratch = std::env::temp_dir().join(format!("safeflight-bench-sweep-{}", std::process::id()));
             eprintln!(
-                "sweeps of {n} paper_maze runs on 1 and {jobs} jobs, then {} on {jobs} jobs",
-                (n / 10).max(1)
+                "sweeps of paper_maze runs: 3 x ({q} on 1 job, {q} on {jobs}), then {n} and {} on {jobs}",
+                (n / 10).max(1),
+                q = (n / 4).max(1)
             );
             let result = crate::sweep::bench::bench(n, jobs, &scratch);
             let _ = std::fs::remove_dir_all(&scratch);

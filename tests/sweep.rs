@@ -157,6 +157,35 @@ fn the_table_is_the_same_bytes_for_any_jobs_shards_and_interruptions() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("20 runs"));
     assert_eq!(csv(&merged), reference);
+    // The shipped Slurm script, as two array tasks (ids 0 and 1), merged.
+    let slurm = dir.path("slurm");
+    for task in ["0", "1"] {
+        let o = Command::new("bash")
+            .arg("examples/slurm/sweep.sbatch")
+            .envs([
+                ("EXPERIMENT", file.to_str().unwrap()),
+                ("OUT", slurm.to_str().unwrap()),
+                ("SAFEFLIGHT", env!("CARGO_BIN_EXE_safeflight")),
+                ("SLURM_ARRAY_TASK_ID", task),
+                ("SLURM_ARRAY_TASK_MIN", "0"),
+                ("SLURM_ARRAY_TASK_COUNT", "2"),
+                ("SLURM_CPUS_PER_TASK", "1"),
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "task {task}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    let slurm_merged = dir.path("slurm-merged");
+    let o = bin(&[
+        "sweep",
+        "merge",
+        slurm.to_str().unwrap(),
+        "--out",
+        slurm_merged.to_str().unwrap(),
+        "--no-wall-clock",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(csv(&slurm_merged), reference);
     // Merging only two of the shards says what is missing.
     let partial = dir.path("partial");
     let o = bin(&[
@@ -296,4 +325,14 @@ fn the_shipped_smoke_experiment_runs_and_reports() {
         let e = Experiment::from_path(&path).unwrap_or_else(|e| panic!("{e}"));
         assert!(e.run_count() > 0);
     }
+}
+
+#[test]
+fn the_readme_experiment_expands() {
+    let readme = std::fs::read_to_string("README.md").unwrap();
+    let section = readme.split("## Experiments at scale").nth(1).expect("the README's sweep section");
+    let block = section.split("```ron\n").nth(1).and_then(|b| b.split("```").next()).expect("its ron block");
+    let e = Experiment::from_text(block, "README.md", Path::new(".")).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(e.swept.len(), 4);
+    assert_eq!(e.run_count(), 2 * 3 * 20 * 100);
 }

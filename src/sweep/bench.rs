@@ -1,7 +1,9 @@
-//! `safeflight bench --sweep N`: the sweep's throughput on this machine. N paper_maze runs
-//! (the filter on) on one job and on every core, and a tenth of them on every core, each in a
-//! child process (`safeflight sweep`) so that each reports its own peak memory; the parallel
-//! efficiency is runs per second on J jobs over J times runs per second on one.
+//! `safeflight bench --sweep N`: the sweep's throughput on this machine, each sweep a child
+//! process (`safeflight sweep`) so that each reports its own peak memory. The parallel
+//! efficiency (runs per second on J jobs over J times runs per second on one) is the median of
+//! three pairs of sweeps of N/4 runs, one job then J jobs, alternated so that a change in the
+//! machine's load falls on both; then N runs on J jobs (the throughput, with the tables and the
+//! report), and N/10 on J jobs (peak memory against the sweep's length).
 
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -26,14 +28,14 @@ pub struct Point {
 /// The bench's result.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SweepBench {
-    /// On one job.
-    pub one_job: Point,
-    /// On every core.
+    /// The alternated pairs of N/4 runs (one job, every core).
+    pub pairs: Vec<(Point, Point)>,
+    /// The median over the pairs of `all.runs_per_s / (jobs x one.runs_per_s)`.
+    pub parallel_efficiency: f64,
+    /// N runs on every core.
     pub all_jobs: Point,
     /// A tenth of the runs on every core (for the memory).
     pub tenth: Point,
-    /// `all_jobs.runs_per_s / (jobs x one_job.runs_per_s)`.
-    pub parallel_efficiency: f64,
 }
 
 /// Runs the bench with `runs` runs, in a scratch folder under `scratch`.
@@ -73,11 +75,15 @@ pub fn bench(runs: u64, jobs: usize, scratch: &Path) -> Result<SweepBench, Strin
         let _ = std::fs::remove_dir_all(&out);
         Ok(Point { runs: n, jobs, wall_s, runs_per_s: s.runs_per_s, peak_rss_mb: s.peak_rss_mb })
     };
-    let one_job = point(runs, 1)?;
+    let quarter = (runs / 4).max(1);
+    let pairs: Vec<(Point, Point)> =
+        (0..3).map(|_| Ok((point(quarter, 1)?, point(quarter, jobs)?))).collect::<Result<_, String>>()?;
+    let ratios: Vec<f64> =
+        pairs.iter().map(|(one, all)| all.runs_per_s / (jobs as f64 * one.runs_per_s)).collect();
+    let parallel_efficiency = safeflight_core::stats::median(&ratios).unwrap_or(f64::NAN);
     let all_jobs = point(runs, jobs)?;
     let tenth = point((runs / 10).max(1), jobs)?;
-    let parallel_efficiency = all_jobs.runs_per_s / (jobs as f64 * one_job.runs_per_s);
-    Ok(SweepBench { one_job, all_jobs, tenth, parallel_efficiency })
+    Ok(SweepBench { pairs, parallel_efficiency, all_jobs, tenth })
 }
 
 /// The bench as text.
@@ -85,7 +91,8 @@ pub fn text(b: &SweepBench) -> String {
     let mut out =
         String::from("sweep of paper_maze runs (filter on, no logs), each sweep a child process:\n");
     let _ = writeln!(out, "  {:>6} {:>5} {:>10} {:>10} {:>10}", "runs", "jobs", "wall", "runs/s", "peak RSS");
-    for p in [&b.one_job, &b.all_jobs, &b.tenth] {
+    let pairs = b.pairs.iter().flat_map(|(one, all)| [one, all]);
+    for p in pairs.chain([&b.all_jobs, &b.tenth]) {
         let _ = writeln!(
             out,
             "  {:>6} {:>5} {:>8.1} s {:>10.2} {:>7} MB",
@@ -98,9 +105,10 @@ pub fn text(b: &SweepBench) -> String {
     }
     let _ = writeln!(
         out,
-        "  parallel efficiency on {} jobs: {:.1} % (runs/s over {} x runs/s on one job)",
+        "  parallel efficiency on {} jobs: {:.1} % (median of the {} pairs: runs/s over {} x runs/s on one job)",
         b.all_jobs.jobs,
         100.0 * b.parallel_efficiency,
+        b.pairs.len(),
         b.all_jobs.jobs
     );
     out

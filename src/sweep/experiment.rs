@@ -131,6 +131,8 @@ pub struct Variant {
     pub scenario: String,
     /// The configuration's index.
     pub config: usize,
+    /// Where the scenario came from (a path, `builtin:NAME`, `generated:FAMILY-SEED`).
+    pub file: String,
     /// The overridden scenario, validated.
     pub loaded: LoadedScenario,
 }
@@ -236,7 +238,7 @@ impl Experiment {
                 let base = loaded_base(&loaded.origin);
                 let checked = LoadedScenario::from_text(&text, &origin, base.as_deref())
                     .map_err(|e: ScenarioError| ExperimentError::Scenario(format!("{file}: {e}")))?;
-                variants.push(Variant { scenario: label.clone(), config: c, loaded: checked });
+                variants.push(Variant { scenario: label.clone(), config: c, file: loaded.origin.clone(), loaded: checked });
             }
         }
         if let Some(d) = spec.duration_s {

@@ -191,6 +191,8 @@ mod test {
             ("disturbance.force_box_n".to_owned(), value("(0.001, 0.002, 0.003)")),
             ("drones[*].start_yaw_rad".to_owned(), value("0.1")),
             ("filter.enabled".to_owned(), value("false")),
+            ("on_collision".to_owned(), value("\"Continue\"")),
+            ("controller.lqr.position".to_owned(), value("(2.0, 2.0, 3.0)")),
         ];
         let s = apply(&base, &overrides).unwrap();
         assert_eq!(s.filter.horizon_steps, 30);
@@ -201,6 +203,8 @@ mod test {
         expected.filter.horizon_steps = 30;
         expected.filter.enabled = false;
         expected.disturbance.force_box_n = [0.001, 0.002, 0.003];
+        expected.on_collision = crate::scenario::CollisionPolicySpec::Continue;
+        expected.controller.lqr.position = [2.0, 2.0, 3.0];
         for d in &mut expected.drones {
             d.start_yaw_rad = 0.1;
         }

@@ -83,6 +83,41 @@ pub struct Group {
     pub filter_us_p99: Vec<f64>,
     /// Plan time medians \[ms\] (per drone).
     pub plan_ms_median: Vec<f64>,
+    /// The first [`MISSES_LISTED`] flights that missed (no goal, a collision, or with the
+    /// filter on a bound exceeded or an uncertified input), as `key: why`; and how many in all.
+    pub misses: (u64, Vec<String>),
+}
+
+/// Misses listed per configuration.
+pub const MISSES_LISTED: usize = 5;
+
+/// Why a flight missed, in a few words (`None`: it did not).
+fn miss(r: &Row, filter: bool) -> Option<String> {
+    let count = |k: &str| r.get(k).and_then(Value::as_u64).unwrap_or(0);
+    let mut why = Vec::new();
+    if !r.get("reached_goal").and_then(Value::as_bool).unwrap_or(false) {
+        let end = r.get("end").and_then(Value::as_str).unwrap_or("?");
+        let mission = r.get("mission").and_then(Value::as_str).unwrap_or("?");
+        why.push(format!("goal not reached (run ended: {end}; mission {mission})"));
+    }
+    if count("collisions") > 0 {
+        let with = r.get("first_collision_with").and_then(Value::as_str).unwrap_or("?");
+        why.push(format!("{} collision(s), first with `{with}`", count("collisions")));
+    }
+    if filter && count("violation_steps") > 0 {
+        why.push(format!("{} steps over an angle bound", count("violation_steps")));
+    }
+    if filter && count("uncertified_steps") > 0 {
+        why.push(format!("{} uncertified steps", count("uncertified_steps")));
+    }
+    if filter && count("fallbacks") > 0 && !why.is_empty() {
+        why.push(format!("{} filter fallbacks", count("fallbacks")));
+    }
+    if count("replan_failures") > 0 && !why.is_empty() {
+        let reasons = r.get("replan_failure_reasons").and_then(Value::as_str).unwrap_or("");
+        why.push(format!("{} failed replans ({reasons})", count("replan_failures")));
+    }
+    (!why.is_empty()).then(|| why.join("; "))
 }
 
 impl Group {
@@ -122,6 +157,14 @@ impl Group {
             self.filter_us_median.extend(float(r, "filter_us_median"));
             self.filter_us_p99.extend(float(r, "filter_us_p99"));
             self.plan_ms_median.extend(float(r, "plan_ms_median"));
+            if let Some(why) = miss(r, self.filter) {
+                self.misses.0 += 1;
+                if self.misses.1.len() < MISSES_LISTED {
+                    let key = r.get("key").and_then(Value::as_str).unwrap_or("?");
+                    let drone = r.get("drone").and_then(Value::as_str).unwrap_or("?");
+                    self.misses.1.push(format!("{key}, drone {drone}: {why}"));
+                }
+            }
         }
     }
 }
@@ -236,6 +279,19 @@ pub fn markdown(report: &Report) -> String {
             g.failed,
             g.refused.0,
         );
+    }
+    let missed: Vec<&Group> = report.groups.iter().filter(|g| g.misses.0 > 0).collect();
+    if !missed.is_empty() {
+        let _ = writeln!(
+            out,
+            "\nFlights that missed (no goal, a collision; with the filter also a bound exceeded or an uncertified input), the first {MISSES_LISTED} of each configuration:\n"
+        );
+        for g in missed {
+            let _ = writeln!(out, "- {} {} ({} of {}):", g.scenario, g.config, g.misses.0, g.goals.n);
+            for m in &g.misses.1 {
+                let _ = writeln!(out, "  - {m}");
+            }
+        }
     }
     let refusals: Vec<&Group> = report.groups.iter().filter(|g| g.refused.0 > 0).collect();
     if !refusals.is_empty() {
