@@ -169,13 +169,7 @@ pub fn figure(tallies: &[(u32, LevelTally, LevelTally)], path: &Path) -> Result<
                 )?
                 .label("filter refused (beyond its certified box)")
                 .legend(|(x, y)| Cross::new((x + 10, y), 6, style::solid(style::FILTERED, 2)));
-            chart
-                .configure_series_labels()
-                .label_font(style::label_font())
-                .background_style(WHITE.mix(0.9))
-                .border_style(BLACK)
-                .position(SeriesLabelPosition::UpperLeft)
-                .draw()?;
+            style::legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
         }
         root.present()?;
         Ok(())

@@ -89,36 +89,10 @@ pub enum LogPolicy {
 /// Why an experiment cannot be run.
 #[derive(Debug, thiserror::Error)]
 pub enum ExperimentError {
-    /// The file could not be read.
-    #[error("{path}: cannot read: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// The cause.
-        source: std::io::Error,
-    },
-    /// Syntax, unknown field, wrong type.
-    #[error("{file}:{line}:{col}: {message}")]
-    Parse {
-        /// The file.
-        file: String,
-        /// 1-based line.
-        line: usize,
-        /// 1-based column.
-        col: usize,
-        /// RON's message.
-        message: String,
-    },
-    /// A field of the experiment is wrong.
-    #[error("{file}: `{field}` {message}")]
-    Invalid {
-        /// The file.
-        file: String,
-        /// The field, e.g. `grid["filter.horizon_steps"]`.
-        field: String,
-        /// What is wrong and what is allowed.
-        message: String,
-    },
+    /// The experiment file cannot be read, parsed, or has a wrong field (the same kinds of
+    /// error, and messages, as a scenario file's).
+    #[error(transparent)]
+    File(#[from] ScenarioError),
     /// A scenario, once overridden, does not validate.
     #[error("{0}")]
     Scenario(String),
@@ -173,7 +147,7 @@ impl Experiment {
     /// Reads and expands an experiment file; every variant is validated here, before any run.
     pub fn from_path(path: &Path) -> Result<Self, ExperimentError> {
         let text = std::fs::read_to_string(path)
-            .map_err(|source| ExperimentError::Io { path: path.display().to_string(), source })?;
+            .map_err(|source| ScenarioError::Io { path: path.display().to_string(), source })?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Self::from_text(&text, &path.display().to_string(), &base)
     }
@@ -181,16 +155,18 @@ impl Experiment {
     /// Reads and expands experiment text; `file` names it in errors, scenario paths are
     /// relative to `base`.
     pub fn from_text(text: &str, file: &str, base: &Path) -> Result<Self, ExperimentError> {
-        let spec: ExperimentFile = ron::from_str(text).map_err(|e| ExperimentError::Parse {
+        let spec: ExperimentFile = ron::from_str(text).map_err(|e| ScenarioError::Parse {
             file: file.to_owned(),
             line: e.span.start.line,
             col: e.span.start.col,
             message: e.code.to_string(),
         })?;
-        let invalid = |field: &str, message: String| ExperimentError::Invalid {
-            file: file.to_owned(),
-            field: field.to_owned(),
-            message,
+        let invalid = |field: &str, message: String| {
+            ExperimentError::File(ScenarioError::Invalid {
+                file: file.to_owned(),
+                field: field.to_owned(),
+                message,
+            })
         };
         crate::scenario::ranges::name("name", &spec.name).map_err(|(f, m)| invalid(&f, m))?;
         let seeds =
@@ -238,7 +214,12 @@ impl Experiment {
                 let base = loaded_base(&loaded.origin);
                 let checked = LoadedScenario::from_text(&text, &origin, base.as_deref())
                     .map_err(|e: ScenarioError| ExperimentError::Scenario(format!("{file}: {e}")))?;
-                variants.push(Variant { scenario: label.clone(), config: c, file: loaded.origin.clone(), loaded: checked });
+                variants.push(Variant {
+                    scenario: label.clone(),
+                    config: c,
+                    file: loaded.origin.clone(),
+                    loaded: checked,
+                });
             }
         }
         if let Some(d) = spec.duration_s {

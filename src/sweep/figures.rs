@@ -171,13 +171,7 @@ fn draw_rates(report: &Report, path: &Path) -> Result<(), Box<dyn std::error::Er
                     points.iter().map(|(x, r)| Circle::new((*x, pct(r.p())), 5, color.filled())),
                 )?;
             }
-            chart
-                .configure_series_labels()
-                .label_font(style::label_font())
-                .background_style(WHITE.mix(0.9))
-                .border_style(BLACK)
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()?;
+            style::legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         }
     }
     root.present()?;
@@ -263,13 +257,7 @@ fn draw_distributions(report: &Report, path: &Path) -> Result<(), Box<dyn std::e
                 .label("the bound")
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style::solid(style::BOUND, 2)));
         }
-        chart
-            .configure_series_labels()
-            .label_font(style::label_font())
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()?;
+        style::legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     }
     root.present()?;
     Ok(())

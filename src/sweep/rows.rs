@@ -138,7 +138,7 @@ pub type Row = serde_json::Map<String, Value>;
 /// How one run ended, for its rows.
 pub enum Outcome {
     /// It ran (completed or not): its summary.
-    Ran(Summary),
+    Ran(Box<Summary>),
     /// It could not be set up (the filter refused the scenario, a panic): why.
     Refused(String),
 }

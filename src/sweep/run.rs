@@ -225,7 +225,7 @@ fn fly(experiment: &Experiment, run: RunRef, log_dir: &Path, stop: &AtomicBool) 
     };
     let outcome =
         catch_unwind(AssertUnwindSafe(|| match Simulation::new(variant.loaded.clone(), &options) {
-            Ok(mut sim) => Outcome::Ran(sim.run(stop, Duration::MAX, &mut |_| {})),
+            Ok(mut sim) => Outcome::Ran(Box::new(sim.run(stop, Duration::MAX, &mut |_| {}))),
             Err(e) => Outcome::Refused(e.to_string()),
         }))
         .unwrap_or_else(|panic| {
