@@ -152,6 +152,7 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
                 None => loaded.origin.rsplit('/').next().unwrap_or(&loaded.origin).to_owned(),
             },
             scenario_text: loaded.text.clone(),
+            safety_filter: filtered,
         };
         let settings = LogSettings {
             scene_period_s: s.log.scene_period_s,

@@ -195,6 +195,8 @@ pub struct Summary {
     pub angle_bounds_rad: Angles,
     /// The log file, if any.
     pub log_path: Option<PathBuf>,
+    /// The Foxglove layout written next to the log, if any.
+    pub layout_path: Option<PathBuf>,
     /// An error while writing the log, if any.
     pub log_error: Option<String>,
     /// Per drone, in scenario order.
@@ -266,6 +268,7 @@ impl Summary {
             completed: !matches!(end, RunEnd::Interrupted | RunEnd::Failed(_)),
             end: end.describe(),
             angle_bounds_rad: Angles { roll: bounds.roll_rad, pitch: bounds.pitch_rad, yaw: bounds.yaw_rad },
+            layout_path: log_path.as_deref().map(safeflight_log::layout_path).filter(|p| p.exists()),
             log_path,
             log_error,
             drones: drones.into_iter().map(|(_, d)| d).collect(),
@@ -295,7 +298,11 @@ impl Summary {
         );
         match (&self.log_path, &self.log_error) {
             (Some(p), None) => {
-                let _ = writeln!(out, "  log: {}", p.display());
+                let layout = self
+                    .layout_path
+                    .as_ref()
+                    .map_or(String::new(), |l| format!(" (Foxglove layout: {})", l.display()));
+                let _ = writeln!(out, "  log: {}{layout}", p.display());
             }
             (p, Some(e)) => {
                 let _ = writeln!(

@@ -76,6 +76,8 @@ fn paper_maze_log_has_the_channels_schemas_counts_and_time_stamps() {
     let meta = mcap::read::metadata(&bytes, meta).unwrap();
     assert_eq!(meta.metadata["scenario"], "paper_maze_waypoints");
     assert_eq!(meta.metadata["seed"], "1");
+    let filtered = common::builtin("paper_maze_waypoints").scenario.filter.enabled;
+    assert_eq!(meta.metadata["safety_filter"], if filtered { "on" } else { "off" });
     assert!(meta.metadata["version"].contains(env!("CARGO_PKG_VERSION")));
     let att = summary.attachment_indexes.first().expect("attachment");
     let att = mcap::read::attachment(&bytes, att).unwrap();

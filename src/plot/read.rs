@@ -123,9 +123,6 @@ impl Decoder {
         let Some((drone, kind)) = topic.strip_prefix('/').and_then(|t| t.split_once('/')) else {
             return Ok(()); // /tf, /events
         };
-        if kind == "status" {
-            return Ok(()); // events: text, not series
-        }
         let value: serde_json::Value = serde_json::from_slice(data)?;
         let Some(object) = value.as_object() else {
             return Ok(());

@@ -43,6 +43,9 @@ pub struct RunInfo {
     pub scenario_file_name: String,
     /// Text of the scenario file (the attachment's content).
     pub scenario_text: String,
+    /// Whether the drones' commands went through the safety filter (`safety_filter: on|off` in
+    /// the metadata: a filtered and a bare run of one scenario differ here).
+    pub safety_filter: bool,
 }
 
 /// Handle of a drone's channels in a [`McapRecorder`] (from [`McapRecorder::drone`]).
@@ -473,6 +476,7 @@ fn write_run_info(writer: &mut mcap::Writer<Box<dyn Sink>>, run: &RunInfo) -> mc
         ("seed".to_owned(), run.seed.to_string()),
         ("version".to_owned(), run.program_version.clone()),
         ("scenario_file".to_owned(), run.scenario_file_name.clone()),
+        ("safety_filter".to_owned(), if run.safety_filter { "on" } else { "off" }.to_owned()),
     ]);
     let name = if run.scenario_file_name.is_empty() { "scenario" } else { run.scenario_file_name.as_str() };
     writer.write_metadata(&Metadata { name: METADATA_NAME.into(), metadata })?;

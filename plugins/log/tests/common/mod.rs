@@ -28,6 +28,7 @@ pub fn run_info() -> RunInfo {
         program_version: "0.1.0-test".into(),
         scenario_file_name: "two_drones.ron".into(),
         scenario_text: "(name: \"two_drones\", seed: 42)\n".into(),
+        safety_filter: true,
     }
 }
 
