@@ -46,5 +46,13 @@ pub fn options_for(run: &RunData) -> PlotOptions {
 pub fn plot(log: &Path, overlay: Option<&Path>, out_dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     let run = read_run(log)?;
     let overlay = overlay.map(read_run).transpose()?;
+    for r in std::iter::once(&run).chain(overlay.as_ref()) {
+        if let Some((t, why)) = &r.truncated {
+            eprintln!(
+                "warning: {} breaks off after {t:.2} s of log time ({why}): plotted up to there",
+                r.path.display()
+            );
+        }
+    }
     plot_run(&run, overlay.as_ref(), out_dir, &options_for(&run))
 }

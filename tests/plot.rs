@@ -281,6 +281,35 @@ fn a_file_that_is_not_mcap_is_rejected() {
 }
 
 #[test]
+fn a_log_that_broke_off_is_plotted_up_to_where_it_ends() {
+    let d = dir("truncated");
+    let whole = log_of("paper_maze", Variant::default(), &d);
+    let bytes = std::fs::read(&whole).unwrap();
+    // Cut in the middle of the file, as a SIGKILL or a full disk leaves it (no summary, no
+    // index, a torn record at the end).
+    let cut = d.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 3 / 5]).unwrap();
+    let full = read(&whole);
+    let part = read_run(&cut).expect("a torn log is read up to where it breaks off");
+    assert!(full.truncated.is_none());
+    let (until_s, why) = part.truncated.clone().expect("the break is reported");
+    assert!(!why.is_empty());
+    let (t_full, t_part) = (&full.drones[0].state.time_s, &part.drones[0].state.time_s);
+    assert!(t_part.len() > 10 && t_part.len() < t_full.len(), "{} of {}", t_part.len(), t_full.len());
+    assert_eq!(t_part[..], t_full[..t_part.len()]);
+    assert!((t_part.last().unwrap() - until_s).abs() < 0.1, "{until_s}");
+    let files = plot_run(&part, None, &d.join("figures"), &PlotOptions::default()).unwrap();
+    assert!(!files.is_empty());
+    // The command says so.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_safeflight"))
+        .args(["plot", cut.to_str().unwrap(), "--out", d.join("cli").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("breaks off after"));
+}
+
+#[test]
 fn an_mcap_without_safeflight_metadata_is_not_a_safeflight_log() {
     let d = dir("foreign_mcap");
     for with_other_metadata in [false, true] {

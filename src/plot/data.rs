@@ -20,6 +20,10 @@ pub struct RunData {
     pub drones: Vec<DroneData>,
     /// Room and obstacles, from the latest `/scene` update that drew them.
     pub scene: Scene,
+    /// Where the log broke off, when it ends in a torn record (a run killed, a full disk): the
+    /// log time \[s\] of the last message read and the reader's error. The figures show the run
+    /// up to there.
+    pub truncated: Option<(f64, String)>,
 }
 
 impl RunData {

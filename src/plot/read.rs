@@ -36,8 +36,21 @@ pub fn read_run(path: &Path) -> Result<RunData, PlotError> {
     };
     let mut decoder = Decoder::default();
     let stream = mcap::MessageStream::new(&bytes).map_err(|e| not_mcap(path, &e))?;
+    let (mut last_ns, mut truncated) = (None, None);
     for message in stream {
-        let message = message.map_err(|source| PlotError::Corrupt { path: path.into(), source })?;
+        let message = match message {
+            Ok(m) => m,
+            // A log that broke off (a killed run, a full disk) is read up to its last whole
+            // chunk; one that breaks before any message is corrupt.
+            Err(source) => match last_ns {
+                Some(ns) => {
+                    truncated = Some((ns as f64 * 1e-9, source.to_string()));
+                    break;
+                }
+                None => return Err(PlotError::Corrupt { path: path.into(), source }),
+            },
+        };
+        last_ns = Some(last_ns.map_or(message.log_time, |t: u64| t.max(message.log_time)));
         let topic = message.channel.topic.as_str();
         let bad = |source| PlotError::Message {
             path: path.into(),
@@ -53,6 +66,7 @@ pub fn read_run(path: &Path) -> Result<RunData, PlotError> {
         seed,
         version,
         scenario_text,
+        truncated,
         ..RunData::default()
     }))
 }
