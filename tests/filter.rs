@@ -105,6 +105,7 @@ fn planning_and_filtering_drones_on_two_threads_gives_bit_identical_runs() {
         s.wall_time_s = 0.0;
         s.real_time_factor = 0.0;
         s.log_path = None;
+        s.layout_path = None;
         for d in &mut s.drones {
             let f = d.filter.as_mut().expect("filtered");
             f.solve_us = safeflight::summary::SolveTimes { median: 0.0, p90: 0.0, p99: 0.0, max: 0.0 };
