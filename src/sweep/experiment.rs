@@ -174,6 +174,12 @@ impl Experiment {
         if spec.scenarios.is_empty() {
             return Err(invalid("scenarios", "is empty: name at least one scenario".into()));
         }
+        if let Some(d) = spec.duration_s {
+            use crate::scenario::ranges::MAX_DURATION_S;
+            if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
+                return Err(invalid("duration_s", format!("= {d}: must be in (0, {MAX_DURATION_S}] s")));
+            }
+        }
         let (swept, configs) = configurations(&spec).map_err(|(field, m)| invalid(&field, m))?;
         let mut scenarios = Vec::new();
         for (i, entry) in spec.scenarios.iter().enumerate() {
@@ -220,12 +226,6 @@ impl Experiment {
                     file: loaded.origin.clone(),
                     loaded: checked,
                 });
-            }
-        }
-        if let Some(d) = spec.duration_s {
-            use crate::scenario::ranges::MAX_DURATION_S;
-            if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
-                return Err(invalid("duration_s", format!("= {d}: must be in (0, {MAX_DURATION_S}] s")));
             }
         }
         Ok(Self {

@@ -182,33 +182,42 @@ fn scan(file: &mut File, file_no: usize, path: &Path) -> Result<(Index, u64), St
     Ok((index, offset))
 }
 
-/// Reads the records of `index` in run order, in batches of about `batch_rows` rows, from the
-/// journals `files` (indexed by the index's file numbers).
+/// Reads the journal lines of `index` in run order, whole (newline included), from the
+/// journals `files` (indexed by the index's file numbers); each file is opened once.
+pub fn lines<'a>(
+    files: &'a [PathBuf],
+    index: &'a Index,
+) -> impl Iterator<Item = std::io::Result<Vec<u8>>> + 'a {
+    let mut open: Vec<Option<File>> = files.iter().map(|_| None).collect();
+    index.values().map(move |&(f, offset, len)| {
+        let file = match &mut open[f] {
+            Some(file) => file,
+            slot => slot.insert(File::open(files[f].join(RUNS_FILE))?),
+        };
+        file.seek(SeekFrom::Start(offset))?;
+        let mut buf = vec![0; len];
+        file.read_exact(&mut buf)?;
+        Ok(buf)
+    })
+}
+
+/// Reads the records of `index` in run order, in batches of about `batch_rows` rows (see
+/// [`lines`]).
 pub fn batches<'a>(
     files: &'a [PathBuf],
     index: &'a Index,
     batch_rows: usize,
 ) -> impl Iterator<Item = std::io::Result<Vec<Row>>> + 'a {
-    let mut open: Vec<Option<File>> = files.iter().map(|_| None).collect();
-    let mut entries = index.values().peekable();
+    let mut lines = lines(files, index).peekable();
     std::iter::from_fn(move || {
-        entries.peek()?;
+        lines.peek()?;
         let mut rows = Vec::new();
         while rows.len() < batch_rows {
-            let Some(&(f, offset, len)) = entries.next() else { break };
-            let result = (|| {
-                let file = match &mut open[f] {
-                    Some(file) => file,
-                    slot => slot.insert(File::open(files[f].join(RUNS_FILE))?),
-                };
-                file.seek(SeekFrom::Start(offset))?;
-                let mut buf = vec![0; len];
-                file.read_exact(&mut buf)?;
-                let record: Record = serde_json::from_slice(&buf).map_err(std::io::Error::other)?;
-                Ok::<_, std::io::Error>(record.rows)
-            })();
-            match result {
-                Ok(r) => rows.extend(r),
+            let Some(line) = lines.next() else { break };
+            let record =
+                line.and_then(|l| serde_json::from_slice::<Record>(&l).map_err(std::io::Error::other));
+            match record {
+                Ok(r) => rows.extend(r.rows),
                 Err(e) => return Some(Err(e)),
             }
         }

@@ -113,8 +113,8 @@ pub fn merge(paths: &[PathBuf], out: &Path, wall_clock: bool) -> Result<MergeRes
         let mut file = std::io::BufWriter::new(
             std::fs::File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?,
         );
-        for &(n, offset, len) in index.values() {
-            let line = read_line(&sources[n], offset, len)?;
+        for line in journal::lines(&sources, &index) {
+            let line = line.map_err(|e| format!("cannot read a merged sweep's journal: {e}"))?;
             file.write_all(&line).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
         }
         file.into_inner()
@@ -127,15 +127,4 @@ pub fn merge(paths: &[PathBuf], out: &Path, wall_clock: bool) -> Result<MergeRes
     journal::write_atomically(&out.join(journal::HEADER_FILE), text.as_bytes())?;
     run::write_tables(out, &header.columns()?, wall_clock)?;
     Ok(MergeResult { sources, runs: index.len() as u64, missing: header.runs - index.len() as u64 })
-}
-
-fn read_line(dir: &Path, offset: u64, len: usize) -> Result<Vec<u8>, String> {
-    use std::io::{Read, Seek, SeekFrom};
-    let path = dir.join(journal::RUNS_FILE);
-    let mut f = std::fs::File::open(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut buf = vec![0; len];
-    f.seek(SeekFrom::Start(offset))
-        .and_then(|_| f.read_exact(&mut buf))
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    Ok(buf)
 }
