@@ -285,15 +285,21 @@ fn disturbance_hint(
     if !tube_related || settings.disturbance.force_n.iter().all(|f| *f == 0.0) {
         return String::new();
     }
+    let tail = match settings.tail_steps() {
+        0 => String::new(),
+        m => format!(
+            "; the tube grows over the horizon and the braking tail ({m} steps): a shorter one (`filter.terminal.braking_steps`) leaves more room"
+        ),
+    };
     match PredictiveFilter::largest_force_box_n(model, settings) {
         Some(f) => format!(
-            "; this filter certifies force boxes up to {:.2} mN per axis (the scenario asks for ({:.2}, {:.2}, {:.2}) mN: `disturbance.force_box_n` plus the wind's magnitude)",
+            "; this filter certifies force boxes up to {:.2} mN per axis (the scenario asks for ({:.2}, {:.2}, {:.2}) mN: `disturbance.force_box_n` plus the wind's magnitude){tail}",
             f * 1e3,
             settings.disturbance.force_n[0] * 1e3,
             settings.disturbance.force_n[1] * 1e3,
             settings.disturbance.force_n[2] * 1e3
         ),
-        None => String::new(),
+        None => tail,
     }
 }
 

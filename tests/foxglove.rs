@@ -163,7 +163,8 @@ fn count_path_updates(scenes: &[(u64, Value)]) -> usize {
 fn a_collision_and_a_filter_fallback_reach_events_in_words() {
     let run = logged_run(common::from_text(HEAD_ON), "fox_head_on", None);
     let s = &run.summary;
-    assert_eq!((s.drones[0].collisions, s.drones[1].collisions), (1, 1), "{}", s.to_text());
+    // Head on, neither knowing of the other: they meet, at least once.
+    assert!(s.drones[0].collisions >= 1 && s.drones[1].collisions >= 1, "{}", s.to_text());
     assert!(s.drones[1].filter.as_ref().unwrap().fallbacks > 0, "{}", s.to_text());
     let by_topic = validate_every_message(&run.bytes);
     assert_events_are_the_journal(&by_topic, &run.journal);

@@ -421,10 +421,26 @@ fn every_figure_plots_the_logged_field_in_its_unit() {
         let rms = relative_rms(&derivative(&t, &p), v);
         assert!(rms < 0.1, "d{axis}/dt against v{axis}: relative rms {rms}");
     }
+    // The angles are the integrals of their Euler rates, from the body rates (ZYX: roll, pitch,
+    // yaw). Integrated, not differentiated: the filter can alternate the rate from one step to
+    // the next while an angle rides its bound, which central differences cannot resolve.
+    let (roll, pitch) = (cf1.attitude(0).values, cf1.attitude(1).values);
+    let (p, q, r) = (cf1.body_rate(0).values, cf1.body_rate(1).values, cf1.body_rate(2).values);
+    let euler_rate = |k: usize| {
+        let (sf, cf, tt, ct) = (roll[k].sin(), roll[k].cos(), pitch[k].tan(), pitch[k].cos());
+        [p[k] + sf * tt * q[k] + cf * tt * r[k], cf * q[k] - sf * r[k], (sf * q[k] + cf * r[k]) / ct]
+    };
     for axis in 0..3 {
-        let rate = &cf1.body_rate(axis).values[1..t.len() - 1];
-        let rms = relative_rms(&derivative(&t, cf1.attitude(axis).values), rate);
-        assert!(rms < 0.35, "angle {axis} rate: relative rms {rms}");
+        let angle = cf1.attitude(axis).values;
+        let mut integral = vec![angle[0]];
+        for k in 1..t.len() {
+            let step = 0.5 * (euler_rate(k - 1)[axis] + euler_rate(k)[axis]) * (t[k] - t[k - 1]);
+            integral.push(integral[k - 1] + step);
+        }
+        let change: Vec<f64> = angle.iter().map(|a| a - angle[0]).collect();
+        let integrated: Vec<f64> = integral.iter().map(|a| a - angle[0]).collect();
+        let rms = relative_rms(&integrated, &change);
+        assert!(rms < 0.1, "angle {axis} against its integrated rate: relative rms {rms}");
     }
     let total: Vec<f64> = (0..cf1.u_safe.len())
         .map(|k| (0..4).map(|m| cf1.motor_thrust(m, Motor::Applied).values[k]).sum())

@@ -39,6 +39,10 @@ pub const CLEARANCE_M: (f64, f64) = (0.0, 1.0);
 pub const ANGLE_MARGIN_RAD: (f64, f64) = (0.0, 0.1);
 /// The filter's horizon \[steps\].
 pub const HORIZON_STEPS: (usize, usize) = (2, 200);
+/// The filter's braking tail after the horizon \[steps\].
+pub const BRAKING_STEPS: (usize, usize) = (0, 1000);
+/// Largest LQR weight (state or input).
+pub const MAX_LQR_WEIGHT: f64 = 1.0e9;
 /// Weight of the filter's plan tail (relative to `u(0)`'s, which is one).
 pub const TAIL_WEIGHT: (f64, f64) = (0.0, 1.0e6);
 /// RRT* iterations of one plan.

@@ -168,8 +168,10 @@ pub struct FilterSpec {
     /// the filter's RK4 model and the rapier plant (semi-implicit Euler over the substeps: up to
     /// ~6e-4 rad over one step in the harshest manoeuvres at 10 substeps).
     pub angle_margin_rad: f64,
-    /// The terminal set S_T, per axis: `(speed_mps: (0.1, 0.1, 0.1), tilt_rad: (0.01, 0.01),
-    /// yaw_rad: None, body_rate_radps: (0.1, 0.1, 0.1), certify: true)`.
+    /// The terminal constraint: a braking tail after the horizon, then the set S_T, per axis:
+    /// `(speed_mps: (0.05, 0.05, 0.03), tilt_rad: (0.02, 0.02), yaw_rad: None,
+    /// body_rate_radps: (0.1, 0.1, 0.1), certify: true, braking_steps: 50, braking_q: (...),
+    /// braking_r: 100.0)` (see `safeflight_filter::TerminalSetSettings`).
     pub terminal: safeflight_filter::TerminalSetSettings,
     /// Weight of the plan's tail (inputs 1..T, towards the last plan) next to `u(0)`'s; 0 is the
     /// exact eq. 7 (`u(0)` closest to `u_des` among every certified plan; more fallbacks in

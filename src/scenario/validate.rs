@@ -320,5 +320,10 @@ fn filter(f: &FilterSpec) -> Result<(), Invalid> {
     for (i, v) in t.body_rate_radps.iter().enumerate() {
         within(&format!("filter.terminal.body_rate_radps[{i}]"), *v, ranges::BODY_RATE_RADPS, "rad/s")?;
     }
+    count_within("filter.terminal.braking_steps", t.braking_steps, ranges::BRAKING_STEPS)?;
+    for (i, v) in t.braking_q.iter().enumerate() {
+        within(&format!("filter.terminal.braking_q[{i}]"), *v, (0.0, ranges::MAX_LQR_WEIGHT), "")?;
+    }
+    positive_up_to("filter.terminal.braking_r", t.braking_r, ranges::MAX_LQR_WEIGHT, "1/N^2")?;
     within("filter.tail_weight", f.tail_weight, ranges::TAIL_WEIGHT, "")
 }

@@ -103,6 +103,7 @@ fn prefix_len(layout: &QpLayout, k: usize) -> usize {
     match layout.rows[k] {
         Row::InputUpper { i, m } | Row::InputLower { i, m } => layout.u_col(i) + m + 1,
         Row::StateUpper { i, .. } | Row::StateLower { i, .. } | Row::Plane { i, .. } => layout.u_col(i),
+        Row::Tail { .. } => layout.u_col(layout.t),
     }
 }
 
@@ -204,6 +205,10 @@ fn condensed_row(layout: &QpLayout, steps: &[StepRows], closed: [bool; 3], k: us
         Row::Plane { i, .. } => {
             w[..3].copy_from_slice(&layout.planes[k - layout.first_plane].a);
             (i, 0)
+        }
+        Row::Tail { k } => {
+            w = layout.tail[k].w;
+            (layout.t, w.iter().position(|v| *v != 0.0).unwrap_or(0))
         }
     };
     let suffix = (0..3).rev().find(|&n| closed[n] && SUFFIXES[n] <= c).map_or(0, |n| SUFFIXES[n]);
@@ -587,6 +592,31 @@ impl DualActiveSet {
             if viol > worst && !self.is_active[k] {
                 worst = viol;
                 best = Some((k, viol));
+            }
+        }
+        // Tail rows: `|w'δx(T)| <= ||w||_1 max|δx(T)|` rules most out without a product; a
+        // lower bound's row is the negated upper one, one product for both.
+        if !layout.tail.is_empty() {
+            let xc = layout.x_col(layout.t);
+            let dx: &[f64; N_STATES] = z[xc..xc + N_STATES].try_into().expect("twelve states");
+            let dmax = dx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let mut last: Option<f64> = None;
+            for j in 0..layout.tail.len() {
+                let k = layout.first_tail + j;
+                if layout.tail_l1[j] * dmax - b[k] <= worst || self.is_active[k] {
+                    last = None;
+                    continue;
+                }
+                let value = match (layout.tail_negated[j], last) {
+                    (true, Some(v)) => -v,
+                    _ => layout.tail_value_fast(dx, j),
+                };
+                last = Some(value);
+                let viol = value - b[k];
+                if viol > worst {
+                    worst = viol;
+                    best = Some((k, viol));
+                }
             }
         }
         best

@@ -8,8 +8,13 @@
 //! s.t. x(0|k) = x(k)
 //!      x(i+1|k) = x̄(i+1) + A_i (x(i|k) - x̄(i)) + B_i (u(i|k) - ū(i))      i = 0..T-1
 //!      x(i|k) in C ⊖ s(i),  u(i|k) in U ⊖ |K| s(i)                          (tube, i = 1..T-1)
-//!      x(T|k) in S_T ⊖ s(T)
+//!      x(T|k) in C ⊖ s(T),  and from x(T|k) the braking law's tail
+//!      x(T+j|k) in C ⊖ s(T+j), u(T+j|k) in U ⊖ |K| s(T+j), j = 1..M-1,  x(T+M|k) in S_T ⊖ s(T+M)
 //! ```
+//! (with `braking_steps = 0`, or an uncertified S_T: `x(T|k) in S_T ⊖ s(T)`, the paper's form).
+//! The tail (see `tail`) lets a plan end in motion: the state at `T` need only be one from
+//! which the braking law stops within the bounds, not a near-hover state, so a plan of 0.4 s
+//! may cruise at what the vehicle can brake from, not at what it can brake from within 0.4 s.
 //! `C`: |roll|, |pitch|, |yaw| bounds (optional rate and velocity bounds) and the sphere (radius
 //! plus `clearance_m`) in the free space: the room bounds and, at each step, the separating planes
 //! of a safe corridor around the nominal position (see `position`); `U`: motor thrust bounds;
@@ -77,6 +82,7 @@ use safeflight_free_space::{BoxObstacle, FreeSpace, Room, StepCorridor};
 use safeflight_vehicle::{Input, ParamError, QuadrotorModel, State, StateIndex};
 use std::sync::Arc;
 use std::time::Instant;
+use tail::BrakingTail;
 
 /// Why a filter could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -152,6 +158,8 @@ pub struct PredictiveFilter {
     active_set: DualActiveSet,
     /// Active-set steps of the current filter step.
     active_set_steps: u32,
+    /// The braking tail after the horizon (`None`: S_T at `T`).
+    tail: Option<BrakingTail>,
 }
 
 /// A QP's solution from either solver.
@@ -168,7 +176,8 @@ pub(super) struct QpAnswer {
     pub clarabel: bool,
 }
 
-/// The tube of `settings`' disturbance box under the ancillary feedback `k` (`phi = A - B K`).
+/// The tube of `settings`' disturbance box under the ancillary feedback `k` (`phi = A - B K`),
+/// over the horizon and the braking tail.
 fn disturbance_tube(model: &QuadrotorModel, settings: &FilterSettings, phi: &StateMatrix, k: &Gain) -> Tube {
     let e = discrete_disturbance(model, settings.dt_s);
     let d = &settings.disturbance;
@@ -180,7 +189,7 @@ fn disturbance_tube(model: &QuadrotorModel, settings: &FilterSettings, phi: &Sta
         d.torque_nm[1],
         d.torque_nm[2],
     ]);
-    Tube::new(phi, k, &e, &w, settings.horizon)
+    Tube::new(phi, k, &e, &w, settings.horizon + settings.tail_steps())
 }
 
 /// Generic states at which the Jacobians' structural pattern is sampled.
@@ -222,6 +231,7 @@ impl PredictiveFilter {
         let HorizonBounds { base_lo, base_hi, u_lo, u_hi, terminal_excursion: dx } =
             horizon_bounds(&model, &settings, &tube, &phi, &k)?;
         let margins = settings.linearisation_margins();
+        let n = t + settings.tail_steps();
         let b = &settings.bounds;
         let u_hover = model.hover_input();
         let (pmin, pmax) = (model.params.motor_thrust_min_n, model.params.motor_thrust_max_n);
@@ -254,18 +264,34 @@ impl PredictiveFilter {
             reg: settings.tail_proximal_weight,
         };
         let sigma = 0.5 * (pmax - pmin);
-        let mut layout = QpLayout::new(t, inter, settings.corridor.max_planes, sigma, pattern, cost);
+        let planes = settings.corridor.max_planes;
+        let tail = if n > t {
+            let ts = &settings.terminal;
+            let gain =
+                discrete_lqr_gain(&a_h, &b_h, &ts.braking_q, ts.braking_r).map_err(SettingsError::from)?;
+            Some(BrakingTail::new(gain, n - t, (&a_h, &b_h), &inter, planes))
+        } else {
+            None
+        };
+        let n_tail = tail.as_ref().map_or(0, BrakingTail::n_rows);
+        let mut layout = QpLayout::new(t, inter, planes, n_tail, sigma, pattern, cost);
         let radius = model.params.collision_radius_m + settings.clearance_m;
-        let mut position =
-            PositionConstraints::new(radius, settings.corridor, &tube.state, &dx, settings.position_margin_m);
+        let mut position = PositionConstraints::new(
+            radius,
+            settings.corridor,
+            t,
+            &tube.state,
+            &dx,
+            settings.position_margin_m,
+        );
 
         // Representative numbers for Clarabel's equilibration: hover at the origin of an empty
         // 2 m room.
         for i in 0..t {
             layout.set_dynamics(i, &a_h, &b_h);
         }
-        let nom_x = vec![State::zeros(); t + 1];
-        let nom_u = vec![u_hover; t];
+        let nom_x = vec![State::zeros(); n + 1];
+        let nom_u = vec![u_hover; n];
         let predictor = Predictor::new(settings.linearisation, model.clone(), dt);
         let mut filter_lo = base_lo.clone();
         let mut filter_hi = base_hi.clone();
@@ -283,6 +309,9 @@ impl PredictiveFilter {
             (&filter_lo, &filter_hi),
             (&mut qp_lo, &mut qp_hi),
         );
+        if let Some(tail) = &tail {
+            tail.write_rows(&mut layout, &position, (&qp_lo, &qp_hi), (&u_lo, &u_hi), (&nom_x, &nom_u));
+        }
         layout.set_vectors(
             &nom_x,
             &nom_u,
@@ -325,6 +354,7 @@ impl PredictiveFilter {
             jac: vec![(a_h, b_h); t],
             qp_dynamics_stale: false,
             active_rows: Vec::new(),
+            tail,
         })
     }
 
@@ -413,13 +443,13 @@ impl PredictiveFilter {
 
     /// How far, in the worst direction, the filter keeps the end of a certified plan from the
     /// corridor's walls beyond its clearance radius \[m\]: the Euclidean norm of the per-axis
-    /// tightening at `T` (the disturbance tube, the terminal law's position excursion and the
+    /// tightening at the plan's end (the disturbance tube, the terminal law's position excursion and the
     /// margin), which is what a plane with normal `n` is tightened by at most
     /// (`sum_c |n_c| t_c <= |t|`). A drone can hover at any reference the planner plans when
     /// `planner_margin >= clearance_m + tracking_tube_m` (see
     /// `safeflight_free_space::Clearances::check_tracking`).
     pub fn tracking_tube_m(&self) -> f64 {
-        let t = self.settings.horizon;
+        let t = self.settings.horizon + self.settings.tail_steps();
         let per_axis = nalgebra::Vector3::from_fn(|c, _| {
             self.tube.state[t][c] + self.terminal_excursion[c] + self.settings.position_margin_m
         });
@@ -552,5 +582,6 @@ mod bounds;
 mod clarabel_backend;
 mod rollout;
 mod solve;
+mod tail;
 #[cfg(test)]
 mod test;

@@ -7,7 +7,8 @@
 //! `u_des(k)` and returns `u_safe(k)`: the first input of a plan that keeps the predicted state
 //! inside the constraint set C (attitude bounds, optional rate and velocity bounds, the robot
 //! sphere in the free space) and the inputs inside the motor bounds U for `T` steps,
-//! and ends in a terminal set S_T around hover, minimising `||u_des - u(0)||^2`
+//! and ends in motion from which a braking law reaches a terminal set S_T around hover within C
+//! and U (the braking tail, see `filter`), minimising `||u_des - u(0)||^2`
 //! (see [`filter`] for the QP and the step, [`tube`] for robustness and the terminal set; the
 //! position constraint follows the way through the free space with a safe corridor per step,
 //! see `safeflight_free_space`). When nothing can be certified, the last
@@ -24,8 +25,8 @@
 //! x[2] = 1.0;
 //! let room = Room { min: [-1.0, -1.0, 0.0], max: [1.0, 1.0, 2.0] };
 //! let space = FreeSpace::new(room, vec![BoxObstacle::new("pillar", [0.6, 0.0, 1.0], [0.1, 0.1, 1.0])]).unwrap();
-//! // Full thrust on motors 1 and 2: a violent roll the filter must refuse.
-//! let u_des = model.hover_input() + nalgebra::Vector4::new(0.05, 0.05, -0.03, -0.03);
+//! // Motors 1 and 4 up, 2 and 3 down: a pitch the 0.05 rad bound cannot absorb.
+//! let u_des = model.hover_input() + nalgebra::Vector4::new(0.05, -0.03, -0.03, 0.05);
 //! let out = filter.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x, free_space: &space });
 //! assert!(out.status.is_certified() && out.intervened);
 //! ```
@@ -36,7 +37,8 @@
 //! but every public number is in newtons.
 //!
 //! # Solving
-//! At `T = 20` the QP has 320 variables, 240 equality and 412 inequality rows. Each step tries,
+//! At `T = 20` with the default braking tail (50 steps) the QP has 320 variables, 240 equality
+//! and 1252 inequality rows (732 of them the tail's, 12 entries each). Each step tries,
 //! in order: `u_des` itself (a rollout check, no QP); the Goldfarb-Idnani dual active-set method
 //! on the condensed QP, warm-started from the previous active set shifted by one step, with an
 //! updated Cholesky factor; Clarabel (sparse interior point, pattern and symbolic factorisation

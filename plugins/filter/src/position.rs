@@ -4,13 +4,15 @@
 //! and off every obstacle at every step of the plan, with the disturbance tube around it:
 //!
 //! - **Room.** Per-axis bounds on the position: the room shrunk by `r_f`, the tube `s(i)` and
-//!   the linearisation margin (at `T` also the terminal law's excursion), as the other state
-//!   bounds.
+//!   the linearisation margin (at the plan's end also the terminal law's excursion), as the
+//!   other state bounds.
 //! - **Obstacles, in the QP.** Each step `i = 1..=T` gets the safe corridor of
 //!   `safeflight_free_space` around its nominal position `p̄(i)`: up to `P` separating planes
 //!   `n'p >= o` and a trust cube, both tightened by the tube in the plane's direction
 //!   (`sum_c |n_c| s_c(i)`, the support of the tube box) and the margin. The corridors are
-//!   rebuilt around every new nominal (every QP of the sequential loop).
+//!   rebuilt around every new nominal (every QP of the sequential loop). The braking tail after
+//!   `T` stays in the corridor of step `T` (its box and planes, tightened by the tube at each
+//!   tail step): the corridor is free space, and the tail moves a few centimetres from `p(T)`.
 //! - **Obstacles, on the rollout.** Every plan the filter accepts (including `u_des` itself) is
 //!   checked on the nonlinear rollout against the exact distance to every obstacle it can
 //!   reach, the tube included ([`FreeSpace::sphere_clear_in_box`]): the planes only make the
@@ -36,9 +38,10 @@ pub(crate) struct PositionConstraints {
     /// `r_f` \[m\].
     radius: f64,
     settings: CorridorSettings,
-    /// Tightening of the QP's position constraints per step: tube + margin (+ terminal at T).
+    /// Tightening of the QP's position constraints per step `0..=N`: tube + margin (+ terminal
+    /// at `N`, the end of the braking tail, `T` without one).
     qp_shrink: Vec<Vector3<f64>>,
-    /// Tightening of the certificate per step: tube (+ terminal at T).
+    /// Tightening of the certificate per step: tube (+ terminal at `N`).
     check_tube: Vec<Vector3<f64>>,
     /// The corridors of the last QP, steps `1..=T` at `[0..T)`.
     corridors: Vec<StepCorridor>,
@@ -49,18 +52,20 @@ pub(crate) struct PositionConstraints {
 }
 
 impl PositionConstraints {
-    /// For a horizon of `tube.len() - 1` steps: `radius` \[m\], the tube's and the terminal law's
-    /// position parts and the position margin \[m\].
+    /// For a horizon of `t` steps and a plan of `tube.len() - 1` (the horizon and the braking
+    /// tail): `radius` \[m\], the tube's and the terminal law's position parts and the position
+    /// margin \[m\].
     pub(crate) fn new(
         radius: f64,
         settings: CorridorSettings,
+        t: usize,
         tube: &[State],
         terminal: &State,
         margin_m: f64,
     ) -> Self {
-        let t = tube.len() - 1;
-        let check_tube: Vec<Vector3<f64>> = (0..=t)
-            .map(|i| tube[i].position() + if i == t { terminal.position() } else { Vector3::zeros() })
+        let n = tube.len() - 1;
+        let check_tube: Vec<Vector3<f64>> = (0..=n)
+            .map(|i| tube[i].position() + if i == n { terminal.position() } else { Vector3::zeros() })
             .collect();
         let qp_shrink = check_tube.iter().map(|s| s.add_scalar(margin_m)).collect();
         Self {
@@ -84,8 +89,8 @@ impl PositionConstraints {
         &self.corridors
     }
 
-    /// The room bounds of the certificate: positions of `lo`/`hi` (steps `1..=T`) from the room
-    /// shrunk by `r_f`, the tube, the margin and (at `T`) the terminal excursion.
+    /// The room bounds of the certificate: positions of `lo`/`hi` (steps `1..=N`) from the room
+    /// shrunk by `r_f`, the tube, the margin and (at `N`) the terminal excursion.
     pub(crate) fn fill_room_bounds(&self, space: &FreeSpace, lo: &mut [State], hi: &mut [State]) {
         let room = space.room().aabb().inflated(-self.radius);
         for i in 1..lo.len() {
@@ -98,7 +103,8 @@ impl PositionConstraints {
 
     /// Builds the corridor of every step around the nominal positions `nominal[1..=T]`, writes
     /// its planes into `layout` and its box into the positions of `qp_lo`/`qp_hi` (intersected
-    /// with the room bounds `lo`/`hi`).
+    /// with the room bounds `lo`/`hi`); the steps of the braking tail (`T+1..=N`) get the box of
+    /// step `T` (see [`Self::tail_plane`] for its planes).
     pub(crate) fn set_corridors(
         &mut self,
         space: &FreeSpace,
@@ -108,9 +114,10 @@ impl PositionConstraints {
         (qp_lo, qp_hi): (&mut [State], &mut [State]),
     ) {
         let reach = self.radius + self.settings.trust_radius_m;
-        space.candidates(&bounding_box(&nominal[1..]), reach, &mut self.candidates);
+        let t = self.corridors.len();
+        space.candidates(&bounding_box(&nominal[1..=t]), reach, &mut self.candidates);
         let p = layout.planes_per_step;
-        for i in 1..nominal.len() {
+        for i in 1..=t {
             let corridor = &mut self.corridors[i - 1];
             space.corridor(&nominal[i].position(), self.radius, &self.settings, &self.candidates, corridor);
             let s = &self.qp_shrink[i];
@@ -136,6 +143,23 @@ impl PositionConstraints {
                 self.slot_obstacle[(i - 1) * p + slot] = obstacle;
             }
         }
+        for i in t + 1..qp_lo.len() {
+            let (bounds, s) = (&self.corridors[t - 1].bounds, &self.qp_shrink[i]);
+            for c in 0..3 {
+                qp_lo[i][c] = lo[i][c].max(bounds.min[c] + s[c]);
+                qp_hi[i][c] = hi[i][c].min(bounds.max[c] - s[c]);
+            }
+        }
+    }
+
+    /// Plane `slot` of step `T`'s corridor as a constraint on the position at tail step `i`
+    /// (`> T`), tightened by the tube and margin there: `a'p <= beta`. `None` for an empty slot.
+    pub(crate) fn tail_plane(&self, i: usize, slot: usize) -> Option<PlaneRow> {
+        let t = self.corridors.len();
+        let h = self.corridors[t - 1].planes.get(slot)?;
+        let s = &self.qp_shrink[i];
+        let tighten: f64 = (0..3).map(|c| h.normal[c].abs() * s[c]).sum();
+        Some(PlaneRow { a: [-h.normal.x, -h.normal.y, -h.normal.z], beta: -(h.offset + tighten) })
     }
 
     /// The obstacle behind a plane row of the last QP (`None` for other rows and empty slots).
@@ -156,7 +180,7 @@ impl PositionConstraints {
             .map(|slot| layout.first_plane + (i - 1) * p + slot)
     }
 
-    /// Whether the spheres of `states[1..=T]` keep clear of every obstacle, with the tube around
+    /// Whether the spheres of `states[1..=N]` keep clear of every obstacle, with the tube around
     /// them (and, with `with_margin`, the linearisation margin too): the exact certificate.
     pub(crate) fn rollout_clear(&mut self, space: &FreeSpace, states: &[State], with_margin: bool) -> bool {
         let widest = self.qp_shrink.iter().fold(0.0f64, |m, s| m.max(s.max()));

@@ -19,6 +19,11 @@
 //! - corridor planes: `a_ij'(p̄(i) + δp(i)) <= β_ij`, `j < P`, at `i = 1..=T` (the separating
 //!   half-spaces of the step's safe corridor, see `safeflight_free_space::corridor`; a slot
 //!   without a plane lies 1 m beyond the upper x bound). Their normals change every step, in place;
+//! - the braking tail (when the filter has one): rows `g(x̄) + w'δx(T) <= β` on the state at
+//!   `T`, twelve entries each: the states, inputs and corridor planes of the braking law's
+//!   rollout from `x(T)` (`g` on the nominal's tail, `w` its hover-linear sensitivity; see the
+//!   filter's `tail`); S_T then applies at the tail's end, and step `T` carries only the
+//!   intermediate components;
 //! - cost (divided by `σ²`, i.e. in units of the scaled input):
 //!   `1/2 ||ũ(0) - (u_des - ū(0))/σ||^2` (paper's eq. 7, the minimiser is the same in newtons), plus
 //!   for the multi-step kind `1/2 sum_{1<=j<M} decay^j ||ũ(j) + K_c δx(j)/σ + c_j||^2` with
@@ -68,6 +73,23 @@ pub(crate) enum Row {
         i: usize,
         slot: usize,
     },
+    /// Row `k` of the braking tail: `w'x(T) <= β` (see [`TailRow`]).
+    Tail {
+        k: usize,
+    },
+}
+
+/// One row of the braking tail: `nominal + w'δx(T) <= beta`, the bounded quantity at the
+/// nominal tail (its rollout on the prediction model) plus its first-order change with the
+/// state at `T`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct TailRow {
+    /// Coefficients on the twelve state components.
+    pub w: [f64; NX],
+    /// Bound.
+    pub beta: f64,
+    /// The bounded quantity on the nominal tail.
+    pub nominal: f64,
 }
 
 /// One corridor plane of the QP, in absolute terms: `a'p <= beta` on a step's position \[m\].
@@ -207,6 +229,17 @@ pub(crate) struct QpLayout {
     pub planes: Vec<PlaneRow>,
     /// Where each plane's three entries live in `A.nzval`.
     plane_slot: Vec<[usize; 3]>,
+    /// Index of the first tail row among the inequality rows (after the planes).
+    pub first_tail: usize,
+    /// The braking tail's rows, in row order.
+    pub tail: Vec<TailRow>,
+    /// Where each tail row's twelve entries live in `A.nzval`.
+    tail_slot: Vec<[usize; NX]>,
+    /// Whether tail row `k`'s coefficients are exactly the negated ones of row `k - 1` (the
+    /// lower bound after the upper): its value is then the negated value, bit for bit.
+    pub tail_negated: Vec<bool>,
+    /// `||w||_1` of each tail row: its value is at most that times `max |δx(T)|`.
+    pub tail_l1: Vec<f64>,
     row_index: std::collections::HashMap<Row, usize>,
     /// `diag(P)` over the inputs when P has no other entries (first-input cost), the tail
     /// weight `PROX_WEIGHT` when the cost has no tail term.
@@ -230,11 +263,13 @@ impl QpLayout {
     }
 
     /// Builds the pattern for horizon `t`, the intermediate constrained components `inter`,
-    /// `planes_per_step` corridor planes a step, the input scale `sigma` \[N\] and the cost.
+    /// `planes_per_step` corridor planes a step, `n_tail` rows of the braking tail (none: S_T at
+    /// `T`), the input scale `sigma` \[N\] and the cost.
     pub(crate) fn new(
         t: usize,
         inter: Vec<usize>,
         planes_per_step: usize,
+        n_tail: usize,
         sigma: f64,
         pattern: StepPattern,
         cost: CostData,
@@ -260,6 +295,11 @@ impl QpLayout {
             first_plane: 0,
             planes: Vec::new(),
             plane_slot: Vec::new(),
+            first_tail: 0,
+            tail: vec![TailRow { w: [0.0; NX], beta: 0.0, nominal: 0.0 }; n_tail],
+            tail_slot: Vec::new(),
+            tail_negated: vec![false; n_tail],
+            tail_l1: vec![0.0; n_tail],
             row_index: std::collections::HashMap::new(),
             u_diag: None,
             exact_tail: false,
@@ -339,8 +379,9 @@ impl QpLayout {
                 rows.push(Row::InputLower { i, m });
             }
         }
+        let n_tail = self.tail.len();
         for i in 1..=t {
-            let comps: Vec<usize> = if i < t { self.inter.clone() } else { (0..NX).collect() };
+            let comps: Vec<usize> = if i < t || n_tail > 0 { self.inter.clone() } else { (0..NX).collect() };
             for c in comps {
                 rows.push(Row::StateUpper { i, c });
                 rows.push(Row::StateLower { i, c });
@@ -352,6 +393,8 @@ impl QpLayout {
                 rows.push(Row::Plane { i, slot });
             }
         }
+        let first_tail = rows.len();
+        rows.extend((0..n_tail).map(|k| Row::Tail { k }));
         let m_total = self.n_eq + rows.len();
         let mut a = Triplets::new(m_total, self.n_var);
         let mut a_ids = vec![Vec::new(); t];
@@ -380,13 +423,13 @@ impl QpLayout {
                 Row::InputLower { i, m } => (self.u_col(i) + m, -1.0),
                 Row::StateUpper { i, c } => (self.x_col(i) + c, 1.0),
                 Row::StateLower { i, c } => (self.x_col(i) + c, -1.0),
-                Row::Plane { .. } => unreachable!("planes come last"),
+                Row::Plane { .. } | Row::Tail { .. } => unreachable!("planes and the tail come last"),
             })
             .collect();
         for (k, &(col, sign)) in row_entry.iter().enumerate() {
             a.push(self.n_eq + k, col, sign);
         }
-        let plane_ids: Vec<[usize; 3]> = rows[first_plane..]
+        let plane_ids: Vec<[usize; 3]> = rows[first_plane..first_tail]
             .iter()
             .enumerate()
             .map(|(j, row)| {
@@ -395,11 +438,17 @@ impl QpLayout {
                 [a.push(r, xc, 1.0), a.push(r, xc + 1, 0.0), a.push(r, xc + 2, 0.0)]
             })
             .collect();
+        let xt = self.x_col(t);
+        let tail_ids: Vec<[usize; NX]> = (0..n_tail)
+            .map(|k| std::array::from_fn(|c| a.push(self.n_eq + first_tail + k, xt + c, 0.0)))
+            .collect();
         // `I` sits in the columns of δx(i+1) and `-A_i` in those of δx(i): no collision.
         let (mat, slot) = a.build();
         self.plane_slot = plane_ids.into_iter().map(|ids| ids.map(|id| slot[id])).collect();
-        self.planes = vec![PlaneRow { a: [1.0, 0.0, 0.0], beta: 0.0 }; rows.len() - first_plane];
+        self.tail_slot = tail_ids.into_iter().map(|ids| ids.map(|id| slot[id])).collect();
+        self.planes = vec![PlaneRow { a: [1.0, 0.0, 0.0], beta: 0.0 }; first_tail - first_plane];
         self.first_plane = first_plane;
+        self.first_tail = first_tail;
         self.a_slot = a_ids.into_iter().map(|ids| ids.into_iter().map(|id| slot[id]).collect()).collect();
         self.b_slot = b_ids.into_iter().map(|ids| ids.into_iter().map(|id| slot[id]).collect()).collect();
         self.A = mat;
@@ -462,6 +511,31 @@ impl QpLayout {
         }
     }
 
+    /// Sets tail row `k` (written into `A` in place; `b` by [`Self::set_vectors`]).
+    pub(crate) fn set_tail(&mut self, k: usize, row: TailRow) {
+        self.tail_negated[k] = k > 0 && (0..NX).all(|c| row.w[c] == -self.tail[k - 1].w[c]);
+        self.tail_l1[k] = row.w.iter().map(|v| v.abs()).sum();
+        self.tail[k] = row;
+        for (c, &slot) in self.tail_slot[k].iter().enumerate() {
+            self.A.nzval[slot] = row.w[c];
+        }
+    }
+
+    /// `w'δx(T)` of tail row `k` at `z`, summed in the order of the sparse product.
+    pub(crate) fn tail_value(&self, z: &[f64], k: usize) -> f64 {
+        let xc = self.x_col(self.t);
+        let w = &self.tail[k].w;
+        (0..NX).fold(0.0, |s, c| s + w[c] * z[xc + c])
+    }
+
+    /// `w'δx(T)` of tail row `k` for `dx = δx(T)`, in four independent sums (for the active-set
+    /// method's search of the most violated row; [`Self::tail_value`] is the sparse product's).
+    pub(crate) fn tail_value_fast(&self, dx: &[f64; NX], k: usize) -> f64 {
+        let w = &self.tail[k].w;
+        let part = |o: usize| w[o] * dx[o] + w[o + 4] * dx[o + 4] + w[o + 8] * dx[o + 8];
+        (part(0) + part(1)) + (part(2) + part(3))
+    }
+
     /// Fills `b` from the nominal trajectory and the (tightened) bounds, and `q` from the cost.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn set_vectors(
@@ -490,6 +564,7 @@ impl QpLayout {
                     let pl = &self.planes[k - self.first_plane];
                     pl.beta - (0..3).map(|c| pl.a[c] * x_nom[i][c]).sum::<f64>()
                 }
+                Row::Tail { k } => self.tail[k].beta - self.tail[k].nominal,
             };
         }
         self.q.iter_mut().for_each(|v| *v = 0.0);
@@ -571,7 +646,10 @@ impl QpLayout {
         let planes = (0..self.planes.len())
             .map(|j| (self.plane_value(z, j) - b_ineq[self.first_plane + j]).max(0.0))
             .fold(0.0, f64::max);
-        (eq, ineq.max(planes))
+        let tail = (0..self.tail.len())
+            .map(|k| (self.tail_value(z, k) - b_ineq[self.first_tail + k]).max(0.0))
+            .fold(0.0, f64::max);
+        (eq, ineq.max(planes).max(tail))
     }
 
     /// `a_j'δp(i)` of plane row `j` at `z`, summed in the order of the sparse product.

@@ -59,35 +59,54 @@ impl Default for StateBounds {
     }
 }
 
-/// The terminal set S_T: a box around the hover manifold (any position inside the free space,
-/// any admissible yaw), given per axis by its half widths.
+/// The terminal constraint: the braking tail after the horizon (see `braking_steps`), then the
+/// terminal set S_T, a box around the hover manifold (any position inside the free space, any
+/// admissible yaw), given per axis by its half widths.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TerminalSetSettings {
-    /// |vx|, |vy|, |vz| bounds at the end of the horizon [m/s].
+    /// |vx|, |vy|, |vz| bounds of S_T (at the end of the braking tail, or of the horizon without
+    /// one) [m/s].
     pub speed_mps: [f64; 3],
-    /// |roll|, |pitch| bounds at the end of the horizon \[rad\].
+    /// |roll|, |pitch| bounds of S_T \[rad\].
     pub tilt_rad: [f64; 2],
-    /// |yaw| bound at the end of the horizon \[rad\]; `None`: the constraint set's.
+    /// |yaw| bound of S_T \[rad\]; `None`: the constraint set's.
     pub yaw_rad: Option<f64>,
-    /// |p|, |q|, |r| bounds at the end of the horizon [rad/s].
+    /// |p|, |q|, |r| bounds of S_T [rad/s].
     pub body_rate_radps: [f64; 3],
     /// Certify the terminal set (the default): check that the terminal law, started anywhere in
     /// it, keeps C and U, and tighten the terminal position and yaw by its excursion, so that
     /// the backup after the horizon is safe too. Off: S_T exactly as given, as the paper's
-    /// eq. 7 states it (for comparisons with other solvers; nothing then certifies the time
-    /// after the horizon).
+    /// eq. 7 states it, at the end of the horizon and with no braking tail (for comparisons
+    /// with other solvers; nothing then certifies the time after the horizon).
     pub certify: bool,
+    /// Steps of the braking tail (certified sets only; 0: S_T at the end of the horizon). The
+    /// plan's state at `T` need not be near hover: from it the braking law (an LQR of the
+    /// weights below, holding that state's position and yaw) must keep C and U for this many
+    /// steps, within the corridor of step `T`, and end in S_T. Linear rows on `x(T)` in the QP
+    /// (hover linearisation), the nonlinear rollout in the certificate; the tail is part of
+    /// the plan (the backup follows it). It lets a plan end in motion: with the defaults the
+    /// law brakes from about 0.3 m/s within the pitch bound and into S_T. The disturbance tube
+    /// grows over the tail too: a long tail narrows the force box the filter can certify
+    /// (2.49 mN per axis at the defaults, 2.81 mN without a tail).
+    pub braking_steps: usize,
+    /// Diagonal state weight of the braking law (position, velocity, angles, rates).
+    pub braking_q: [f64; 12],
+    /// Input weight of the braking law [1/N^2].
+    pub braking_r: f64,
 }
 
 impl Default for TerminalSetSettings {
     fn default() -> Self {
         Self {
-            speed_mps: [0.1; 3],
-            tilt_rad: [0.01; 2],
+            speed_mps: [0.05, 0.05, 0.03],
+            tilt_rad: [0.02; 2],
             yaw_rad: None,
             body_rate_radps: [0.1; 3],
             certify: true,
+            braking_steps: 50,
+            braking_q: [0.01, 0.01, 0.01, 3.0, 3.0, 1.0, 30.0, 30.0, 1.0, 1.0, 1.0, 0.01],
+            braking_r: 100.0,
         }
     }
 }
@@ -271,6 +290,12 @@ fn check(field: &'static str, value: f64, ok: bool, allowed: &'static str) -> Re
 }
 
 impl FilterSettings {
+    /// Steps of the braking tail that the filter certifies (see
+    /// [`TerminalSetSettings::braking_steps`]; none when S_T is not certified).
+    pub fn tail_steps(&self) -> usize {
+        if self.terminal.certify { self.terminal.braking_steps } else { 0 }
+    }
+
     /// The linearisation margins per state component (position, velocity, angles, rates).
     pub fn linearisation_margins(&self) -> safeflight_vehicle::State {
         let mut m = safeflight_vehicle::State::zeros();
@@ -316,6 +341,12 @@ impl FilterSettings {
         for v in self.terminal.body_rate_radps {
             pos("terminal.body_rate_radps", v)?;
         }
+        let braking = self.terminal.braking_steps;
+        check("terminal.braking_steps", braking as f64, braking <= 1000, "must be in 0..=1000")?;
+        for v in self.terminal.braking_q {
+            nonneg("terminal.braking_q", v)?;
+        }
+        pos("terminal.braking_r", self.terminal.braking_r)?;
         for v in self.disturbance.force_n {
             nonneg("disturbance.force_n", v)?;
         }

@@ -41,16 +41,19 @@ fn failure_after_a_plan_uses_the_backup_then_the_hover_hold() {
     let o = f.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x, free_space: &space() });
     assert_eq!(o.status, FilterStatus::DesiredCertified);
     let plan = o.predicted.clone();
+    // The plan: the horizon and the braking tail after it.
+    let steps = plan.len() - 1;
+    assert_eq!(steps, 20 + FilterSettings::default().terminal.braking_steps);
     // The world jumps outside C: nothing is certifiable any more.
     let bad = tilted(-0.3);
-    for k in 1..=25 {
+    for k in 1..=steps + 5 {
         let o = f.step(&FilterRequest { state: &bad, u_des: &u_des, reference: &x, free_space: &space() });
         assert!(o.fallback.is_some(), "step {k}: {:?}", o.status);
         assert!(o.intervened, "u_des must never pass uncertified");
-        let expected = if k < 20 { FallbackKind::BackupPlan { index: k } } else { FallbackKind::HoverHold };
+        let expected =
+            if k < steps { FallbackKind::BackupPlan { index: k } } else { FallbackKind::HoverHold };
         assert_eq!(o.fallback, Some(expected), "step {k}");
     }
-    assert_eq!(plan.len(), 21);
     // Non-finite numbers are reported, not propagated.
     let nan = State::repeat(f64::NAN);
     let o = f.step(&FilterRequest { state: &nan, u_des: &u_des, reference: &x, free_space: &space() });

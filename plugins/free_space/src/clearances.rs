@@ -39,7 +39,7 @@ pub enum ClearanceError {
     },
     /// The planner's margin does not leave room for the filter's tube.
     #[error(
-        "the planner's margin {planner_margin_m} m is below the filter's clearance {filter_clearance_m} m plus its tracking tube {tracking_m:.4} m (disturbance tube and terminal excursion at the end of the horizon): a drone holding a reference that passes an obstacle at the margin could not be certified there; raise `planner.safety_margin_m` to at least {needed:.4} m",
+        "the planner's margin {planner_margin_m} m is below the filter's clearance {filter_clearance_m} m plus its tracking tube {tracking_m:.4} m (disturbance tube and terminal excursion at the end of the plan: the horizon and its braking tail): a drone holding a reference that passes an obstacle at the margin could not be certified there; raise `planner.safety_margin_m` to at least {needed:.4} m",
         needed = filter_clearance_m + tracking_m
     )]
     MarginBelowTube {

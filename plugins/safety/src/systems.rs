@@ -289,7 +289,9 @@ mod test {
         assert!(field("wall_solve_us") > 0.0);
         assert_eq!(value("fallback"), TelemetryValue::Name("None"));
         let (_, path) = tel.paths.iter().find(|(n, _)| *n == "predicted_plan").unwrap();
-        assert_eq!(path.points.len(), 21);
+        // The horizon and the braking tail after it.
+        let settings = safeflight_filter::FilterSettings::default();
+        assert_eq!(path.points.len(), settings.horizon + settings.tail_steps() + 1);
         assert!(world.resource::<Journal>().entries.is_empty());
     }
 

@@ -52,8 +52,8 @@ impl Figure for BodyRates<'_> {
         }
         if terminal.is_some() {
             entries.push((Sample::Dashed(style::TERMINAL, 2), "terminal set S_T: the bound".to_owned()));
-            entries.push((Sample::Text, "every plan meets at its horizon's".to_owned()));
-            entries.push((Sample::Text, "end (not a bound on the flight)".to_owned()));
+            entries.push((Sample::Text, "every plan meets at its end".to_owned()));
+            entries.push((Sample::Text, "(not a bound on the flight)".to_owned()));
         }
         layout::legend(&legend_area, &entries)
     }

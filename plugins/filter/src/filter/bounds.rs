@@ -16,11 +16,12 @@ pub(super) const COMPONENT: [&str; N_STATES] =
 
 /// The bounds of a filter's QP that do not change from step to step.
 pub(super) struct HorizonBounds {
-    /// Non-position state bounds at steps `0..=T`, tightened by the tube (at `T`: S_T).
+    /// Non-position state bounds at steps `0..=N` (`N = T +` the braking tail), tightened by
+    /// the tube (at `N`: S_T).
     pub base_lo: Vec<State>,
     /// Upper counterpart of `base_lo`.
     pub base_hi: Vec<State>,
-    /// Input bounds at steps `0..T`, tightened by `|K| s(i)` \[N\].
+    /// Input bounds at steps `0..N`, tightened by `|K| s(i)` \[N\].
     pub u_lo: Vec<Input>,
     /// Upper counterpart of `u_lo` \[N\].
     pub u_hi: Vec<Input>,
@@ -29,7 +30,8 @@ pub(super) struct HorizonBounds {
 }
 
 /// Certifies the terminal set (when `settings.terminal.certify`) and builds the bounds along
-/// the horizon for the closed loop `phi = A - B K` of the ancillary gain `k`.
+/// the horizon and the braking tail (`settings.tail_steps()`, `tube` as long as both) for the
+/// closed loop `phi = A - B K` of the ancillary gain `k`.
 pub(super) fn horizon_bounds(
     model: &QuadrotorModel,
     settings: &FilterSettings,
@@ -37,7 +39,7 @@ pub(super) fn horizon_bounds(
     phi: &SMatrix<f64, N_STATES, N_STATES>,
     k: &Gain,
 ) -> Result<HorizonBounds, SettingsError> {
-    let t = settings.horizon;
+    let n = settings.horizon + settings.tail_steps();
     // Terminal set certificate: excursion of kappa_f from the S_T box (linear model).
     let b = &settings.bounds;
     let ts = &settings.terminal;
@@ -87,10 +89,10 @@ pub(super) fn horizon_bounds(
 
     // Static (non-position) bounds along the horizon, tightened by the tube.
     let inf = f64::INFINITY;
-    let mut base_lo = vec![State::repeat(-inf); t + 1];
-    let mut base_hi = vec![State::repeat(inf); t + 1];
-    let mut half = vec![State::repeat(inf); t + 1];
-    for i in 1..=t {
+    let mut base_lo = vec![State::repeat(-inf); n + 1];
+    let mut base_hi = vec![State::repeat(inf); n + 1];
+    let mut half = vec![State::repeat(inf); n + 1];
+    for i in 1..=n {
         let hw = &mut half[i];
         hw[StateIndex::ROLL] = b.roll_rad;
         hw[StateIndex::PITCH] = b.pitch_rad;
@@ -105,7 +107,7 @@ pub(super) fn horizon_bounds(
                 hw[StateIndex::VEL + j] = v[j];
             }
         }
-        if i == t {
+        if i == n {
             for j in 0..3 {
                 hw[StateIndex::VEL + j] = hw[StateIndex::VEL + j].min(ts.speed_mps[j]);
                 hw[StateIndex::RATES + j] = hw[StateIndex::RATES + j].min(ts.body_rate_radps[j]);
@@ -136,9 +138,9 @@ pub(super) fn horizon_bounds(
             }
         }
     }
-    let mut u_lo = Vec::with_capacity(t);
-    let mut u_hi = Vec::with_capacity(t);
-    for i in 0..t {
+    let mut u_lo = Vec::with_capacity(n);
+    let mut u_hi = Vec::with_capacity(n);
+    for i in 0..n {
         let ti = tube.input[i];
         if 2.0 * ti.amax() >= pmax - pmin || (u_hover - ti).min() <= pmin || (u_hover + ti).max() >= pmax {
             return Err(SettingsError::TubeTooWide {

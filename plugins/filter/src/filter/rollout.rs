@@ -12,8 +12,9 @@ const BACK_OFF_GAIN: f64 = 1.25;
 impl PredictiveFilter {
     /// Rolls the prediction model out from `x` following `plan` (from its cursor): `first` (or
     /// the plan's input) at step 0, then the plan's inputs with feedback towards its states, then
-    /// the hover hold; inputs clamped to the tightened U. With `jacobians`, writes the step
-    /// Jacobians into the QP. Returns the largest Jacobian entry outside the pattern.
+    /// the hover hold; inputs clamped to the tightened U; then the braking tail from `x(T)`.
+    /// With `jacobians`, writes the step Jacobians of the horizon into the QP. Returns the
+    /// largest Jacobian entry outside the pattern.
     pub(super) fn rollout(
         &mut self,
         plan: Option<&Plan>,
@@ -58,7 +59,17 @@ impl PredictiveFilter {
                 self.predictor.step(&xi, &u)
             };
         }
+        self.roll_tail();
         dropped
+    }
+
+    /// The braking tail's rollout from `nom_x[T]` into the rest of `nom_x`/`nom_u`.
+    fn roll_tail(&mut self) {
+        if let Some(tail) = &self.tail {
+            let t = self.settings.horizon;
+            let limits = (&self.u_lo[..], &self.u_hi[..]);
+            tail.roll(&self.predictor, t, (&mut self.nom_x, &mut self.nom_u), limits, &self.u_hover);
+        }
     }
 
     /// Writes the Jacobians of the current nominal into the QP's `A`, if it lags behind (only
@@ -98,6 +109,15 @@ impl PredictiveFilter {
             }
         }
         self.plan = Some(plan);
+        if safe && self.tail.is_some() {
+            self.roll_tail();
+            let t = self.settings.horizon;
+            safe = (t..self.nom_u.len()).all(|i| {
+                let (u, x) = (&self.nom_u[i], &self.nom_x[i + 1]);
+                (0..4).all(|m| u[m] >= self.u_lo[i][m] && u[m] <= self.u_hi[i][m])
+                    && (0..N_STATES).all(|c| x[c] >= self.x_lo[i + 1][c] && x[c] <= self.x_hi[i + 1][c])
+            });
+        }
         safe && self.position.rollout_clear(space, &self.nom_x, true)
     }
 
@@ -105,13 +125,13 @@ impl PredictiveFilter {
     /// widened by the linearisation margins (verifying a QP plan against C itself rather than
     /// against the QP's tightened C).
     pub(super) fn rollout_is_safe_with_margins(&self) -> bool {
-        let t = self.settings.horizon;
-        let inputs_ok = (0..t).all(|i| {
+        let n = self.nom_u.len();
+        let inputs_ok = (0..n).all(|i| {
             let u = &self.nom_u[i];
             (0..4).all(|m| u[m] >= self.u_lo[i][m] && u[m] <= self.u_hi[i][m])
         });
         inputs_ok
-            && (1..=t).all(|i| {
+            && (1..=n).all(|i| {
                 let x = &self.nom_x[i];
                 (0..N_STATES).all(|c| {
                     let w = self.margins[c];
@@ -132,7 +152,8 @@ impl PredictiveFilter {
     /// (`x_lo`/`x_hi`): a backed-off QP is only more conservative, never less safe.
     pub(super) fn back_off(&mut self, qp: &Plan) {
         // Positions are not backed off: the next QP's corridors are built around the rollout.
-        for i in 1..=self.settings.horizon {
+        // The plan's states run to the end of the braking tail.
+        for i in 1..qp.states.len() {
             for c in 3..N_STATES {
                 let (r, q, w) = (self.nom_x[i][c], qp.states[i][c], self.margins[c]);
                 if r > self.x_hi[i][c] + w {

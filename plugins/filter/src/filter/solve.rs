@@ -49,7 +49,9 @@ impl PredictiveFilter {
             if let Some(k) = shifted.and_then(|r| self.layout.row_index(&r)) {
                 out.push(k);
             }
-            if matches!(row, Row::StateUpper { i, .. } | Row::StateLower { i, .. } if i == t) {
+            if matches!(row, Row::StateUpper { i, .. } | Row::StateLower { i, .. } if i == t)
+                || matches!(row, Row::Tail { .. })
+            {
                 out.extend(self.layout.row_index(&row));
             }
         }
@@ -170,7 +172,8 @@ impl PredictiveFilter {
         factor: f64,
         tally: &mut Tally,
     ) -> Result<f64, FilterStatus> {
-        let t = self.settings.horizon;
+        // The terminal set's step: `T`, or the end of the braking tail.
+        let t = self.settings.horizon + self.settings.tail_steps();
         let (lo, hi) = (self.qp_lo[t], self.qp_hi[t]);
         let b = &self.settings.bounds;
         let cap = [b.roll_rad, b.pitch_rad, b.yaw_rad];
@@ -200,6 +203,11 @@ impl PredictiveFilter {
 
     /// Writes the QP's vectors for the current nominal and bounds.
     fn set_qp_vectors(&mut self, req: &FilterRequest<'_>) {
+        if let Some(tail) = &self.tail {
+            let bounds = (&self.qp_lo[..], &self.qp_hi[..]);
+            let nominal = (&self.nom_x[..], &self.nom_u[..]);
+            tail.write_rows(&mut self.layout, &self.position, bounds, (&self.u_lo, &self.u_hi), nominal);
+        }
         self.layout.set_vectors(
             &self.nom_x,
             &self.nom_u,
@@ -213,13 +221,19 @@ impl PredictiveFilter {
         );
     }
 
-    /// The plan of the QP solution `z` from the measured state `x`.
+    /// The plan of the QP solution `z` from the measured state `x`: its `T` inputs, and the states
+    /// the QP predicts for the horizon and the braking tail (which [`Self::back_off`] compares
+    /// with the rollout).
     fn plan_of(&self, z: &[f64], x: &safeflight_vehicle::State) -> Plan {
         let t = self.settings.horizon;
         let inputs: Vec<Input> = (0..t).map(|i| self.layout.input(z, &self.nom_u[i], i)).collect();
-        let mut states = Vec::with_capacity(t + 1);
+        let mut states = Vec::with_capacity(self.nom_x.len());
         states.push(*x);
         states.extend((1..=t).map(|i| self.layout.state(z, &self.nom_x[i], i)));
+        if let Some(tail) = &self.tail {
+            let x_t = states[t];
+            states.extend(tail.predict(&self.nom_x, &x_t));
+        }
         Plan { inputs, states, cursor: 0 }
     }
 
