@@ -24,7 +24,7 @@
 
 use crate::qp_layout::{PlaneRow, QpLayout, Row};
 use nalgebra::Vector3;
-use safeflight_free_space::{Aabb, CorridorSettings, FreeSpace, StepCorridor};
+use safeflight_free_space::{Aabb, CorridorSettings, FreeSpace, Halfspace, StepCorridor};
 use safeflight_vehicle::{State, StateExt};
 
 /// Marks a plane slot without a plane.
@@ -127,12 +127,7 @@ impl PositionConstraints {
             }
             for slot in 0..p {
                 let (row, obstacle) = match corridor.planes.get(slot) {
-                    Some(h) => {
-                        // n'p >= o + sum |n_c| s_c  <=>  -n'p <= -(o + ...)
-                        let tighten: f64 = (0..3).map(|c| h.normal[c].abs() * s[c]).sum();
-                        let a = [-h.normal.x, -h.normal.y, -h.normal.z];
-                        (PlaneRow { a, beta: -(h.offset + tighten) }, h.obstacle)
-                    }
+                    Some(h) => (tightened_row(h, s), h.obstacle),
                     // A slot without a plane: 1 m beyond the upper x bound, never active (a
                     // repeat of the bound itself would make the QP degenerate for Clarabel).
                     None => {
@@ -157,9 +152,7 @@ impl PositionConstraints {
     pub(crate) fn tail_plane(&self, i: usize, slot: usize) -> Option<PlaneRow> {
         let t = self.corridors.len();
         let h = self.corridors[t - 1].planes.get(slot)?;
-        let s = &self.qp_shrink[i];
-        let tighten: f64 = (0..3).map(|c| h.normal[c].abs() * s[c]).sum();
-        Some(PlaneRow { a: [-h.normal.x, -h.normal.y, -h.normal.z], beta: -(h.offset + tighten) })
+        Some(tightened_row(h, &self.qp_shrink[i]))
     }
 
     /// The obstacle behind a plane row of the last QP (`None` for other rows and empty slots).
@@ -193,6 +186,13 @@ impl PositionConstraints {
             space.sphere_clear_in_box(&states[i].position(), tube, self.radius, &self.candidates)
         })
     }
+}
+
+/// The QP row of the corridor half-space `h` tightened by `s` in its direction:
+/// `n'p >= o + sum |n_c| s_c  <=>  -n'p <= -(o + ...)`.
+fn tightened_row(h: &Halfspace, s: &Vector3<f64>) -> PlaneRow {
+    let tighten: f64 = (0..3).map(|c| h.normal[c].abs() * s[c]).sum();
+    PlaneRow { a: [-h.normal.x, -h.normal.y, -h.normal.z], beta: -(h.offset + tighten) }
 }
 
 /// The bounding box of the states' positions.

@@ -73,7 +73,7 @@ pub(crate) enum Row {
         i: usize,
         slot: usize,
     },
-    /// Row `k` of the braking tail: `w'x(T) <= β` (see [`TailRow`]).
+    /// Row `k` of the braking tail: `nominal + w'δx(T) <= β` (see [`TailRow`]).
     Tail {
         k: usize,
     },
