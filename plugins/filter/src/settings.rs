@@ -180,7 +180,11 @@ pub struct FilterSettings {
     pub active_set_shortcut: bool,
     /// Steps the dual active-set method may take before handing over to Clarabel, per 20 steps
     /// of horizon (the limit is `active_set_max_iter * ceil(T / 20)`: the number of constraints
-    /// that become active grows with T; at T = 80 the method needs up to ~100 steps).
+    /// that become active grows with T; at T = 80 the method needs up to ~100 steps). With the
+    /// braking tail's rows a hard step can take more than 100: measured on `paper_maze_wind`
+    /// seed 1, a limit of 100 handed 24 QPs to Clarabel (24 ms each on a slow host, none of
+    /// them a plan that certified), a limit of 300 none, with the same decisions in 48 runs of
+    /// four scenarios and the step p99 halved (41 to 19 ms).
     pub active_set_max_iter: usize,
     /// Clarabel's gap and feasibility tolerances (absolute and relative).
     pub solver_tol: f64,
@@ -229,7 +233,7 @@ impl Default for FilterSettings {
             sqp_back_off: true,
             retry_nominals: true,
             active_set_shortcut: true,
-            active_set_max_iter: 100,
+            active_set_max_iter: 300,
             solver_tol: 1e-7,
             solver_refinement: false,
             solver_max_iter: 60,
