@@ -29,6 +29,72 @@ fn the_filter_answers_the_recorded_problems_as_ipopt_does() {
     let close =
         certified.iter().filter(|(a, p)| (a.outcome.u_safe - p.reference_u.unwrap()).amax() <= 1e-3).count();
     assert!(close * 100 >= certified.len() * 99, "{close} of {} within 1e-3 N", certified.len());
+    // Every certified plan, rolled out by a model written here from `shared/MODEL.md` alone,
+    // meets the fixture's constraints: a plan whose u(0) is u_des where IPOPT intervenes is a
+    // plan IPOPT did not find (a local optimum of its non-convex problem), not a bug of ours.
+    for (a, p) in &certified {
+        assert_eq!(a.outcome.planned_inputs[0], a.outcome.u_safe, "k = {}", p.k);
+        let worst = fixture_violation(&p.state, &a.outcome.planned_inputs);
+        assert!(worst <= 1e-7, "k = {}: the certified plan misses a bound by {worst:e}", p.k);
+    }
+}
+
+/// The fixture's problem (its README), independently of the filter's model and checks: the
+/// largest violation of the motor box, the angle bounds at steps 1..=20 and the terminal set
+/// at step 20 by the plan `inputs` from `x`.
+fn fixture_violation(x: &safeflight_vehicle::State, inputs: &[safeflight_vehicle::Input]) -> f64 {
+    let (m, j, g, dt) = ([0.027, 1.4e-5, 1.4e-5, 2.17e-5], [1.4e-5, 1.4e-5, 2.17e-5], 9.81, 0.02);
+    let (arm, yaw_arm) = (0.0397 / 2f64.sqrt(), 7.94e-12 / 3.16e-10);
+    let f = |x: &[f64; 12], u: &[f64; 4]| -> [f64; 12] {
+        let thrust: f64 = u.iter().sum();
+        let tau = [
+            arm * (u[0] + u[1] - u[2] - u[3]),
+            arm * (-u[0] + u[1] + u[2] - u[3]),
+            yaw_arm * (-u[0] + u[1] - u[2] + u[3]),
+        ];
+        let (sf, cf, st, ct, ss, cs) =
+            (x[6].sin(), x[6].cos(), x[7].sin(), x[7].cos(), x[8].sin(), x[8].cos());
+        // R e3 with R = Rz(psi) Ry(theta) Rx(phi).
+        let e3 = [cs * st * cf + ss * sf, ss * st * cf - cs * sf, ct * cf];
+        let (p, q, r) = (x[9], x[10], x[11]);
+        let jw = [j[0] * p, j[1] * q, j[2] * r];
+        let gyro = [q * jw[2] - r * jw[1], r * jw[0] - p * jw[2], p * jw[1] - q * jw[0]];
+        [
+            x[3],
+            x[4],
+            x[5],
+            e3[0] * thrust / m[0],
+            e3[1] * thrust / m[0],
+            e3[2] * thrust / m[0] - g,
+            p + sf * st / ct * q + cf * st / ct * r,
+            cf * q - sf * r,
+            (sf * q + cf * r) / ct,
+            (tau[0] - gyro[0]) / j[0],
+            (tau[1] - gyro[1]) / j[1],
+            (tau[2] - gyro[2]) / j[2],
+        ]
+    };
+    let axpy =
+        |x: &[f64; 12], a: f64, k: &[f64; 12]| -> [f64; 12] { std::array::from_fn(|i| x[i] + a * k[i]) };
+    let mut s: [f64; 12] = std::array::from_fn(|i| x[i]);
+    let mut worst = f64::NEG_INFINITY;
+    assert_eq!(inputs.len(), 20);
+    for input in inputs {
+        let u: [f64; 4] = std::array::from_fn(|i| input[i]);
+        worst = u.iter().fold(worst, |w, f| w.max(-f).max(f - 0.148829));
+        let k1 = f(&s, &u);
+        let k2 = f(&axpy(&s, dt / 2.0, &k1), &u);
+        let k3 = f(&axpy(&s, dt / 2.0, &k2), &u);
+        let k4 = f(&axpy(&s, dt, &k3), &u);
+        s = std::array::from_fn(|i| s[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        for (c, bound) in [(6, 0.2), (7, 0.05), (8, 0.2)] {
+            worst = worst.max(s[c].abs() - bound);
+        }
+    }
+    for c in [3, 4, 5, 9, 10, 11] {
+        worst = worst.max(s[c].abs() - 0.1);
+    }
+    worst
 }
 
 #[test]

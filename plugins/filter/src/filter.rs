@@ -174,6 +174,8 @@ pub(super) struct QpAnswer {
     pub iterations: u32,
     /// Whether Clarabel ran.
     pub clarabel: bool,
+    /// Whether `z` is the QP's minimiser (not an iterate of the proximal iterations).
+    pub exact: bool,
 }
 
 /// The tube of `settings`' disturbance box under the ancillary feedback `k` (`phi = A - B K`),

@@ -66,6 +66,13 @@ impl PredictiveFilter {
         let zmax = sol.z[n_eq..].iter().fold(1.0f64, |m, v| m.max(*v));
         let active =
             (0..self.layout.n_ineq()).filter(|&k| sol.z[n_eq + k] > ACTIVE_MULTIPLIER * zmax).collect();
-        Ok(QpAnswer { z: sol.x.clone(), status, active, iterations: sol.iterations, clarabel: true })
+        Ok(QpAnswer {
+            z: sol.x.clone(),
+            status,
+            active,
+            iterations: sol.iterations,
+            clarabel: true,
+            exact: true,
+        })
     }
 }

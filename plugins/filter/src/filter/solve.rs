@@ -16,6 +16,9 @@ const ACTIVE_SET_TOL: f64 = 1e-10;
 /// Proximal iterations of the active-set method on the exact eq. 7 before Clarabel takes over.
 const PROX_ITERATIONS: usize = 60;
 
+/// Proximal iterations of a provisional QP (see [`Effort::Provisional`]).
+const PROVISIONAL_PROX_ITERATIONS: usize = 8;
+
 /// The proximal iterations stop when `u(0)` moves less than this between two of them \[N\].
 const PROX_TOL_N: f64 = 1e-8;
 
@@ -119,10 +122,15 @@ impl PredictiveFilter {
                 self.set_corridors(space);
             }
         }
-        for solve in 1..=self.settings.max_qp_solves {
+        // Whether the next QP must be solved exactly (a plan that is not the QP's minimiser
+        // passed its check: the minimiser, linearised there, comes next).
+        let mut need_exact = false;
+        let max_solves = self.settings.max_qp_solves;
+        for solve in 1..=max_solves {
             tally.solves += 1;
             self.set_qp_vectors(req);
-            let answer = self.solve_qp(&guess)?;
+            let effort = if need_exact || solve == max_solves { Effort::Exact } else { Effort::Provisional };
+            let answer = self.solve_qp(&guess, effort)?;
             tally.iterations += answer.iterations;
             tally.clarabel |= answer.clarabel;
             let z = &answer.z;
@@ -140,7 +148,8 @@ impl PredictiveFilter {
             // Verify on the prediction model itself (a plain rollout); if that fails, the same
             // rollout with Jacobians is the next nominal.
             self.rollout(Some(&qp_plan), x, None, false);
-            if self.rollout_is_certified(space) {
+            let certified = self.rollout_is_certified(space);
+            if certified && answer.exact {
                 self.accept_nominal_as_plan();
                 self.active_rows = answer
                     .active
@@ -149,7 +158,8 @@ impl PredictiveFilter {
                     .collect();
                 return Ok(answer.status);
             }
-            if solve < self.settings.max_qp_solves {
+            need_exact |= certified;
+            if solve < max_solves {
                 if self.settings.sqp_back_off {
                     self.back_off(&qp_plan);
                 }
@@ -190,7 +200,7 @@ impl PredictiveFilter {
         }
         tally.solves += 1;
         self.set_qp_vectors(req);
-        let answer = self.solve_qp(&[]);
+        let answer = self.solve_qp(&[], Effort::Provisional);
         self.qp_lo[t] = lo;
         self.qp_hi[t] = hi;
         let answer = answer?;
@@ -247,7 +257,12 @@ impl PredictiveFilter {
     /// iterate's tail, which converges to a minimiser of the exact problem (the tail term
     /// vanishes at the fixed point); it stops when `u(0)` moves less than `PROX_TOL_N`, and hands
     /// over to Clarabel (which solves the exact problem directly) after `PROX_ITERATIONS`.
-    fn solve_qp(&mut self, guess: &[usize]) -> Result<QpAnswer, FilterStatus> {
+    ///
+    /// With [`Effort::Provisional`] (a plan that will only be checked and, if it fails, serve
+    /// as the next linearisation point) the proximal iterations stop after
+    /// `PROVISIONAL_PROX_ITERATIONS` and return their last iterate, marked not exact, instead
+    /// of handing over to Clarabel.
+    fn solve_qp(&mut self, guess: &[usize], effort: Effort) -> Result<QpAnswer, FilterStatus> {
         if self.settings.active_set_shortcut {
             let budget = self.settings.active_set_max_iter * self.settings.horizon.div_ceil(20);
             let exact = self.layout.exact_tail;
@@ -255,7 +270,12 @@ impl PredictiveFilter {
             let mut center = vec![0.0; n_tail];
             let mut guess = guess.to_vec();
             let mut last_u0: Option<[f64; 4]> = None;
-            for _ in 0..if exact { PROX_ITERATIONS } else { 1 } {
+            let iterations = match (exact, effort) {
+                (false, _) => 1,
+                (true, Effort::Exact) => PROX_ITERATIONS,
+                (true, Effort::Provisional) => PROVISIONAL_PROX_ITERATIONS,
+            };
+            for it in 0..iterations {
                 if exact {
                     self.layout.set_prox_center(Some(&center));
                 }
@@ -276,7 +296,8 @@ impl PredictiveFilter {
                     (0..4).map(|m| (u0[m] - l[m]).abs()).fold(0.0, f64::max) * self.layout.sigma
                 });
                 let active: Vec<usize> = sol.active.iter().map(|(k, _)| *k).collect();
-                if !exact || moved <= PROX_TOL_N {
+                let converged = !exact || moved <= PROX_TOL_N;
+                if converged || (effort == Effort::Provisional && it + 1 == iterations) {
                     self.layout.set_prox_center(None);
                     return Ok(QpAnswer {
                         z: sol.z,
@@ -284,6 +305,7 @@ impl PredictiveFilter {
                         active,
                         iterations: 0,
                         clarabel: false,
+                        exact: converged,
                     });
                 }
                 last_u0 = Some(u0);
@@ -318,6 +340,16 @@ const NOMINALS: [Nominal; 3] = [Nominal::ShiftedPlan, Nominal::HoverHold, Nomina
 /// How many times wider the terminal sets of [`Nominal::RelaxedTerminal`]'s first QPs are, in
 /// turn (each QP linearised around the rollout of the last).
 const RELAXED_TERMINAL_FACTORS: [f64; 7] = [8.0, 5.0, 3.5, 2.5, 1.8, 1.35, 1.1];
+
+/// How exactly [`PredictiveFilter::solve_qp`] must solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Effort {
+    /// The QP's minimiser (proximal iterations to convergence, then Clarabel).
+    Exact,
+    /// A plan to check and linearise around: at most `PROVISIONAL_PROX_ITERATIONS` proximal
+    /// iterations.
+    Provisional,
+}
 
 /// What a step's QPs cost.
 #[derive(Clone, Copy, Debug, Default)]
