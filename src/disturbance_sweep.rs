@@ -26,6 +26,8 @@ pub struct LevelTally {
     pub collisions: usize,
     /// Interventions of the filter, summed.
     pub interventions: u64,
+    /// Steps on which the filter certified nothing and applied its backup, summed.
+    pub fallbacks: u64,
     /// Why the runs were refused, when they were.
     pub refused: Option<String>,
 }
@@ -55,6 +57,7 @@ pub fn tally(runs: &[WorldRun], seeds: u64) -> Vec<(u32, LevelTally, LevelTally)
                     t.over_bound_steps += r.violation_steps;
                     t.collisions += r.collisions;
                     t.interventions += r.interventions;
+                    t.fallbacks += r.fallbacks;
                 }
                 t
             };
@@ -69,17 +72,17 @@ pub fn table(tallies: &[(u32, LevelTally, LevelTally)], seeds: u64) -> String {
     let _ = writeln!(out, "paper_maze_gusts' maze and terminal set, seeds 1..={seeds}, filtered / bare:\n");
     let _ = writeln!(
         out,
-        "| force box [mN/axis] | goal, filtered | goal, bare | steps over a bound, filtered | steps over a bound, bare | collisions | interventions per run |"
+        "| force box [mN/axis] | goal, filtered | goal, bare | steps over a bound, filtered | steps over a bound, bare | collisions | interventions per run | fallbacks per run |"
     );
-    let _ = writeln!(out, "|---|---|---|---|---|---|---|");
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|");
     for (level, f, b) in tallies {
         let filtered = |t: &LevelTally, text: String| {
             if t.refused.is_some() { "refused".to_owned() } else { text }
         };
-        let per_run = if f.flown > 0 { f.interventions as f64 / f.flown as f64 } else { 0.0 };
+        let per_run = |n: u64| if f.flown > 0 { n as f64 / f.flown as f64 } else { 0.0 };
         let _ = writeln!(
             out,
-            "| {level} | {} | {}/{} | {} | {} | {} / {} | {} |",
+            "| {level} | {} | {}/{} | {} | {} | {} / {} | {} | {} |",
             filtered(f, format!("{}/{}", f.goals, f.flown)),
             b.goals,
             b.flown,
@@ -87,7 +90,8 @@ pub fn table(tallies: &[(u32, LevelTally, LevelTally)], seeds: u64) -> String {
             b.over_bound_steps,
             filtered(f, f.collisions.to_string()),
             b.collisions,
-            filtered(f, format!("{per_run:.0}")),
+            filtered(f, format!("{:.0}", per_run(f.interventions))),
+            filtered(f, format!("{:.1}", per_run(f.fallbacks))),
         );
     }
     if let Some((level, f, _)) = tallies.iter().find(|(_, f, _)| f.refused.is_some()) {
@@ -189,7 +193,7 @@ mod test {
             time_to_goal_s: goal.then_some(12.0),
             collisions: 0,
             violation_steps: over,
-            fallbacks: 0,
+            fallbacks: if filtered { 3 } else { 0 },
             interventions: if filtered { 100 } else { 0 },
             uncertified_steps: 0,
             replan_failures: 0,
@@ -215,6 +219,7 @@ mod test {
         assert!(t[3].1.refused.is_some() && t[3].1.flown == 0 && t[3].2.flown == 1);
         let text = table(&t, 1);
         assert!(text.contains("| 10 | refused | 1/1 | refused | 53 |"), "{text}");
+        assert!(text.contains("| 0 | 1/1 | 1/1 | 0 | 50 | 0 / 0 | 100 | 3.0 |"), "{text}");
         assert!(text.contains("refused at 10 mN: certifies force boxes up to 6.99 mN"), "{text}");
         let png = std::env::temp_dir().join(format!("safeflight-disturbance-{}.png", std::process::id()));
         figure(&t, &png).unwrap();

@@ -256,12 +256,25 @@ pub fn summary(problems: &[Problem], answers: &[Answer], hover_n: f64) -> String
         .map(|(_, a, r)| (a.outcome.u_safe - r).amax())
         .collect();
     let within = du.iter().filter(|d| **d <= 1e-3).count();
+    // Where ours certified: the same decision, or ours passes u_des where theirs intervenes
+    // (a certified plan with u(0) = u_des, cost zero: theirs is not eq. 7's minimiser there).
+    let certified_pairs: Vec<_> = pairs.iter().filter(|(_, a, _)| a.outcome.status.is_certified()).collect();
+    let same_certified = certified_pairs
+        .iter()
+        .filter(|(p, a, r)| intervenes(&a.outcome.u_safe, &p.u_des) == intervenes(r, &p.u_des))
+        .count();
+    let ours_pass = certified_pairs
+        .iter()
+        .filter(|(p, a, r)| !intervenes(&a.outcome.u_safe, &p.u_des) && intervenes(r, &p.u_des))
+        .count();
     let _ = writeln!(
         out,
-        "against the recorded answers: the same intervene / pass decision on {:.1} % ({same_decision} of {}; ours intervene on {ours}, theirs on {theirs}); \
+        "against the recorded answers: the same intervene / pass decision on {:.1} % ({same_decision} of {}; ours intervene on {ours}, theirs on {theirs}; \
+         on the {} ours certify: {same_certified} the same, {ours_pass} where ours passes u_des and theirs intervenes); \
          |u0 - u_ref| on the {} certified: median {:.1e} N, p99 {:.1e} N, max {:.1e} N ({:.1} % within 1e-3 N)",
         100.0 * same_decision as f64 / pairs.len() as f64,
         pairs.len(),
+        certified_pairs.len(),
         du.len(),
         quantile(du.clone(), 0.5),
         quantile(du.clone(), 0.99),
