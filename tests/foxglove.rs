@@ -16,15 +16,17 @@ use std::time::Duration;
 /// Two drones fly head-on, slightly offset in height, through each other: the filters do not
 /// know about each other, so they collide; the off-centre hit spins cf2 past its body-rate
 /// bound, where no input is certified and its filter falls back.
+// Head on in a corridor too tight to pass (0.22 m wide and 0.24 m high for two spheres of
+// 0.07 m): they must meet, whichever way the filter makes each swerve.
 const HEAD_ON: &str = r#"Scenario(
     name: "head_on", seed: 1, duration_s: 8.0,
-    room: (min: (-1.5, -1.5, -0.1), max: (1.5, 1.5, 2.0)),
+    room: (min: (-1.5, -0.11, 0.68), max: (1.5, 0.11, 0.92)),
     obstacles: [],
     drones: [
         (name: "cf1", start: (-1.0, 0.0, 0.8),
             mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (1.0, 0.0, 0.8), hold_s: 1.0)]))),
-        (name: "cf2", start: (1.0, 0.0, 0.86),
-            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (-1.0, 0.0, 0.86), hold_s: 1.0)]))),
+        (name: "cf2", start: (1.0, 0.0, 0.8),
+            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (-1.0, 0.0, 0.8), hold_s: 1.0)]))),
     ],
     on_collision: Continue,
     filter: (enabled: true, body_rate_bound_radps: Some((1.0, 1.0, 1.0))),

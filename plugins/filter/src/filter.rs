@@ -37,9 +37,10 @@
 //!    satisfies the QP's constraints to `accept_tol` (checked here, independently of the solver).
 //! 3. Roll the plan (inputs with feedback towards its states) out on the prediction model and
 //!    check C, U and S_T with the linearisation margins as the only slack. If that fails,
-//!    re-linearise around that rollout, move every violated state bound of the next QP inwards
-//!    by the linearisation error seen there (back-off, see `back_off`; the check keeps the true
-//!    bounds) and solve again (sequential QP, `max_qp_solves`).
+//!    re-linearise around that rollout and solve again (sequential QP, `max_qp_solves`; with
+//!    `sqp_back_off`, every violated state bound of the next QP is first moved inwards by the
+//!    linearisation error seen there, see `back_off`; the check keeps the true bounds). Then
+//!    the next nominal: a hover hold, then a homotopy of wider terminal sets.
 //! 4. Otherwise fall back: the last certified plan's next input with feedback, then the hover
 //!    hold. `u_des` is never applied uncertified.
 //!

@@ -164,12 +164,18 @@ pub struct FilterSettings {
     /// QPs per step at most: after a QP, its plan is rolled out on the prediction model (the
     /// nonlinear model for the LTV kind) and must satisfy C with at most `angle_margin_rad` of
     /// angle error; if not, the dynamics are re-linearised around that rollout and the QP is
-    /// solved again (sequential QP), up to this many times, then the backup is applied.
+    /// solved again (sequential QP), up to this many times per nominal, then the next nominal,
+    /// then the backup. Default 6: measured on `bench --worlds 20` (100 generated worlds and
+    /// paper_maze seeds 1-60), 3 QPs with the back-off fell back 37 + 230 times, 6 QPs
+    /// without it 8 + 53 (the median step barely changes: most steps need one or two).
     pub max_qp_solves: usize,
     /// After a QP's plan failed its check on the rollout, move each violated bound of the next
-    /// QP inwards by the linearisation error seen there (faster to a certified plan, slightly
-    /// conservative). Off: plain sequential QP, which converges to the exact optimum of the
-    /// nonlinear problem (use more `max_qp_solves`).
+    /// QP inwards by the linearisation error seen there (fewer QPs per step when the error is
+    /// systematic, slightly conservative). Off (default): plain sequential QP, which converges
+    /// to the exact optimum of the nonlinear problem. Measured with 6 QPs: on, the recorded
+    /// IPOPT problems certify 483 of 500 (off: 491), `paper_maze_wind` seeds 1-12 fall back on
+    /// 665 steps (off: 553), the step-tracking benchmark needs 1.36 QPs per QP step at T = 20
+    /// (off: 1.48); a backed-off QP near the edge of the feasible set turns infeasible.
     pub sqp_back_off: bool,
     /// When the sequential QP around the last plan finds nothing, try again from a hover hold,
     /// then from the plan of a QP with a wider terminal set (a homotopy towards the true one)
@@ -229,8 +235,8 @@ impl Default for FilterSettings {
             rate_margin_radps: 1e-2,
             clearance_m: 0.005,
             corridor: safeflight_free_space::CorridorSettings { max_planes: 6, trust_radius_m: 0.3 },
-            max_qp_solves: 3,
-            sqp_back_off: true,
+            max_qp_solves: 6,
+            sqp_back_off: false,
             retry_nominals: true,
             active_set_shortcut: true,
             active_set_max_iter: 300,
