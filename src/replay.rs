@@ -244,10 +244,10 @@ pub fn summary(problems: &[Problem], answers: &[Answer], hover_n: f64) -> String
     if pairs.is_empty() {
         return out;
     }
-    let same_decision = pairs
-        .iter()
-        .filter(|(p, a, r)| intervenes(&a.outcome.u_safe, &p.u_des) == intervenes(r, &p.u_des))
-        .count();
+    let same = |(p, a, r): &&(&Problem, &Answer, Input)| {
+        intervenes(&a.outcome.u_safe, &p.u_des) == intervenes(r, &p.u_des)
+    };
+    let same_decision = pairs.iter().filter(same).count();
     let ours = pairs.iter().filter(|(p, a, _)| intervenes(&a.outcome.u_safe, &p.u_des)).count();
     let theirs = pairs.iter().filter(|(p, _, r)| intervenes(r, &p.u_des)).count();
     let du: Vec<f64> = pairs
@@ -259,10 +259,7 @@ pub fn summary(problems: &[Problem], answers: &[Answer], hover_n: f64) -> String
     // Where ours certified: the same decision, or ours passes u_des where theirs intervenes
     // (a certified plan with u(0) = u_des, cost zero: theirs is not eq. 7's minimiser there).
     let certified_pairs: Vec<_> = pairs.iter().filter(|(_, a, _)| a.outcome.status.is_certified()).collect();
-    let same_certified = certified_pairs
-        .iter()
-        .filter(|(p, a, r)| intervenes(&a.outcome.u_safe, &p.u_des) == intervenes(r, &p.u_des))
-        .count();
+    let same_certified = certified_pairs.iter().copied().filter(same).count();
     let ours_pass = certified_pairs
         .iter()
         .filter(|(p, a, r)| !intervenes(&a.outcome.u_safe, &p.u_des) && intervenes(r, &p.u_des))

@@ -13,11 +13,10 @@ use std::collections::{BTreeMap, HashMap};
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-/// Two drones fly head-on, slightly offset in height, through each other: the filters do not
-/// know about each other, so they collide; the off-centre hit spins cf2 past its body-rate
-/// bound, where no input is certified and its filter falls back.
-// Head on in a corridor too tight to pass (0.22 m wide and 0.24 m high for two spheres of
-// 0.07 m): they must meet, whichever way the filter makes each swerve.
+/// Two drones fly head-on in a corridor too tight to pass (0.22 m wide and 0.24 m high for two
+/// spheres of 0.07 m): the filters do not know about each other, so they meet whichever way
+/// each filter makes its drone swerve; the hit throws them past their body-rate bound, where
+/// no input is certified and the filters fall back.
 const HEAD_ON: &str = r#"Scenario(
     name: "head_on", seed: 1, duration_s: 8.0,
     room: (min: (-1.5, -0.11, 0.68), max: (1.5, 0.11, 0.92)),

@@ -43,7 +43,7 @@ fn the_filter_answers_the_recorded_problems_as_ipopt_does() {
 /// largest violation of the motor box, the angle bounds at steps 1..=20 and the terminal set
 /// at step 20 by the plan `inputs` from `x`.
 fn fixture_violation(x: &safeflight_vehicle::State, inputs: &[safeflight_vehicle::Input]) -> f64 {
-    let (m, j, g, dt) = ([0.027, 1.4e-5, 1.4e-5, 2.17e-5], [1.4e-5, 1.4e-5, 2.17e-5], 9.81, 0.02);
+    let (m, j, g, dt) = (0.027, [1.4e-5, 1.4e-5, 2.17e-5], 9.81, 0.02);
     let (arm, yaw_arm) = (0.0397 / 2f64.sqrt(), 7.94e-12 / 3.16e-10);
     let f = |x: &[f64; 12], u: &[f64; 4]| -> [f64; 12] {
         let thrust: f64 = u.iter().sum();
@@ -63,9 +63,9 @@ fn fixture_violation(x: &safeflight_vehicle::State, inputs: &[safeflight_vehicle
             x[3],
             x[4],
             x[5],
-            e3[0] * thrust / m[0],
-            e3[1] * thrust / m[0],
-            e3[2] * thrust / m[0] - g,
+            e3[0] * thrust / m,
+            e3[1] * thrust / m,
+            e3[2] * thrust / m - g,
             p + sf * st / ct * q + cf * st / ct * r,
             cf * q - sf * r,
             (sf * q + cf * r) / ct,
