@@ -127,6 +127,33 @@ pub struct Obstacle {
     pub half_extents: Vector3<f64>,
 }
 
+/// A box obstacle that moves along a scripted path (a door, a swinging bar), world frame: the
+/// plant moves a kinematic body along it, the safety filter keeps every plan off the box's
+/// predicted poses, the log draws it where it is. See `safeflight_free_space::moving`.
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct MovingObstacle {
+    /// The box and its script (name, centre at `t = 0`, half extents, motion).
+    pub script: safeflight_free_space::MovingBox,
+    /// Where the filter's predictions of it come from.
+    pub prediction: ObstaclePrediction,
+}
+
+/// How the safety filter predicts a moving obstacle over its horizon.
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum ObstaclePrediction {
+    /// Its script, known exactly.
+    #[default]
+    Script,
+    /// Its observed velocity held constant, with an error bound that grows as
+    /// `0.5 accel_bound_mps2 tau^2` at a look-ahead `tau` (a bound below the obstacle's true
+    /// acceleration leaves the filter with wrong predictions, which the summary reports).
+    ConstantVelocity {
+        /// The acceleration the error bound assumes \[m/s^2\], >= 0.
+        accel_bound_mps2: f64,
+    },
+}
+
 /// The room: an axis-aligned box whose floor, ceiling and sides are walls.
 #[derive(Resource, Clone, Debug, PartialEq)]
 pub struct Room {

@@ -33,6 +33,11 @@ impl Aabb {
         Self { min: self.min - e, max: self.max + e }
     }
 
+    /// The box grown by `d[i]` \[m\] on each side along axis `i`.
+    pub fn grown(&self, d: &Vector3<f64>) -> Self {
+        Self { min: self.min - d, max: self.max + d }
+    }
+
     /// Whether `min > max` on some axis.
     pub fn is_empty(&self) -> bool {
         (0..3).any(|i| self.min[i] > self.max[i])

@@ -134,21 +134,38 @@ impl FreeSpace {
         candidates: &[u32],
         out: &mut StepCorridor,
     ) {
+        self.corridor_with(c, radius, settings, candidates, &[], out);
+    }
+
+    /// [`FreeSpace::corridor`] that also keeps off the boxes `extra` (where moving obstacles
+    /// may be at this step); the planes against `extra[j]` name the obstacle
+    /// `self.boxes().len() + j`.
+    pub fn corridor_with(
+        &self,
+        c: &Vector3<f64>,
+        radius: f64,
+        settings: &CorridorSettings,
+        candidates: &[u32],
+        extra: &[Aabb],
+        out: &mut StepCorridor,
+    ) {
         let boxes = self.boxes();
+        let n_static = boxes.len();
+        let get = |i: u32| -> &Aabb {
+            let i = i as usize;
+            if i < n_static { &boxes[i] } else { &extra[i - n_static] }
+        };
         let trust = settings.trust_radius_m.max(0.0);
         out.center = *c;
         out.planes.clear();
         out.order.clear();
-        out.order.extend(
-            candidates
-                .iter()
-                .filter(|&&i| boxes[i as usize].linf_gap(c) < radius + trust)
-                .map(|&i| (boxes[i as usize].distance(c), i)),
-        );
+        let ids = candidates.iter().copied().chain((0..extra.len()).map(|j| (n_static + j) as u32));
+        out.order
+            .extend(ids.filter(|&i| get(i).linf_gap(c) < radius + trust).map(|i| (get(i).distance(c), i)));
         out.order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let mut rho = trust;
         for &(_, i) in &out.order {
-            let b = &boxes[i as usize];
+            let b = get(i);
             if out.planes.iter().any(|h| b.support(&h.normal) <= h.offset - radius) {
                 continue;
             }

@@ -40,6 +40,7 @@
 mod aabb;
 mod clearances;
 pub mod corridor;
+pub mod moving;
 mod space;
 
 #[cfg(test)]
@@ -48,4 +49,7 @@ mod test;
 pub use aabb::{Aabb, segment_box_closer_than};
 pub use clearances::{ClearanceError, Clearances};
 pub use corridor::{CorridorSettings, Halfspace, StepCorridor};
-pub use space::{BoxObstacle, Conflict, FreeSpace, GeometryError, Room, RoomFace, Surface};
+pub use moving::{Axis, Motion, MotionError, MovingBox};
+pub use space::{
+    BoxObstacle, Conflict, FreeSpace, GeometryError, Room, RoomFace, Surface, sphere_clear_of_box,
+};

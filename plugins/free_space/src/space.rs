@@ -289,14 +289,17 @@ impl FreeSpace {
         radius: f64,
         candidates: &[u32],
     ) -> bool {
-        candidates.iter().all(|&i| {
-            let b = &self.boxes[i as usize];
-            let g = b.gaps(p);
-            if g.max() >= radius + tube.max() {
-                return true;
-            }
-            let d = g.norm();
-            d > 0.0 && d - (g.component_mul(tube)).sum() / d >= radius
-        })
+        candidates.iter().all(|&i| sphere_clear_of_box(&self.boxes[i as usize], p, tube, radius))
     }
+}
+
+/// Whether a sphere of `radius` centred anywhere in the box `p ± tube` keeps off the box `b`
+/// (see [`FreeSpace::sphere_clear_in_box`] for why the test is exact and sound).
+pub fn sphere_clear_of_box(b: &Aabb, p: &Vector3<f64>, tube: &Vector3<f64>, radius: f64) -> bool {
+    let g = b.gaps(p);
+    if g.max() >= radius + tube.max() {
+        return true;
+    }
+    let d = g.norm();
+    d > 0.0 && d - (g.component_mul(tube)).sum() / d >= radius
 }
