@@ -70,7 +70,7 @@ use crate::active_set::DualActiveSet;
 use crate::backup::Plan;
 use crate::lqr::{Gain, discrete_lqr_gain};
 use crate::outcome::{FallbackKind, FilterOutcome, FilterStatus};
-use crate::position::PositionConstraints;
+use crate::position::{MovingObstacles, PositionConstraints};
 use crate::predictor::{InputMatrix, Predictor, StateMatrix};
 use crate::qp_layout::{CostData, QpLayout, Row, StepPattern};
 use crate::settings::{CostKind, FilterSettings, SettingsError};
@@ -114,6 +114,9 @@ pub struct FilterRequest<'a> {
     /// The room and the obstacles: the sphere of the vehicle's radius plus `clearance_m` must
     /// stay inside and off them.
     pub free_space: &'a FreeSpace,
+    /// Obstacles that move (scripted boxes, other drones), with their predictions over the
+    /// plan: the sphere keeps off them too (see `position`). `None`: only `free_space`.
+    pub moving: Option<&'a dyn MovingObstacles>,
 }
 
 /// The predictive safety filter of one drone. Build once, call [`PredictiveFilter::step`] every
@@ -282,10 +285,11 @@ impl PredictiveFilter {
         let mut position = PositionConstraints::new(
             radius,
             settings.corridor,
-            t,
+            (t, dt),
             &tube.state,
             &dx,
             settings.position_margin_m,
+            settings.moving_lookahead_s,
         );
 
         // Representative numbers for Clarabel's equilibration: hover at the origin of an empty
@@ -438,6 +442,14 @@ impl PredictiveFilter {
         self.position.radius()
     }
 
+    /// How far (per axis) a drone following a plan of this filter may be from the plan's
+    /// position at each plan step `0..=N` \[m\]: the disturbance tube, and at `N` also the
+    /// terminal law's excursion (where the plan's hover hold keeps it). Other drones keep off
+    /// this plus the collision radius.
+    pub fn position_tube(&self) -> &[nalgebra::Vector3<f64>] {
+        self.position.check_tube()
+    }
+
     /// The safe corridors of the last QP, one per step `1..=T` of the horizon, built around that
     /// QP's nominal (empty planes and a zero box before the first QP).
     pub fn corridors(&self) -> &[StepCorridor] {
@@ -496,6 +508,8 @@ impl PredictiveFilter {
             let hold = if x.iter().all(|v| v.is_finite()) { *x } else { State::zeros() };
             self.plan = Some(Plan::hold(&hold));
         }
+        self.position.set_moving(req.moving);
+        let finite = finite && self.position.moving_finite();
         let mut outcome = if !finite {
             self.fallback(x, u_des, FilterStatus::NonFiniteInput, 0, 0, started)
         } else {

@@ -21,11 +21,41 @@
 //! Between two steps the sphere moves less than `v dt` (1 cm at 0.5 m/s and 50 Hz); the chord
 //! between two checked centres comes closer to a box corner than its ends by at most
 //! `(v dt)^2 / (8 r_f)` (0.2 mm there), which the clearance absorbs.
+//!
+//! # Moving obstacles
+//! A [`MovingObstacles`] in the request (scripted boxes, other drones' certified plans) is asked
+//! for one box per obstacle and plan step `i`, holding it over a window of time (from now):
+//!
+//! - `i < T`: `[(i-1) dt, (i+1) dt]`, so that both ends of every step's chord are checked
+//!   against everywhere the obstacle is during that step;
+//! - `i >= T` (the end of the horizon, the braking tail and the hover after it):
+//!   `[(T-1) dt, N dt + moving_lookahead_s]`, one box: the corridor of step `T`, which the tail
+//!   and the terminal hover stay in, keeps off the obstacle until `moving_lookahead_s` after
+//!   the plan's end.
+//!
+//! These boxes enter each step's corridor and the exact rollout check like static ones. The
+//! certificate is then: every plan step, and the hover after the plan for
+//! `moving_lookahead_s`, keeps its sphere (tube included) off every obstacle's predicted box.
+//! With an infinite look-ahead the hover point is off the obstacle's whole path and the
+//! terminal set is invariant, as without moving obstacles; with a finite one the backup plan
+//! is safe for that long after its end (the filter re-certifies every step).
 
 use crate::qp_layout::{PlaneRow, QpLayout, Row};
 use nalgebra::Vector3;
-use safeflight_free_space::{Aabb, CorridorSettings, FreeSpace, Halfspace, StepCorridor};
+use safeflight_free_space::{
+    Aabb, CorridorSettings, FreeSpace, Halfspace, StepCorridor, sphere_clear_of_box,
+};
 use safeflight_vehicle::{State, StateExt};
+
+/// Obstacles that move: the filter asks where each may be over windows of time (see the module
+/// docs). Implemented for scripted boxes and for other drones' plans by the callers.
+pub trait MovingObstacles: std::fmt::Debug + Sync {
+    /// How many there are.
+    fn count(&self) -> usize;
+    /// A box holding obstacle `j` (`< count()`) at every time of `[t0_s, t1_s]` \[s\] from
+    /// now (`t1_s` may be infinite).
+    fn swept(&self, j: usize, t0_s: f64, t1_s: f64) -> Aabb;
+}
 
 /// Marks a plane slot without a plane.
 const NO_OBSTACLE: u32 = u32::MAX;
@@ -49,21 +79,38 @@ pub(crate) struct PositionConstraints {
     slot_obstacle: Vec<u32>,
     /// Scratch: candidate obstacles.
     candidates: Vec<u32>,
+    /// The time window (from now) of each plan step `1..=N` at `[0..N)` \[s\].
+    windows: Vec<(f64, f64)>,
+    /// This step's moving obstacles: obstacle `j` at plan step `i` at `[(i - 1) * n + j]`.
+    moving: Vec<Aabb>,
+    /// Moving obstacles this step (`n`).
+    moving_count: usize,
 }
 
 impl PositionConstraints {
-    /// For a horizon of `t` steps and a plan of `tube.len() - 1` (the horizon and the braking
-    /// tail): `radius` \[m\], the tube's and the terminal law's position parts and the position
-    /// margin \[m\].
+    /// For a horizon of `t` steps of `dt_s` and a plan of `tube.len() - 1` (the horizon and the
+    /// braking tail): `radius` \[m\], the tube's and the terminal law's position parts, the
+    /// position margin \[m\] and the moving obstacles' look-ahead \[s\].
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn new(
         radius: f64,
         settings: CorridorSettings,
-        t: usize,
+        (t, dt_s): (usize, f64),
         tube: &[State],
         terminal: &State,
         margin_m: f64,
+        lookahead_s: f64,
     ) -> Self {
         let n = tube.len() - 1;
+        let windows = (1..=n)
+            .map(|i| {
+                if i < t {
+                    ((i - 1) as f64 * dt_s, (i + 1) as f64 * dt_s)
+                } else {
+                    ((t - 1) as f64 * dt_s, n as f64 * dt_s + lookahead_s)
+                }
+            })
+            .collect();
         let check_tube: Vec<Vector3<f64>> = (0..=n)
             .map(|i| tube[i].position() + if i == n { terminal.position() } else { Vector3::zeros() })
             .collect();
@@ -76,7 +123,40 @@ impl PositionConstraints {
             corridors: vec![StepCorridor::default(); t],
             slot_obstacle: vec![NO_OBSTACLE; t * settings.max_planes],
             candidates: Vec::new(),
+            windows,
+            moving: Vec::new(),
+            moving_count: 0,
         }
+    }
+
+    /// Takes this step's moving obstacles (none: `None`): their box over each plan step's
+    /// window. A non-finite box is an empty room for that step: nothing certifies.
+    pub(crate) fn set_moving(&mut self, obstacles: Option<&dyn MovingObstacles>) {
+        self.moving.clear();
+        self.moving_count = obstacles.map_or(0, |m| m.count());
+        let Some(m) = obstacles else { return };
+        for &(t0, t1) in &self.windows {
+            for j in 0..self.moving_count {
+                self.moving.push(m.swept(j, t0, t1));
+            }
+        }
+    }
+
+    /// Whether every moving obstacle's box is finite (checked before any plan is accepted).
+    pub(crate) fn moving_finite(&self) -> bool {
+        self.moving.iter().all(|b| b.min.iter().chain(b.max.iter()).all(|v| v.is_finite()))
+    }
+
+    /// The moving obstacles at plan step `i` (`1..=N`).
+    fn moving_at(&self, i: usize) -> &[Aabb] {
+        let n = self.moving_count;
+        &self.moving[(i - 1) * n..i * n]
+    }
+
+    /// The certificate's position tube per plan step `0..=N` \[m\] (the terminal law's
+    /// excursion included at `N`).
+    pub(crate) fn check_tube(&self) -> &[Vector3<f64>] {
+        &self.check_tube
     }
 
     /// `r_f` \[m\].
@@ -118,8 +198,17 @@ impl PositionConstraints {
         space.candidates(&bounding_box(&nominal[1..=t]), reach, &mut self.candidates);
         let p = layout.planes_per_step;
         for i in 1..=t {
+            let n = self.moving_count;
+            let moving = &self.moving[(i - 1) * n..i * n];
             let corridor = &mut self.corridors[i - 1];
-            space.corridor(&nominal[i].position(), self.radius, &self.settings, &self.candidates, corridor);
+            space.corridor_with(
+                &nominal[i].position(),
+                self.radius,
+                &self.settings,
+                &self.candidates,
+                moving,
+                corridor,
+            );
             let s = &self.qp_shrink[i];
             for c in 0..3 {
                 qp_lo[i][c] = lo[i][c].max(corridor.bounds.min[c] + s[c]);
@@ -178,12 +267,14 @@ impl PositionConstraints {
     pub(crate) fn rollout_clear(&mut self, space: &FreeSpace, states: &[State], with_margin: bool) -> bool {
         let widest = self.qp_shrink.iter().fold(0.0f64, |m, s| m.max(s.max()));
         space.candidates(&bounding_box(&states[1..]), self.radius + widest, &mut self.candidates);
-        if self.candidates.is_empty() {
+        if self.candidates.is_empty() && self.moving_count == 0 {
             return true;
         }
         (1..states.len()).all(|i| {
             let tube = if with_margin { &self.qp_shrink[i] } else { &self.check_tube[i] };
-            space.sphere_clear_in_box(&states[i].position(), tube, self.radius, &self.candidates)
+            let p = states[i].position();
+            space.sphere_clear_in_box(&p, tube, self.radius, &self.candidates)
+                && self.moving_at(i).iter().all(|b| sphere_clear_of_box(b, &p, tube, self.radius))
         })
     }
 }

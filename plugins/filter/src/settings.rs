@@ -161,6 +161,11 @@ pub struct FilterSettings {
     /// How the per-step safe corridors of the position constraint are built (separating planes
     /// per step, trust cube).
     pub corridor: safeflight_free_space::CorridorSettings,
+    /// How long after a plan's end its hover point must stay off every moving obstacle \[s\]
+    /// (`inf`: off its whole path, which makes the terminal set invariant; see `position`).
+    /// A finite look-ahead lets a drone stop in a doorway that a door will sweep later, and
+    /// guarantees its backup that long. Default 1 s.
+    pub moving_lookahead_s: f64,
     /// QPs per step at most: after a QP, its plan is rolled out on the prediction model (the
     /// nonlinear model for the LTV kind) and must satisfy C with at most `angle_margin_rad` of
     /// angle error; if not, the dynamics are re-linearised around that rollout and the QP is
@@ -235,6 +240,7 @@ impl Default for FilterSettings {
             rate_margin_radps: 1e-2,
             clearance_m: 0.005,
             corridor: safeflight_free_space::CorridorSettings { max_planes: 6, trust_radius_m: 0.3 },
+            moving_lookahead_s: 1.0,
             max_qp_solves: 6,
             sqp_back_off: false,
             retry_nominals: true,
@@ -374,6 +380,11 @@ impl FilterSettings {
         let planes = self.corridor.max_planes;
         check("corridor.max_planes", planes as f64, planes <= 64, "must be in 0..=64")?;
         pos("corridor.trust_radius_m", self.corridor.trust_radius_m)?;
+        let lookahead = self.moving_lookahead_s;
+        if !(lookahead >= 0.0) {
+            let allowed = "must be >= 0 (inf: the obstacle's whole path)";
+            return Err(SettingsError::OutOfRange { field: "moving_lookahead_s", value: lookahead, allowed });
+        }
         nonneg("velocity_margin_mps", self.velocity_margin_mps)?;
         nonneg("rate_margin_radps", self.rate_margin_radps)?;
         check(

@@ -17,6 +17,13 @@ impl SafetyFilter {
     }
 }
 
+/// Whether the drones' filters keep the drones apart (the resource; absent: yes). With it, the
+/// filters run one after the other in `Drone::index` order, each keeping its plan off the
+/// others' plans (see `predictions`); without it they run independently (in parallel with
+/// `DroneThreads`), and nothing keeps two drones apart.
+#[derive(bevy_ecs::prelude::Resource, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DroneSeparation(pub bool);
+
 /// Counters and timings of a drone's filter over the run.
 #[derive(Component, Clone, Debug, Default)]
 pub struct FilterStats {

@@ -13,9 +13,10 @@
 
 mod components;
 mod plugin;
+pub mod predictions;
 mod systems;
 
-pub use components::{FilterStats, SafetyFilter, quantile};
+pub use components::{DroneSeparation, FilterStats, SafetyFilter, quantile};
 pub use plugin::SafetyFilterPlugin;
 pub use systems::filter_controls;
 

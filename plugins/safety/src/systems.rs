@@ -1,11 +1,13 @@
 //! The filter's system: read the drone, run the pure filter, write the command.
 
-use crate::{FilterStats, SafetyFilter};
+use crate::predictions::{BoxForecast, PlanTrack, Surroundings};
+use crate::{DroneSeparation, FilterStats, SafetyFilter};
 use bevy_ecs::prelude::*;
 use nalgebra::Vector3;
 use safeflight_core::{
-    AppliedControl, DesiredControl, Drone, DroneThreads, Journal, MeasuredState, Obstacle, PathKind,
-    Reference, Room, SceneFreeSpace, Severity, SimClock, Telemetry, map_in_groups,
+    AppliedControl, DesiredControl, Drone, DroneThreads, Journal, MeasuredState, MissionPhase, MissionStatus,
+    MovingObstacle, Obstacle, PathKind, Reference, Room, SceneFreeSpace, Severity, SimClock, Telemetry,
+    Vehicle, map_in_groups,
 };
 use safeflight_filter::{
     FallbackKind, FilterRequest, FilterStatus, FreeSpace, PredictiveFilter, StepCorridor,
@@ -28,6 +30,11 @@ pub struct FilterBuffers {
     derived_from: usize,
     jobs: Vec<Job>,
     points: Vec<Vector3<f64>>,
+    /// The moving boxes as predicted this step (by name).
+    forecasts: Vec<BoxForecast>,
+    /// Every filtered drone's plan track (by `Drone::index` order): this step's for the drones
+    /// already filtered, the previous step's for the others.
+    tracks: Vec<PlanTrack>,
 }
 
 impl FilterBuffers {
@@ -61,6 +68,8 @@ pub struct Job {
     x: State,
     u_des: Input,
     x_ref: State,
+    /// Whether the drone is stopped (frozen by the plant).
+    stopped: bool,
 }
 
 /// Segments outlining the corridor planes of a few steps of the horizon (a quarter, a half,
@@ -92,12 +101,48 @@ fn fallback_message(fallback: FallbackKind, status: FilterStatus) -> String {
 }
 
 /// Where the filter reads the free space from: the app's [`SceneFreeSpace`], or else the
-/// [`Room`] and the [`Obstacle`] entities.
+/// [`Room`] and the [`Obstacle`] entities; and the [`MovingObstacle`]s.
 #[derive(bevy_ecs::system::SystemParam)]
 pub struct SceneParams<'w, 's> {
     scene: Option<Res<'w, SceneFreeSpace>>,
     room: Option<Res<'w, Room>>,
     obstacles: Query<'w, 's, Ref<'static, Obstacle>>,
+    moving: Query<'w, 's, &'static MovingObstacle>,
+    separation: Option<Res<'w, DroneSeparation>>,
+}
+
+/// This step's forecasts of the moving boxes (sorted by name): observed where their script puts
+/// them now, with the velocity of the last step.
+fn forecast_boxes(moving: &Query<&MovingObstacle>, now_s: f64, dt_s: f64, out: &mut Vec<BoxForecast>) {
+    out.clear();
+    out.extend(moving.iter().map(|m| {
+        let p = m.script.center_at(now_s);
+        let v = (p - m.script.center_at(now_s - dt_s)) / dt_s;
+        BoxForecast { script: m.script.clone(), prediction: m.prediction, observed: (p, v) }
+    }));
+    out.sort_by(|a, b| a.script.name.cmp(&b.script.name));
+}
+
+/// A drone's track from its filter's outcome: the plan it follows (certified or backup), each
+/// position grown by its radius and tube; a drone without a plan (or stopped) holds `x`.
+fn track_of(
+    filter: &PredictiveFilter,
+    radius: f64,
+    predicted: &[State],
+    x: &State,
+    stopped: bool,
+) -> PlanTrack {
+    let tube = filter.position_tube();
+    if stopped || predicted.is_empty() || predicted.len() > tube.len() {
+        let widest = tube.iter().fold(Vector3::zeros(), |m: Vector3<f64>, t| m.sup(t));
+        let extent = if stopped { Vector3::repeat(radius) } else { widest.add_scalar(radius) };
+        return PlanTrack::hold(x.position(), extent);
+    }
+    PlanTrack {
+        positions: predicted.iter().map(|s| s.position()).collect(),
+        extent: tube[..predicted.len()].iter().map(|t| t.add_scalar(radius)).collect(),
+        offset: 0,
+    }
 }
 
 /// For every drone with a [`SafetyFilter`] (in `Drone::index` order): runs the filter in the
@@ -125,6 +170,8 @@ pub fn filter_controls(
         &mut FilterStats,
         &mut AppliedControl,
         Option<&mut Telemetry>,
+        Option<&MissionStatus>,
+        Option<&Vehicle>,
     )>,
 ) {
     let space = buffers
@@ -139,34 +186,70 @@ pub fn filter_controls(
             let nothing = safeflight_filter::Room { min: [0.0; 3], max: [1e-9; 3] };
             Arc::new(FreeSpace::new(nothing, Vec::new()).expect("a valid tiny room"))
         });
-    let FilterBuffers { jobs, points, .. } = &mut *buffers;
+    let (step, time_s, dt_s) = (clock.step, clock.time_s(), clock.dt_s);
+    let FilterBuffers { jobs, points, forecasts, tracks, .. } = &mut *buffers;
+    forecast_boxes(&scene.moving, time_s, dt_s, forecasts);
     let mut items: Vec<_> = drones.iter_mut().collect();
     items.sort_by_key(|item| item.0.index);
-    let (step, time_s) = (clock.step, clock.time_s());
 
     // 1. Each drone's problem: its state, command and reference.
     jobs.clear();
-    for (_, measured, desired, reference, ..) in &items {
+    for (_, measured, desired, reference, .., status, _) in &items {
         let x = measured.0;
         let x_ref = reference.map(|r| r.to_state()).unwrap_or(x);
-        jobs.push(Job { x, u_des: desired.0, x_ref });
+        let stopped = status.is_some_and(|s| matches!(s.phase, MissionPhase::Stopped(_)));
+        jobs.push(Job { x, u_des: desired.0, x_ref, stopped });
     }
 
-    // 2. Solve: independent per drone, so contiguous groups may run on several threads.
-    let mut work: Vec<(&mut PredictiveFilter, &Job)> =
-        items.iter_mut().map(|item| &mut *item.4.0).zip(jobs.iter()).collect();
-    let outcomes = map_in_groups(&mut work, threads.map_or(1, |t| t.0), |(filter, job)| {
-        filter.step(&FilterRequest {
-            state: &job.x,
-            u_des: &job.u_des,
-            reference: &job.x_ref,
-            free_space: &space,
+    // 2. Solve. Drones kept apart: one after the other by priority, each against the others'
+    // tracks (see `predictions`). Otherwise independent: contiguous groups on several threads.
+    let separate = items.len() > 1 && scene.separation.is_none_or(|s| s.0);
+    let outcomes = if separate {
+        if tracks.len() != items.len() {
+            tracks.clear();
+            for (item, job) in items.iter().zip(jobs.iter()) {
+                let radius = item.9.map_or(0.0, |v| v.0.params.collision_radius_m);
+                tracks.push(track_of(&item.4.0, radius, &[], &job.x, job.stopped));
+            }
+        }
+        let mut outcomes = Vec::with_capacity(items.len());
+        for (me, (item, job)) in items.iter_mut().zip(jobs.iter()).enumerate() {
+            let surroundings = Surroundings { now_s: time_s, dt_s, boxes: forecasts, drones: tracks, me };
+            let out = item.4.0.step(&FilterRequest {
+                state: &job.x,
+                u_des: &job.u_des,
+                reference: &job.x_ref,
+                free_space: &space,
+                moving: Some(&surroundings),
+            });
+            let radius = item.9.map_or(0.0, |v| v.0.params.collision_radius_m);
+            tracks[me] = track_of(&item.4.0, radius, &out.predicted, &job.x, job.stopped);
+            outcomes.push(out);
+        }
+        // Next step, every track is one step old.
+        for t in tracks.iter_mut() {
+            t.offset = 1;
+        }
+        outcomes
+    } else {
+        let surroundings = Surroundings { now_s: time_s, dt_s, boxes: forecasts, drones: &[], me: 0 };
+        let moving: Option<&dyn safeflight_filter::MovingObstacles> =
+            if forecasts.is_empty() { None } else { Some(&surroundings) };
+        let mut work: Vec<(&mut PredictiveFilter, &Job)> =
+            items.iter_mut().map(|item| &mut *item.4.0).zip(jobs.iter()).collect();
+        map_in_groups(&mut work, threads.map_or(1, |t| t.0), |(filter, job)| {
+            filter.step(&FilterRequest {
+                state: &job.x,
+                u_des: &job.u_des,
+                reference: &job.x_ref,
+                free_space: &space,
+                moving,
+            })
         })
-    });
-    drop(work);
+    };
 
     // 3. Apply in index order.
-    for ((drone, _, _, _, filter, stats, applied, telemetry), out) in items.iter_mut().zip(outcomes) {
+    for ((drone, _, _, _, filter, stats, applied, telemetry, ..), out) in items.iter_mut().zip(outcomes) {
         let previous = stats.last_status;
         applied.0 = out.u_safe;
         stats.record(&out);

@@ -167,6 +167,7 @@ pub fn run(
                     u_des: &u_des,
                     reference: &x_ref,
                     free_space: &space,
+                    moving: None,
                 });
                 let u = o.u_safe;
                 out.outcomes.push(o);

@@ -1,0 +1,191 @@
+//! What one drone's filter is told about everything else that moves (pure, no ECS): the
+//! scripted boxes' predictions and the other drones' plans, as one
+//! [`safeflight_filter::MovingObstacles`].
+//!
+//! # Other drones, and why the applied inputs are jointly safe
+//! The drones' filters run one after the other, in the order of `Drone::index` (the priority).
+//! Drone `i` keeps its plan off
+//! - the plans already certified (or fallen back to) in this step by the drones before it, and
+//! - the plans of the drones after it from the previous step, shifted by one step,
+//!
+//! each drone's plan taken as a sphere of its collision radius, grown by its disturbance tube at
+//! each plan step (and by its terminal law's excursion at the end, where it holds the plan's
+//! last point forever: the backup's hover hold). The pairwise claim at the end of every step:
+//! *every two drones' applied plans keep their spheres apart at every time.* It holds by
+//! induction. Take drones `a` before `b`. At this step `b` either certifies a new plan, checked
+//! against `a`'s final plan of this step, or falls back to its previous plan shifted, which is
+//! what `a` was checked against; `a`'s final plan is either new (checked against `b`'s shifted
+//! previous plan) or `a`'s own previous plan shifted, which by the claim of the previous step
+//! kept off `b`'s previous plan. Either way the two applied plans were checked against each
+//! other. At the first step nobody has a plan: a drone without one is taken as holding its
+//! current position (drones start at rest).
+//!
+//! It assumes what each filter's own certificate assumes (the model and the disturbance box),
+//! that every drone is filtered by the same rule, at the same rate, in the same order, and that
+//! the plans are shared without loss or delay (one process here; a radio link would add its
+//! latency to the shift). A drone stopped by a collision is taken as fixed where it is.
+
+use nalgebra::Vector3;
+use safeflight_core::ObstaclePrediction;
+use safeflight_filter::{Aabb, MovingObstacles};
+use safeflight_free_space::MovingBox;
+
+/// One moving box as the filters predict it this step.
+#[derive(Clone, Debug)]
+pub struct BoxForecast {
+    /// The box and its script.
+    pub script: MovingBox,
+    /// How it is predicted.
+    pub prediction: ObstaclePrediction,
+    /// Observed centre now \[m\] and observed velocity \[m/s\] (for the constant-velocity
+    /// predictor: the last step's displacement over `dt`).
+    pub observed: (Vector3<f64>, Vector3<f64>),
+}
+
+impl BoxForecast {
+    /// The box at every time of `[now + t0, now + t1]` \[s\] as predicted.
+    fn swept(&self, now_s: f64, t0: f64, t1: f64) -> Aabb {
+        let half = Vector3::from(self.script.half_extents);
+        match self.prediction {
+            ObstaclePrediction::Script => self.script.swept(now_s + t0, now_s + t1),
+            ObstaclePrediction::ConstantVelocity { accel_bound_mps2 } => {
+                let (p, v) = self.observed;
+                let error = 0.5 * accel_bound_mps2 * t1 * t1;
+                let hull = Aabb::point(&(p + v * t0)).including(&(p + v * t1));
+                hull.grown(&half.add_scalar(error))
+            }
+        }
+    }
+}
+
+/// A drone's plan as the others see it: positions at the plan's steps and how far the drone may
+/// be from each (its radius plus its tube there).
+#[derive(Clone, Debug, Default)]
+pub struct PlanTrack {
+    /// Plan positions \[m\]; `positions[offset]` is now, one entry per `dt` after it.
+    pub positions: Vec<Vector3<f64>>,
+    /// Per-axis half size of the drone around each position \[m\] (its collision radius plus
+    /// its disturbance tube; the last entry also holds the terminal law's excursion).
+    pub extent: Vec<Vector3<f64>>,
+    /// Index of now in `positions` (1 for a plan of the previous step).
+    pub offset: usize,
+}
+
+impl PlanTrack {
+    /// A drone holding `p` \[m\] with a half size `extent` \[m\].
+    pub fn hold(p: Vector3<f64>, extent: Vector3<f64>) -> Self {
+        Self { positions: vec![p], extent: vec![extent], offset: 0 }
+    }
+
+    /// The box holding the drone at every time of `[t0, t1]` \[s\] from now, steps of `dt_s`;
+    /// after the plan's end it holds the last position.
+    fn swept(&self, dt_s: f64, t0: f64, t1: f64) -> Aabb {
+        let last = self.positions.len() - 1;
+        let index = |t: f64, up: bool| -> usize {
+            let k = if up { (t / dt_s - 1e-9).ceil() } else { (t / dt_s + 1e-9).floor() };
+            if k.is_finite() { (k.max(0.0) as usize).saturating_add(self.offset).min(last) } else { last }
+        };
+        let (k0, k1) = (index(t0, false), index(t1, true));
+        (k0..=k1).fold(Aabb::point(&self.positions[k0]), |hull, k| {
+            let b = Aabb::from_center_half_extents(&self.positions[k], &self.extent[k]);
+            hull.including(&b.min).including(&b.max)
+        })
+    }
+}
+
+/// Everything that moves, for the filter of drone `me` (see the module docs).
+#[derive(Debug)]
+pub struct Surroundings<'a> {
+    /// Time now \[s\].
+    pub now_s: f64,
+    /// The control period \[s\].
+    pub dt_s: f64,
+    /// The moving boxes.
+    pub boxes: &'a [BoxForecast],
+    /// Every drone's plan track, by priority (the one of `me` is skipped).
+    pub drones: &'a [PlanTrack],
+    /// The drone asking.
+    pub me: usize,
+}
+
+impl MovingObstacles for Surroundings<'_> {
+    fn count(&self) -> usize {
+        self.boxes.len() + self.drones.len().saturating_sub(1)
+    }
+
+    fn swept(&self, j: usize, t0_s: f64, t1_s: f64) -> Aabb {
+        if j < self.boxes.len() {
+            return self.boxes[j].swept(self.now_s, t0_s, t1_s);
+        }
+        let mut d = j - self.boxes.len();
+        if d >= self.me {
+            d += 1;
+        }
+        self.drones[d].swept(self.dt_s, t0_s, t1_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use safeflight_free_space::Motion;
+
+    #[test]
+    fn a_plan_track_covers_its_steps_and_holds_its_end() {
+        let positions: Vec<_> = (0..5).map(|k| Vector3::new(0.1 * k as f64, 0.0, 1.0)).collect();
+        let extent = vec![Vector3::repeat(0.07); 5];
+        let now = PlanTrack { positions: positions.clone(), extent: extent.clone(), offset: 0 };
+        let b = now.swept(0.02, 0.02, 0.04);
+        assert!((b.min.x - (0.1 - 0.07)).abs() < 1e-12 && (b.max.x - (0.2 + 0.07)).abs() < 1e-12);
+        let shifted = PlanTrack { offset: 1, ..now.clone() };
+        let b = shifted.swept(0.02, 0.0, 0.0);
+        assert!((b.min.x - (0.1 - 0.07)).abs() < 1e-12 && (b.max.x - (0.1 + 0.07)).abs() < 1e-12);
+        let end = now.swept(0.02, 1.0, f64::INFINITY);
+        assert!((end.min.x - (0.4 - 0.07)).abs() < 1e-12 && (end.max.x - (0.4 + 0.07)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn surroundings_skip_the_drone_asking() {
+        let forecast = BoxForecast {
+            script: MovingBox {
+                name: "door".into(),
+                center: [0.0, 0.0, 1.0],
+                half_extents: [0.1, 0.5, 0.5],
+                motion: Motion::Sine { amplitude_m: [0.0, 1.0, 0.0], period_s: 4.0, phase_rad: 0.0 },
+            },
+            prediction: ObstaclePrediction::Script,
+            observed: (Vector3::new(0.0, 0.0, 1.0), Vector3::zeros()),
+        };
+        let tracks: Vec<_> =
+            (0..3).map(|k| PlanTrack::hold(Vector3::new(k as f64, 0.0, 1.0), Vector3::repeat(0.1))).collect();
+        let s = Surroundings {
+            now_s: 1.0,
+            dt_s: 0.02,
+            boxes: std::slice::from_ref(&forecast),
+            drones: &tracks,
+            me: 1,
+        };
+        assert_eq!(s.count(), 3);
+        // At t = 1 s the door is at its +1 m extreme.
+        assert!((s.swept(0, 0.0, 0.0).max.y - 1.5).abs() < 1e-9);
+        assert!((s.swept(1, 0.0, 0.0).min.x - (0.0 - 0.1)).abs() < 1e-12);
+        assert!((s.swept(2, 0.0, 0.0).min.x - (2.0 - 0.1)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_constant_velocity_forecast_grows_with_the_look_ahead() {
+        let forecast = BoxForecast {
+            script: MovingBox {
+                name: "b".into(),
+                center: [0.0; 3],
+                half_extents: [0.1; 3],
+                motion: Motion::Bounce { velocity_mps: [0.5, 0.0, 0.0], min: [-1.0; 3], max: [1.0; 3] },
+            },
+            prediction: ObstaclePrediction::ConstantVelocity { accel_bound_mps2: 2.0 },
+            observed: (Vector3::zeros(), Vector3::new(0.5, 0.0, 0.0)),
+        };
+        let b = forecast.swept(0.0, 0.0, 1.0);
+        // Centre from 0 to 0.5, error 0.5 * 2 * 1 = 1 m, half extent 0.1.
+        assert!((b.max.x - 1.6).abs() < 1e-12 && (b.min.x + 1.1).abs() < 1e-12);
+    }
+}
