@@ -1,11 +1,20 @@
 //! Missions and monitoring: waypoint routes that fill each drone's reference, goal detection,
-//! angle-bound bookkeeping and the collision policy.
+//! angle-bound bookkeeping, the collision policy, and each drone's separation from the others
+//! and clearance from the scene ([`proximity`]).
 #![warn(missing_docs)]
 
 mod monitor;
 mod plugin;
+pub mod proximity;
 mod route;
 
 pub use monitor::{AngleBounds, CollisionPolicy, FlightStats};
-pub use plugin::{Goal, Mission, MissionPlugin, finish_runs, follow_missions, monitor_flights};
+pub use plugin::{
+    Goal, Mission, MissionPlugin, ProximityScratch, finish_runs, follow_missions, monitor_flights,
+    monitor_proximity,
+};
+pub use proximity::{
+    ClosestApproach, CollisionCounts, CollisionKind, GapTrack, Nearest, Obstruction, ProximitySettings,
+    ProximityStats, Sphere, nearest_drones, nearest_obstacle,
+};
 pub use route::{RouteFollower, Waypoint};

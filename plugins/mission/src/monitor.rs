@@ -40,8 +40,10 @@ pub enum CollisionPolicy {
     StopRun,
 }
 
-/// What was measured of one drone's flight.
+/// What was measured of one drone's flight (a drone with it also gets
+/// [`crate::ProximityStats`]).
 #[derive(Component, Clone, Debug, Default, PartialEq)]
+#[require(crate::ProximityStats)]
 pub struct FlightStats {
     /// Steps flown.
     pub steps: u64,

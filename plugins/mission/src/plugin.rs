@@ -1,13 +1,15 @@
 //! Mission systems: references from routes, monitoring, the end of the run.
 
-use crate::{AngleBounds, CollisionPolicy, FlightStats, RouteFollower};
+use crate::proximity::{CollisionKind, Nearest, Obstruction, ProximitySettings, ProximityStats, Sphere};
+use crate::{AngleBounds, CollisionPolicy, FlightStats, RouteFollower, nearest_drones, nearest_obstacle};
 use bevy_app::{App, Plugin};
 use bevy_ecs::prelude::*;
 use nalgebra::Vector3;
 use safeflight_core::{
-    Collisions, Drone, Journal, MeasuredState, MissionPhase, MissionStatus, Reference, RunState, Severity,
-    SimClock, SimStep, SimSystems,
+    Collisions, Drone, Journal, MeasuredState, MissionPhase, MissionStatus, MovingObstacle, Reference,
+    RunState, SceneFreeSpace, Severity, SimClock, SimStep, SimSystems, Telemetry, TelemetryValue, Vehicle,
 };
+use safeflight_free_space::Aabb;
 
 /// A drone's mission.
 #[derive(Component, Clone, Debug)]
@@ -30,16 +32,21 @@ pub struct Goal {
 }
 
 /// Adds the route follower (in [`SimSystems::Reference`]) and the monitors (in
-/// [`SimSystems::Monitor`]). Inserts default [`AngleBounds`] and [`CollisionPolicy`] unless the
-/// app already has them.
+/// [`SimSystems::Monitor`]: flights, proximity, the end of the run). Inserts default
+/// [`AngleBounds`], [`CollisionPolicy`] and [`ProximitySettings`] unless the app already has
+/// them.
 pub struct MissionPlugin;
 
 impl Plugin for MissionPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<AngleBounds>()
             .init_resource::<CollisionPolicy>()
+            .init_resource::<ProximitySettings>()
             .add_systems(SimStep, follow_missions.in_set(SimSystems::Reference))
-            .add_systems(SimStep, (monitor_flights, finish_runs).chain().in_set(SimSystems::Monitor));
+            .add_systems(
+                SimStep,
+                (monitor_flights, monitor_proximity, finish_runs).chain().in_set(SimSystems::Monitor),
+            );
     }
 }
 
@@ -127,6 +134,97 @@ pub fn monitor_flights(
         {
             status.phase = MissionPhase::Finished;
             journal.push(clock.step, t, Some(&drone.name), Severity::Info, "mission finished");
+        }
+    }
+}
+
+/// Buffers of [`monitor_proximity`], kept between steps.
+#[derive(Default)]
+pub struct ProximityScratch {
+    drones: Vec<(usize, Entity)>,
+    spheres: Vec<Sphere>,
+    nearest: Vec<Option<Nearest>>,
+    moving: Vec<Entity>,
+    boxes: Vec<Aabb>,
+}
+
+/// Accounts each drone's separation from the other drones and clearance from the scene at the
+/// step's measured states (see [`crate::proximity`]) in its [`ProximityStats`], counts its new
+/// collision records by kind, and writes the step's gaps as its telemetry record `proximity`
+/// (`separation_m`, only with other drones; `clearance_m`) \[m\]. Every drone takes part,
+/// stopped ones too (a frozen drone is still in the others' way).
+#[allow(clippy::type_complexity, clippy::too_many_arguments)]
+pub fn monitor_proximity(
+    clock: Res<SimClock>,
+    settings: Res<ProximitySettings>,
+    space: Option<Res<SceneFreeSpace>>,
+    moving: Query<(Entity, &MovingObstacle)>,
+    drones: Query<(Entity, &Drone, &MeasuredState, &Vehicle, &Collisions)>,
+    mut stats: Query<(&mut ProximityStats, Option<&mut Telemetry>), With<Drone>>,
+    mut scratch: Local<ProximityScratch>,
+) {
+    let t = clock.time_s();
+    let s = &mut *scratch;
+    s.drones.clear();
+    s.drones.extend(drones.iter().map(|(e, d, ..)| (d.index, e)));
+    s.drones.sort_unstable();
+    s.spheres.clear();
+    s.spheres.extend(s.drones.iter().map(|&(_, e)| {
+        let (_, _, x, vehicle, _) = drones.get(e).expect("listed above");
+        Sphere { center: x.0.fixed_rows::<3>(0).into_owned(), radius_m: vehicle.0.params.collision_radius_m }
+    }));
+    s.nearest.resize(s.spheres.len(), None);
+    nearest_drones(&s.spheres, &mut s.nearest);
+    s.moving.clear();
+    s.boxes.clear();
+    for (e, m) in &moving {
+        s.moving.push(e);
+        s.boxes.push(m.script.aabb_at(t));
+    }
+    let space = space.as_deref().map(|s| &*s.0);
+    let moving_name = |k: usize| moving.get(s.moving[k]).map_or("", |(_, m)| m.script.name.as_str());
+    for (i, &(_, e)) in s.drones.iter().enumerate() {
+        let Ok((mut stats, telemetry)) = stats.get_mut(e) else { continue };
+        let stats = &mut *stats;
+        match s.nearest[i] {
+            Some(n) => {
+                let (_, other, ..) = drones.get(s.drones[n.index].1).expect("listed above");
+                stats.separation.record(n.gap_m, &other.name, t, settings.near_miss_m);
+            }
+            None => stats.separation.record_none(),
+        }
+        match nearest_obstacle(&s.spheres[i], space, &s.boxes) {
+            Some((what, gap_m)) => {
+                let name = match what {
+                    Obstruction::Surface(surface) => space.map_or("", |sp| sp.surface_name(surface)),
+                    Obstruction::Moving(k) => moving_name(k),
+                };
+                stats.clearance.record(gap_m, name, t, settings.near_miss_m);
+            }
+            None => stats.clearance.record_none(),
+        }
+        let (_, _, _, _, collisions) = drones.get(e).expect("listed above");
+        for c in &collisions.0[stats.collisions_counted.min(collisions.0.len())..] {
+            let kind = CollisionKind::of(
+                &c.with,
+                drones.iter().map(|(_, d, ..)| d.name.as_str()),
+                moving.iter().map(|(_, m)| m.script.name.as_str()),
+            );
+            stats.collisions.add(kind);
+        }
+        stats.collisions_counted = collisions.0.len();
+        if let Some(mut telemetry) = telemetry {
+            let mut fields = [("separation_m", TelemetryValue::Number(0.0)); 2];
+            let mut n = 0;
+            for (name, gap) in
+                [("separation_m", stats.separation.current_m), ("clearance_m", stats.clearance.current_m)]
+            {
+                if let Some(gap) = gap {
+                    fields[n] = (name, gap.into());
+                    n += 1;
+                }
+            }
+            telemetry.set_record("proximity", clock.step, &fields[..n]);
         }
     }
 }
