@@ -4,7 +4,7 @@ use crate::scenario::LoadedScenario;
 use crate::simulation::RunEnd;
 use bevy_ecs::prelude::*;
 use safeflight_core::{Collisions, Drone, MissionPhase, MissionStatus, SimClock};
-use safeflight_mission::{AngleBounds, FlightStats};
+use safeflight_mission::{AngleBounds, FlightStats, GapTrack, ProximitySettings, ProximityStats};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -33,6 +33,26 @@ pub struct CollisionSummary {
     pub time_s: f64,
     /// What was hit.
     pub with: String,
+}
+
+/// Collisions by what was hit.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct CollisionsByKind {
+    /// With another drone.
+    pub drone: u64,
+    /// With a wall, the floor, the ceiling or a static box.
+    pub static_obstacle: u64,
+    /// With a moving box.
+    pub moving_obstacle: u64,
+}
+
+/// Near-miss episodes by what was near (see `safeflight_mission::proximity`).
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct NearMissesByKind {
+    /// Separation episodes: another drone's sphere nearer than the threshold.
+    pub drone: u64,
+    /// Clearance episodes: a wall, a static or a moving box nearer than the threshold.
+    pub obstacle: u64,
 }
 
 /// Distribution of planning times \[ms\].
@@ -150,6 +170,26 @@ pub struct DroneSummary {
     pub collisions: usize,
     /// The collisions.
     pub collision_events: Vec<CollisionSummary>,
+    /// The collisions by kind.
+    pub collisions_by_kind: CollisionsByKind,
+    /// Smallest gap between this drone's collision sphere and another drone's over the run
+    /// (centre distance minus both radii; 0 is touching) \[m\]; `None` for a drone alone.
+    pub min_separation_m: Option<f64>,
+    /// The drone it was to.
+    pub min_separation_with: Option<String>,
+    /// When \[s\].
+    pub min_separation_time_s: Option<f64>,
+    /// Smallest gap between this drone's collision sphere and a wall, a static box or a moving
+    /// box over the run \[m\].
+    pub min_clearance_m: Option<f64>,
+    /// The surface it was to (an obstacle's name, `wall_x_min`, `floor`, ...).
+    pub min_clearance_with: Option<String>,
+    /// When \[s\].
+    pub min_clearance_time_s: Option<f64>,
+    /// Near-miss episodes (separation or clearance below `near_miss_threshold_m`).
+    pub near_misses: u64,
+    /// The near misses by kind.
+    pub near_misses_by_kind: NearMissesByKind,
     /// Largest |roll|, |pitch|, |yaw| \[rad\].
     pub max_abs_angle_rad: Angles,
     /// Largest excess over each bound \[rad\].
@@ -193,6 +233,8 @@ pub struct Summary {
     pub completed: bool,
     /// The angle bounds the violations refer to \[rad\].
     pub angle_bounds_rad: Angles,
+    /// The gap below which a separation or clearance is a near miss \[m\].
+    pub near_miss_threshold_m: f64,
     /// The log file, if any.
     pub log_path: Option<PathBuf>,
     /// The Foxglove layout written next to the log, if any.
@@ -216,17 +258,29 @@ impl Summary {
     ) -> Self {
         let clock = world.resource::<SimClock>().clone();
         let bounds = world.resource::<AngleBounds>().clone();
+        let near_miss_m = world.get_resource::<ProximitySettings>().copied().unwrap_or_default().near_miss_m;
         let mut query = world.query::<(
             &Drone,
             &MissionStatus,
             &Collisions,
             &FlightStats,
+            Option<&ProximityStats>,
             Option<&safeflight_replan::PlannedFlight>,
             Option<&safeflight_safety::FilterStats>,
         )>();
         let mut drones: Vec<(usize, DroneSummary)> = query
             .iter(world)
-            .map(|(d, status, collisions, stats, flight, filter)| {
+            .map(|(d, status, collisions, stats, proximity, flight, filter)| {
+                let proximity = proximity.cloned().unwrap_or_default();
+                let closest = |g: &GapTrack| match &g.min {
+                    Some(m) => (Some(m.gap_m), Some(m.with.clone()), Some(m.time_s)),
+                    None => (None, None, None),
+                };
+                let (min_separation_m, min_separation_with, min_separation_time_s) =
+                    closest(&proximity.separation);
+                let (min_clearance_m, min_clearance_with, min_clearance_time_s) =
+                    closest(&proximity.clearance);
+                let c = proximity.collisions;
                 let summary = DroneSummary {
                     name: d.name.clone(),
                     reached_goal: status.reached_goal_at_s.is_some(),
@@ -242,6 +296,22 @@ impl Summary {
                         .iter()
                         .map(|c| CollisionSummary { time_s: c.time_s, with: c.with.clone() })
                         .collect(),
+                    collisions_by_kind: CollisionsByKind {
+                        drone: c.drone,
+                        static_obstacle: c.static_obstacle,
+                        moving_obstacle: c.moving_obstacle,
+                    },
+                    min_separation_m,
+                    min_separation_with,
+                    min_separation_time_s,
+                    min_clearance_m,
+                    min_clearance_with,
+                    min_clearance_time_s,
+                    near_misses: proximity.near_misses(),
+                    near_misses_by_kind: NearMissesByKind {
+                        drone: proximity.separation.near_misses,
+                        obstacle: proximity.clearance.near_misses,
+                    },
                     max_abs_angle_rad: Angles::from(&stats.max_abs_angle_rad),
                     max_violation_rad: Angles::from(&stats.max_violation_rad),
                     violation_steps: stats.violation_steps,
@@ -268,6 +338,7 @@ impl Summary {
             completed: !matches!(end, RunEnd::Interrupted | RunEnd::Failed(_)),
             end: end.describe(),
             angle_bounds_rad: Angles { roll: bounds.roll_rad, pitch: bounds.pitch_rad, yaw: bounds.yaw_rad },
+            near_miss_threshold_m: near_miss_m,
             layout_path: log_path.as_deref().map(safeflight_log::layout_path).filter(|p| p.exists()),
             log_path,
             log_error,
@@ -366,6 +437,7 @@ impl Summary {
                 "  steps with any bound exceeded: {} of {}; max speed {:.2} m/s; flown {:.2} m",
                 d.violation_steps, self.steps, d.max_speed_mps, d.distance_m
             );
+            let _ = writeln!(out, "  {}", proximity_line(d, self.near_miss_threshold_m));
             if let Some(f) = &d.filter {
                 let _ = writeln!(
                     out,
@@ -402,4 +474,31 @@ impl Summary {
         }
         out
     }
+}
+
+/// `min separation 0.412 m (cf2 at 7.30 s); min clearance 0.128 m (pillar at 3.12 s); 0 near
+/// misses below 0.050 m`, `-` for what was not measured, and the collisions by kind if any.
+fn proximity_line(d: &DroneSummary, near_miss_m: f64) -> String {
+    let gap = |m: Option<f64>, with: &Option<String>, t: Option<f64>| match (m, with, t) {
+        (Some(m), Some(with), Some(t)) => format!("{m:.3} m ({with} at {t:.2} s)"),
+        _ => "-".to_owned(),
+    };
+    let n = &d.near_misses_by_kind;
+    let mut line = format!(
+        "min separation {}; min clearance {}; {} near misses below {near_miss_m:.3} m ({} drone, {} obstacle)",
+        gap(d.min_separation_m, &d.min_separation_with, d.min_separation_time_s),
+        gap(d.min_clearance_m, &d.min_clearance_with, d.min_clearance_time_s),
+        d.near_misses,
+        n.drone,
+        n.obstacle
+    );
+    if d.collisions > 0 {
+        let c = &d.collisions_by_kind;
+        let _ = write!(
+            line,
+            "; collisions: {} drone, {} static, {} moving",
+            c.drone, c.static_obstacle, c.moving_obstacle
+        );
+    }
+    line
 }
