@@ -14,7 +14,8 @@ use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 /// Two drones fly head-on in a corridor too tight to pass (0.22 m wide and 0.24 m high for two
-/// spheres of 0.07 m): the filters do not know about each other, so they meet whichever way
+/// spheres of 0.07 m): the filters are told not to keep the drones apart
+/// (`separate_drones: false`), so they meet whichever way
 /// each filter makes its drone swerve; the hit throws them past their body-rate bound, where
 /// no input is certified and the filters fall back.
 const HEAD_ON: &str = r#"Scenario(
@@ -28,7 +29,7 @@ const HEAD_ON: &str = r#"Scenario(
             mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (-1.0, 0.0, 0.8), hold_s: 1.0)]))),
     ],
     on_collision: Continue,
-    filter: (enabled: true, body_rate_bound_radps: Some((1.0, 1.0, 1.0))),
+    filter: (enabled: true, body_rate_bound_radps: Some((1.0, 1.0, 1.0)), separate_drones: false),
 )"#;
 
 struct LoggedRun {

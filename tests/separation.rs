@@ -1,0 +1,83 @@
+//! Drones kept apart by their filters: each drone's filter keeps its plan off the others' plans
+//! (`filter.separate_drones`, on by default; see `safeflight_safety::predictions`). The gaps are
+//! measured here from the drones' traced states, independently of the summary.
+
+mod common;
+
+use safeflight::RunOptions;
+
+/// Two drones whose straight routes cross at the room's centre at the same height and time.
+fn crossing(separate: bool) -> String {
+    format!(
+        r#"Scenario(
+    name: "crossing", seed: 1, duration_s: 12.0,
+    room: (min: (-1.5, -1.5, 0.0), max: (1.5, 1.5, 2.0)),
+    drones: [
+        (name: "cf1", start: (-1.0, 0.0, 1.0),
+            mission: Waypoints((max_speed_mps: Some(0.4), waypoints: [(position: (1.0, 0.0, 1.0), hold_s: 1.0)]))),
+        (name: "cf2", start: (0.0, -1.0, 1.0),
+            mission: Waypoints((max_speed_mps: Some(0.4), waypoints: [(position: (0.0, 1.0, 1.0), hold_s: 1.0)]))),
+    ],
+    on_collision: Continue,
+    filter: (enabled: true, separate_drones: {separate}),
+)"#
+    )
+}
+
+/// The smallest centre distance between the two drones over a trace \[m\].
+fn min_distance(trace: &[Vec<safeflight_vehicle::State>]) -> f64 {
+    trace
+        .iter()
+        .map(|xs| (xs[0].fixed_rows::<3>(0) - xs[1].fixed_rows::<3>(0)).norm())
+        .fold(f64::INFINITY, f64::min)
+}
+
+const RADIUS_M: f64 = 0.07;
+
+#[test]
+fn crossing_drones_pass_each_other_with_the_filters_keeping_them_apart() {
+    let summary = common::run(common::from_text(&crossing(true)), &RunOptions::default());
+    for d in &summary.drones {
+        assert_eq!(d.collisions, 0, "{}", summary.to_text());
+        assert!(d.reached_goal, "{}", summary.to_text());
+        assert_eq!(d.violation_steps, 0, "{}", summary.to_text());
+        let f = d.filter.as_ref().unwrap();
+        assert_eq!(f.uncertified_steps, 0, "{}", summary.to_text());
+    }
+    let trace = common::trace(common::from_text(&crossing(true)), 400);
+    let d = min_distance(&trace);
+    assert!(d > 2.0 * RADIUS_M, "centre distance {d}");
+}
+
+/// The same routes with `separate_drones: false`: they collide, so the test above is not vacuous.
+#[test]
+fn without_separation_the_crossing_drones_collide() {
+    let summary = common::run(common::from_text(&crossing(false)), &RunOptions::default());
+    assert!(summary.drones.iter().all(|d| d.collisions >= 1), "{}", summary.to_text());
+}
+
+/// Head on in a corridor too tight to pass: the filters stop the drones in front of each other
+/// (neither reaches its goal), and they never touch.
+#[test]
+fn head_on_in_a_tight_corridor_the_drones_stop_short_of_each_other() {
+    let text = r#"Scenario(
+    name: "head_on", seed: 1, duration_s: 8.0,
+    room: (min: (-1.5, -0.11, 0.68), max: (1.5, 0.11, 0.92)),
+    drones: [
+        (name: "cf1", start: (-1.0, 0.0, 0.8),
+            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (1.0, 0.0, 0.8), hold_s: 1.0)]))),
+        (name: "cf2", start: (1.0, 0.0, 0.8),
+            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (-1.0, 0.0, 0.8), hold_s: 1.0)]))),
+    ],
+    on_collision: Continue,
+    filter: (enabled: true),
+)"#;
+    let summary = common::run(common::from_text(text), &RunOptions::default());
+    for d in &summary.drones {
+        assert_eq!(d.collisions, 0, "{}", summary.to_text());
+        assert!(!d.reached_goal, "{}", summary.to_text());
+        assert_eq!(d.filter.as_ref().unwrap().uncertified_steps, 0, "{}", summary.to_text());
+    }
+    let d = min_distance(&common::trace(common::from_text(text), 400));
+    assert!(d > 2.0 * RADIUS_M, "centre distance {d}");
+}
