@@ -126,12 +126,16 @@ fn filtered_log(dir: &Path) -> PathBuf {
 }
 
 /// Every written file: a PNG that starts with the PNG signature and is not trivially small, an
-/// SVG that holds an `<svg` element.
-fn assert_figures(files: &[PathBuf], drones: &[&str], with_filter: bool) {
+/// SVG that holds an `<svg` element. A run of the simulator has the proximity figure; a log
+/// written through the recorder alone has none.
+fn assert_figures(files: &[PathBuf], drones: &[&str], with_filter: bool, with_proximity: bool) {
     let mut stems =
         vec!["angles", "body_rates", "velocity_xy", "velocity_xz", "position_3d", "top_view", "inputs"];
     if with_filter {
         stems.push("solve_times");
+    }
+    if with_proximity {
+        stems.push("proximity");
     }
     for drone in drones {
         for stem in &stems {
@@ -208,15 +212,15 @@ fn filtered_planner_run_is_decoded_and_every_figure_is_written() {
     assert!((wall.size[1] - 0.05).abs() < 1e-9, "full size: {:?}", wall.size);
 
     let files = plot_run(&run, None, &d.join("alone"), &PlotOptions::default()).unwrap();
-    assert_figures(&files, &["cf1"], true);
+    assert_figures(&files, &["cf1"], true, true);
     // `compare`: the same scenario with the bare LQR as the overlay.
     let bare = read(&log_of("paper_maze", Variant { no_filter: true, ..Default::default() }, &d));
     assert!(bare.drone("cf1").unwrap().filter.is_none(), "no filter channel in the bare run");
     let files = plot_run(&run, Some(&bare), &d.join("compare"), &PlotOptions::default()).unwrap();
-    assert_figures(&files, &["cf1"], true);
+    assert_figures(&files, &["cf1"], true, true);
     // The bare run plotted alone has no solve-time figure.
     let files = plot_run(&bare, None, &d.join("bare"), &PlotOptions::default()).unwrap();
-    assert_figures(&files, &["cf1"], false);
+    assert_figures(&files, &["cf1"], false, true);
 }
 
 #[test]
@@ -225,7 +229,7 @@ fn waypoint_run_with_an_overlay_of_another_seed() {
     let run = read(&log_of("paper_maze_waypoints", Variant::default(), &d));
     let other = read(&log_of("paper_maze_waypoints", Variant { seed: Some(2), ..Default::default() }, &d));
     let files = plot_run(&run, Some(&other), &d.join("figures"), &PlotOptions::default()).unwrap();
-    assert_figures(&files, &["cf1"], has_solve_times(&run, "cf1"));
+    assert_figures(&files, &["cf1"], has_solve_times(&run, "cf1"), true);
 }
 
 #[test]
@@ -236,10 +240,10 @@ fn two_drones_get_their_own_figures_with_and_without_overlay() {
     assert_eq!(names.len(), 2, "{names:?}");
     let solve = names.iter().any(|n| has_solve_times(&run, n));
     let files = plot_run(&run, None, &d.join("alone"), &PlotOptions::default()).unwrap();
-    assert_figures(&files, &names, solve);
+    assert_figures(&files, &names, solve, true);
     let bare = read(&log_of("two_drones", Variant { no_filter: true, ..Default::default() }, &d));
     let files = plot_run(&run, Some(&bare), &d.join("overlay"), &PlotOptions::default()).unwrap();
-    assert_figures(&files, &names, solve);
+    assert_figures(&files, &names, solve, true);
 }
 
 #[test]
@@ -257,11 +261,11 @@ fn filter_channel_gives_interventions_and_solve_times() {
     assert_eq!(cf1.planned_paths.len(), 2, "distinct planned paths only");
     assert_eq!(cf1.latest_paths["planned_path"].points.len(), 2);
     let files = plot_run(&run, None, &d.join("alone"), &PlotOptions::default()).unwrap();
-    assert_figures(&files, &["cf1"], true);
+    assert_figures(&files, &["cf1"], true, false);
     // The filtered run against a bare LQR run of the maze.
     let bare = read(&log_of("paper_maze_waypoints", Variant { no_filter: true, ..Default::default() }, &d));
     let files = plot_run(&run, Some(&bare), &d.join("compare"), &PlotOptions::default()).unwrap();
-    assert_figures(&files, &["cf1"], true);
+    assert_figures(&files, &["cf1"], true, false);
 }
 
 #[test]

@@ -4,6 +4,7 @@
 mod common;
 
 use safeflight::RunOptions;
+use safeflight::plot::Gap;
 
 /// The built-in two-drone swap: its steps, and the summary of the run.
 #[test]
@@ -80,4 +81,11 @@ fn the_log_has_each_drones_gaps_at_every_step() {
         assert!((min_sep - d.min_separation_m.unwrap()).abs() < 1e-12, "{topic}");
         assert!((min_clear - d.min_clearance_m.unwrap()).abs() < 1e-12, "{topic}");
     }
+    // What the proximity figure draws.
+    let run = safeflight::plot::read_run(&path).unwrap();
+    let cf1 = run.drone("cf1").unwrap();
+    let sep = cf1.gap(Gap::Separation).expect("two drones: a separation");
+    assert_eq!(sep.values.len() as u64, s.steps);
+    let min = sep.values.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!((min - s.drones[0].min_separation_m.unwrap()).abs() < 1e-12);
 }

@@ -11,6 +11,7 @@
 //! | `<drone>_position_3d` | 3D trajectory, looking along the walls, with its shadow and drop lines to the floor and the adopted RRT* plans | Fig. 5c |
 //! | `<drone>_top_view` | x-y view with the walls, the zones within the vehicle's, the filter's and the planner's radii, the vehicle at true size every few seconds, the first and last adopted plans | Fig. 6 |
 //! | `<drone>_inputs` | u_des and u_safe per motor against time, within the motor bounds | |
+//! | `<drone>_proximity` | its separation from the nearest other drone and its clearance from the nearest wall or box (sphere gaps) against time, with contact and the near-miss threshold (only when the log has `/<drone>/proximity`) | |
 //! | `<drone>_solve_times` | the filter's solve time per step and its median (only with a timing field) | |
 //!
 //! Colours follow the paper's Fig. 4: a filtered run red, a bare-LQR run blue (whether a log
@@ -38,10 +39,10 @@ pub(crate) mod style;
 
 pub use data::{CORRIDOR_SAMPLE_S, DroneData, RunData, Scene, SceneBox, Series, TimedPath};
 pub use error::PlotError;
-pub use quantities::{Motor, Trace};
+pub use quantities::{Gap, Motor, Trace};
 pub use read::read_run;
 
-use figures::{Angles, BodyRates, Inputs, Plane, Position3d, SolveTimes, TopView, Velocity};
+use figures::{Angles, BodyRates, Inputs, Plane, Position3d, Proximity, SolveTimes, TopView, Velocity};
 use layout::{Input, write_figure};
 use std::path::{Path, PathBuf};
 
@@ -111,7 +112,8 @@ impl Default for PlotOptions {
 ///   drones are matched by name, drones it lacks are drawn alone.
 /// - `opts`: angle bounds, intervention threshold, legend labels.
 ///
-/// The solve-time figure is drawn only for drones with a filter channel carrying a solve time.
+/// The solve-time figure is drawn only for drones with a filter channel carrying a solve time,
+/// the proximity figure only for drones whose log has their `proximity` record.
 ///
 /// # Errors
 /// [`PlotError::CreateDir`] if `out_dir` cannot be created, [`PlotError::Draw`] if a figure
@@ -142,6 +144,9 @@ pub fn plot_run(
         written.extend(write_figure(&Position3d(&input), out_dir, &stem("position_3d"))?);
         written.extend(write_figure(&TopView(&input), out_dir, &stem("top_view"))?);
         written.extend(write_figure(&Inputs(&input), out_dir, &stem("inputs"))?);
+        if Proximity::available(&input) {
+            written.extend(write_figure(&Proximity(&input), out_dir, &stem("proximity"))?);
+        }
         if SolveTimes::available(&input) {
             written.extend(write_figure(&SolveTimes(&input), out_dir, &stem("solve_times"))?);
         }

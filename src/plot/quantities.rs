@@ -16,6 +16,16 @@ pub struct Trace<'a> {
     pub values: &'a [f64],
 }
 
+/// Which gap of `/<drone>/proximity` (see `safeflight_mission::proximity`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Gap {
+    /// `separation_m`: to the nearest other drone's collision sphere (centre distance less both
+    /// radii).
+    Separation,
+    /// `clearance_m`: to the nearest wall, static or moving box (distance less the radius).
+    Clearance,
+}
+
 /// Which motor command.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Motor {
@@ -82,6 +92,18 @@ impl DroneData {
             Motor::Desired => trace(&self.u_des, DESIRED[motor], "N"),
             Motor::Applied => trace(&self.u_safe, APPLIED[motor], "N"),
         }
+    }
+
+    /// A sphere gap of `/<drone>/proximity` \[m\] over time, when the log has it (a drone alone
+    /// has no separation; logs before the proximity record have neither).
+    pub fn gap(&self, which: Gap) -> Option<Trace<'_>> {
+        let series = self.other.get("proximity")?;
+        let field = match which {
+            Gap::Separation => ("separation_m", "proximity.separation_m"),
+            Gap::Clearance => ("clearance_m", "proximity.clearance_m"),
+        };
+        series.column(field.0)?;
+        Some(trace(series, field, "m"))
     }
 
     /// Positions `[x, y, z]` \[m\], world frame, of `/<drone>/state` with their times \[s\]; finite
