@@ -79,8 +79,8 @@ use bounds::{HorizonBounds, horizon_bounds};
 use clarabel::solver::DefaultSolver;
 use clarabel_backend::build_solver;
 use nalgebra::SVector;
-use safeflight_free_space::{BoxObstacle, FreeSpace, Room, StepCorridor};
-use safeflight_vehicle::{Input, ParamError, QuadrotorModel, State, StateIndex};
+use safeflight_free_space::{Aabb, BoxObstacle, FreeSpace, Room, StepCorridor};
+use safeflight_vehicle::{Input, ParamError, QuadrotorModel, State, StateExt, StateIndex};
 use std::sync::Arc;
 use std::time::Instant;
 use tail::BrakingTail;
@@ -450,6 +450,28 @@ impl PredictiveFilter {
         self.position.check_tube()
     }
 
+    /// Where the next step's plans must stay when the request holds moving obstacles, for the
+    /// measured state `x`: the box around `x`'s position and the rest of the last plan, grown by
+    /// [`crate::REGION_MARGIN_M`]; obstacles whose reach stays
+    /// [`Self::moving_reach_m`] away from it are not asked about (see `position`).
+    pub fn moving_region(&self, x: &State) -> Aabb {
+        let here = if x.iter().all(|v| v.is_finite()) { x.position() } else { nalgebra::Vector3::zeros() };
+        let around = match &self.plan {
+            Some(plan) => {
+                let from = plan.cursor.min(plan.states.len() - 1);
+                plan.states[from..].iter().fold(Aabb::point(&here), |b, s| b.including(&s.position()))
+            }
+            None => Aabb::point(&here),
+        };
+        around.inflated(crate::REGION_MARGIN_M)
+    }
+
+    /// How near [`Self::moving_region`] a moving obstacle's reach must come to matter \[m\]:
+    /// the clearance radius plus the widest tightening of the plan's positions.
+    pub fn moving_reach_m(&self) -> f64 {
+        self.position.reach()
+    }
+
     /// The safe corridors of the last QP, one per step `1..=T` of the horizon, built around that
     /// QP's nominal (empty planes and a zero box before the first QP).
     pub fn corridors(&self) -> &[StepCorridor] {
@@ -508,7 +530,8 @@ impl PredictiveFilter {
             let hold = if x.iter().all(|v| v.is_finite()) { *x } else { State::zeros() };
             self.plan = Some(Plan::hold(&hold));
         }
-        self.position.set_moving(req.moving);
+        let region = self.moving_region(x);
+        self.position.set_moving(req.moving, &region);
         let finite = finite && self.position.moving_finite();
         let mut outcome = if !finite {
             self.fallback(x, u_des, FilterStatus::NonFiniteInput, 0, 0, started)

@@ -72,7 +72,7 @@ pub mod lqr {
     pub use safeflight_lqr::{DareError as LqrError, Gain, closed_loop_spectral_radius, discrete_lqr_gain};
 }
 pub use outcome::{FallbackKind, FilterOutcome, FilterStatus};
-pub use position::MovingObstacles;
+pub use position::{MovingObstacles, REGION_MARGIN_M};
 pub use safeflight_free_space::{Aabb, BoxObstacle, CorridorSettings, FreeSpace, Room, StepCorridor};
 pub use settings::{
     CostKind, DisturbanceBounds, FilterSettings, Linearisation, SettingsError, StateBounds,

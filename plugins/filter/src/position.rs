@@ -33,6 +33,14 @@
 //!   and the terminal hover stay in, keeps off the obstacle until `moving_lookahead_s` after
 //!   the plan's end.
 //!
+//! Only the obstacles that can matter are asked: those whose whole track
+//! ([`MovingObstacles::reach`]) comes within the sphere and its widest tube of the *region*, the
+//! box around the current position and the previous plan grown by [`REGION_MARGIN_M`]; and a
+//! plan is accepted only if every position of it lies in the region, so the ones left out
+//! cannot be touched (with 64 drones, a drone asks about its neighbours only). The region is
+//! known before the step ([`crate::PredictiveFilter::moving_region`]), so callers can tell
+//! which drones' filters cannot interact this step and run those in parallel.
+//!
 //! These boxes enter each step's corridor and the exact rollout check like static ones. The
 //! certificate is then: every plan step, and the hover after the plan for
 //! `moving_lookahead_s`, keeps its sphere (tube included) off every obstacle's predicted box.
@@ -55,7 +63,17 @@ pub trait MovingObstacles: std::fmt::Debug + Sync {
     /// A box holding obstacle `j` (`< count()`) at every time of `[t0_s, t1_s]` \[s\] from
     /// now (`t1_s` may be infinite).
     fn swept(&self, j: usize, t0_s: f64, t1_s: f64) -> Aabb;
+    /// A box holding obstacle `j` from now on (by default `swept(j, 0, inf)`): the filter asks
+    /// [`Self::swept`] only about the obstacles whose reach comes near it.
+    fn reach(&self, j: usize) -> Aabb {
+        self.swept(j, 0.0, f64::INFINITY)
+    }
 }
+
+/// How far a plan may go beyond the box around the current position and the previous plan
+/// when moving obstacles are near \[m\] (see the module docs): a plan that leaves it is not
+/// accepted. Plans move a few centimetres a step from the previous one.
+pub const REGION_MARGIN_M: f64 = 0.6;
 
 /// Marks a plane slot without a plane.
 const NO_OBSTACLE: u32 = u32::MAX;
@@ -83,8 +101,13 @@ pub(crate) struct PositionConstraints {
     windows: Vec<(f64, f64)>,
     /// This step's moving obstacles: obstacle `j` at plan step `i` at `[(i - 1) * n + j]`.
     moving: Vec<Aabb>,
-    /// Moving obstacles this step (`n`).
+    /// Moving obstacles asked about this step (`n`).
     moving_count: usize,
+    /// Where this step's plans must stay when there are moving obstacles (see the module
+    /// docs); `None` without.
+    region: Option<Aabb>,
+    /// Scratch: the obstacles asked about.
+    near: Vec<usize>,
 }
 
 impl PositionConstraints {
@@ -126,20 +149,44 @@ impl PositionConstraints {
             windows,
             moving: Vec::new(),
             moving_count: 0,
+            region: None,
+            near: Vec::new(),
         }
     }
 
-    /// Takes this step's moving obstacles (none: `None`): their box over each plan step's
-    /// window. A non-finite box is an empty room for that step: nothing certifies.
-    pub(crate) fn set_moving(&mut self, obstacles: Option<&dyn MovingObstacles>) {
+    /// Takes this step's moving obstacles (none: `None`): the box over each plan step's window
+    /// of each obstacle that can come near `around` (the current position and the previous
+    /// plan's; see the module docs). A non-finite box makes the step's input non-finite.
+    pub(crate) fn set_moving(&mut self, obstacles: Option<&dyn MovingObstacles>, region: &Aabb) {
         self.moving.clear();
-        self.moving_count = obstacles.map_or(0, |m| m.count());
+        self.near.clear();
+        self.region = None;
+        self.moving_count = 0;
         let Some(m) = obstacles else { return };
+        let region = *region;
+        let reach = self.reach();
+        for j in 0..m.count() {
+            let b = m.reach(j);
+            let finite = b.min.iter().chain(b.max.iter()).all(|v| v.is_finite());
+            if !finite || b.linf_gap_to_box(&region) < reach {
+                self.near.push(j);
+            }
+        }
+        if m.count() > 0 {
+            self.region = Some(region);
+        }
+        self.moving_count = self.near.len();
         for &(t0, t1) in &self.windows {
-            for j in 0..self.moving_count {
+            for &j in &self.near {
                 self.moving.push(m.swept(j, t0, t1));
             }
         }
+    }
+
+    /// How close to the region an obstacle's reach must come to be asked about \[m\]: the
+    /// sphere's radius and the widest tightening of any plan step.
+    pub(crate) fn reach(&self) -> f64 {
+        self.radius + self.qp_shrink.iter().fold(0.0f64, |w, s| w.max(s.max()))
     }
 
     /// Whether every moving obstacle's box is finite (checked before any plan is accepted).
@@ -267,6 +314,11 @@ impl PositionConstraints {
     pub(crate) fn rollout_clear(&mut self, space: &FreeSpace, states: &[State], with_margin: bool) -> bool {
         let widest = self.qp_shrink.iter().fold(0.0f64, |m, s| m.max(s.max()));
         space.candidates(&bounding_box(&states[1..]), self.radius + widest, &mut self.candidates);
+        if let Some(region) = &self.region
+            && !states[1..].iter().all(|x| region.contains(&x.position()))
+        {
+            return false;
+        }
         if self.candidates.is_empty() && self.moving_count == 0 {
             return true;
         }

@@ -123,27 +123,22 @@ fn forecast_boxes(moving: &Query<&MovingObstacle>, now_s: f64, dt_s: f64, out: &
     out.sort_by(|a, b| a.script.name.cmp(&b.script.name));
 }
 
-/// A drone's track from its filter's outcome: the plan it follows (certified or backup), each
-/// position grown by its radius and tube; a drone without a plan (or stopped) holds `x`.
-fn track_of(
-    filter: &PredictiveFilter,
-    radius: f64,
-    predicted: &[State],
-    x: &State,
-    stopped: bool,
-) -> PlanTrack {
-    let tube = filter.position_tube();
-    if stopped || predicted.is_empty() || predicted.len() > tube.len() {
-        let widest = tube.iter().fold(Vector3::zeros(), |m: Vector3<f64>, t| m.sup(t));
-        let extent = if stopped { Vector3::repeat(radius) } else { widest.add_scalar(radius) };
-        return PlanTrack::hold(x.position(), extent);
-    }
-    PlanTrack {
-        positions: predicted.iter().map(|s| s.position()).collect(),
-        extent: tube[..predicted.len()].iter().map(|t| t.add_scalar(radius)).collect(),
-        offset: 0,
-    }
-}
+/// What [`filter_controls`] reads and writes of each drone.
+type FilterQuery = (
+    &'static Drone,
+    &'static MeasuredState,
+    &'static DesiredControl,
+    Option<&'static Reference>,
+    &'static mut SafetyFilter,
+    &'static mut FilterStats,
+    &'static mut AppliedControl,
+    Option<&'static mut Telemetry>,
+    Option<&'static MissionStatus>,
+    Option<&'static Vehicle>,
+);
+
+/// One drone's [`FilterQuery`] item.
+type FilterItem<'w> = bevy_ecs::query::QueryItem<'w, 'w, FilterQuery>;
 
 /// For every drone with a [`SafetyFilter`] (in `Drone::index` order): runs the filter in the
 /// free space ([`SceneParams`]) on its [`MeasuredState`],
@@ -161,18 +156,7 @@ pub fn filter_controls(
     threads: Option<Res<DroneThreads>>,
     mut journal: Option<ResMut<Journal>>,
     mut buffers: Local<FilterBuffers>,
-    mut drones: Query<(
-        &Drone,
-        &MeasuredState,
-        &DesiredControl,
-        Option<&Reference>,
-        &mut SafetyFilter,
-        &mut FilterStats,
-        &mut AppliedControl,
-        Option<&mut Telemetry>,
-        Option<&MissionStatus>,
-        Option<&Vehicle>,
-    )>,
+    mut drones: Query<FilterQuery>,
 ) {
     let space = buffers
         .free_space(scene.scene.as_deref(), scene.room.as_deref(), &scene.obstacles)
@@ -205,32 +189,8 @@ pub fn filter_controls(
     // tracks (see `predictions`). Otherwise independent: contiguous groups on several threads.
     let separate = items.len() > 1 && scene.separation.is_none_or(|s| s.0);
     let outcomes = if separate {
-        if tracks.len() != items.len() {
-            tracks.clear();
-            for (item, job) in items.iter().zip(jobs.iter()) {
-                let radius = item.9.map_or(0.0, |v| v.0.params.collision_radius_m);
-                tracks.push(track_of(&item.4.0, radius, &[], &job.x, job.stopped));
-            }
-        }
-        let mut outcomes = Vec::with_capacity(items.len());
-        for (me, (item, job)) in items.iter_mut().zip(jobs.iter()).enumerate() {
-            let surroundings = Surroundings { now_s: time_s, dt_s, boxes: forecasts, drones: tracks, me };
-            let out = item.4.0.step(&FilterRequest {
-                state: &job.x,
-                u_des: &job.u_des,
-                reference: &job.x_ref,
-                free_space: &space,
-                moving: Some(&surroundings),
-            });
-            let radius = item.9.map_or(0.0, |v| v.0.params.collision_radius_m);
-            tracks[me] = track_of(&item.4.0, radius, &out.predicted, &job.x, job.stopped);
-            outcomes.push(out);
-        }
-        // Next step, every track is one step old.
-        for t in tracks.iter_mut() {
-            t.offset = 1;
-        }
-        outcomes
+        let threads = threads.map_or(1, |t| t.0);
+        filter_in_priority_order(&mut items, jobs, tracks, forecasts, (&space, time_s, dt_s), threads)
     } else {
         let surroundings = Surroundings { now_s: time_s, dt_s, boxes: forecasts, drones: &[], me: 0 };
         let moving: Option<&dyn safeflight_filter::MovingObstacles> =
@@ -295,6 +255,101 @@ pub fn filter_controls(
             }
         }
     }
+}
+
+/// The radius of a drone's collision sphere \[m\] (0 without a [`Vehicle`]).
+fn radius_of(vehicle: Option<&Vehicle>) -> f64 {
+    vehicle.map_or(0.0, |v| v.0.params.collision_radius_m)
+}
+
+/// The widest per-axis position tube of a filter's plans \[m\].
+fn widest_tube(filter: &PredictiveFilter) -> f64 {
+    filter.position_tube().iter().fold(0.0, |m, t| m.max(t.max()))
+}
+
+/// Runs the filters of drones kept apart (see `predictions`): as if one after the other in
+/// `Drone::index` order, each against the others' tracks. Drones whose regions cannot interact
+/// this step ([`PredictiveFilter::moving_region`] grown by the reach) do not wait for each
+/// other: the drones are put in levels (a drone one level after every earlier drone it can
+/// interact with) and each level runs on `threads` threads; a drone never sees a track of a
+/// drone it cannot interact with, so the results are those of the one-by-one order for any
+/// thread count. A drone that certifies a plan publishes it as its track; one that falls back
+/// keeps following its last certified plan, which stays its track.
+#[allow(clippy::type_complexity)]
+fn filter_in_priority_order(
+    items: &mut [FilterItem<'_>],
+    jobs: &[Job],
+    tracks: &mut Vec<PlanTrack>,
+    forecasts: &[BoxForecast],
+    (space, time_s, dt_s): (&FreeSpace, f64, f64),
+    threads: usize,
+) -> Vec<safeflight_filter::FilterOutcome> {
+    let n = items.len();
+    let extent = |item: &FilterItem<'_>| radius_of(item.9) + widest_tube(&item.4.0);
+    if tracks.len() != n {
+        tracks.clear();
+        for (item, job) in items.iter().zip(jobs) {
+            let e = if job.stopped { radius_of(item.9) } else { extent(item) };
+            tracks.push(PlanTrack::hold(job.x.position(), Vector3::repeat(e)));
+        }
+    }
+    for (k, job) in jobs.iter().enumerate() {
+        if job.stopped {
+            tracks[k] = PlanTrack::hold(job.x.position(), Vector3::repeat(radius_of(items[k].9)));
+        }
+    }
+    let regions: Vec<_> = items.iter().zip(jobs).map(|(item, job)| item.4.0.moving_region(&job.x)).collect();
+    let reach: Vec<f64> = items.iter().map(|item| item.4.0.moving_reach_m()).collect();
+    let extents: Vec<f64> = items.iter().map(extent).collect();
+    let mut level = vec![0usize; n];
+    for i in 0..n {
+        for j in 0..i {
+            if regions[i].linf_gap_to_box(&regions[j]) < reach[i] + extents[j] {
+                level[i] = level[i].max(level[j] + 1);
+            }
+        }
+    }
+    let mut outcomes: Vec<Option<safeflight_filter::FilterOutcome>> = (0..n).map(|_| None).collect();
+    for l in 0..=level.iter().copied().max().unwrap_or(0) {
+        let snapshot: &[PlanTrack] = tracks;
+        let mut work: Vec<(usize, &mut PredictiveFilter, &Job)> = items
+            .iter_mut()
+            .enumerate()
+            .filter(|(k, _)| level[*k] == l)
+            .map(|(k, item)| (k, &mut *item.4.0, &jobs[k]))
+            .collect();
+        let solved = map_in_groups(&mut work, threads, |(me, filter, job)| {
+            let surroundings =
+                Surroundings { now_s: time_s, dt_s, boxes: forecasts, drones: snapshot, me: *me };
+            let out = filter.step(&FilterRequest {
+                state: &job.x,
+                u_des: &job.u_des,
+                reference: &job.x_ref,
+                free_space: space,
+                moving: Some(&surroundings),
+            });
+            (*me, out)
+        });
+        drop(work);
+        for (me, out) in solved {
+            if out.fallback.is_none() && !jobs[me].stopped && !out.predicted.is_empty() {
+                let e = extents[me] - widest_tube(&items[me].4.0);
+                let tube = items[me].4.0.position_tube();
+                let len = out.predicted.len().min(tube.len());
+                tracks[me] = PlanTrack {
+                    positions: out.predicted[..len].iter().map(|s| s.position()).collect(),
+                    extent: tube[..len].iter().map(|t| t.add_scalar(e)).collect(),
+                    offset: 0,
+                };
+            }
+            outcomes[me] = Some(out);
+        }
+    }
+    // Next step, every track is one step older.
+    for t in tracks.iter_mut() {
+        t.offset += 1;
+    }
+    outcomes.into_iter().map(|o| o.expect("every drone is in a level")).collect()
 }
 
 #[cfg(test)]
