@@ -189,6 +189,7 @@ pub fn replay(problems: &[Problem], settings: &ReplaySettings) -> Result<Vec<Ans
                 u_des: &p.u_des,
                 reference: &p.state,
                 free_space: &space,
+                moving: None,
             }),
         })
         .collect())
