@@ -8,7 +8,8 @@ use rand::SeedableRng;
 use safeflight_control::{Lqr, LqrControlPlugin, LqrController};
 use safeflight_core::{
     AppliedControl, Collisions, DesiredControl, Drone, DroneThreads, InitialState, MeasuredState,
-    MissionStatus, Obstacle, Reference, Room, SceneFreeSpace, SimCorePlugin, Telemetry, Vehicle,
+    MissionStatus, MovingObstacle, Obstacle, Reference, Room, SceneFreeSpace, SimCorePlugin, Telemetry,
+    Vehicle,
 };
 use safeflight_filter::{
     CostKind, DisturbanceBounds, FilterSettings, Linearisation, PredictiveFilter, StateBounds,
@@ -168,6 +169,9 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
             center: v3(&o.center),
             half_extents: v3(&o.half_extents),
         });
+    }
+    for m in &s.moving_obstacles {
+        app.world_mut().spawn(MovingObstacle { script: m.script(), prediction: m.prediction });
     }
     for (index, (d, params)) in s.drones.iter().zip(&loaded.vehicles).enumerate() {
         let mut params = params.clone();

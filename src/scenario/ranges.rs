@@ -21,6 +21,16 @@ pub const CONTROL_RATE_HZ: (f64, f64) = (1.0, 10_000.0);
 pub const MAX_STEPS: f64 = 1.0e7;
 /// Static obstacles of a scenario.
 pub const MAX_OBSTACLES: usize = 10_000;
+/// Moving obstacles of a scenario: each is a kinematic body moved at every physics substep
+/// and a set of constraints in every filter plan.
+pub const MAX_MOVING_OBSTACLES: usize = 256;
+/// Corners of a moving obstacle's `Loop` (its position is looked up along them every substep).
+pub const MAX_LOOP_WAYPOINTS: usize = 1000;
+/// Top speed of a moving obstacle's centre [m/s] (a drone's class: the plant's substeps and the
+/// filter's steps resolve it).
+pub const MOVING_OBSTACLE_SPEED_MPS: f64 = 30.0;
+/// The acceleration bound of a constant-velocity prediction [m/s^2].
+pub const PREDICTION_ACCEL_MPS2: (f64, f64) = (0.0, 1000.0);
 /// Drones of a scenario.
 pub const MAX_DRONES: usize = 256;
 /// Length of a name (drone, obstacle, scenario) in characters.

@@ -1,6 +1,8 @@
 //! The scenario format.
 
 use safeflight_control::LqrWeights;
+pub use safeflight_core::ObstaclePrediction;
+pub use safeflight_free_space::{Axis, Motion, MovingBox};
 use serde::{Deserialize, Serialize};
 
 /// A 3-vector in a scenario file, written `(x, y, z)`.
@@ -31,6 +33,9 @@ pub struct Scenario {
     /// Static obstacles.
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
+    /// Box obstacles that move along a script (doors, swinging bars).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub moving_obstacles: Vec<MovingObstacleSpec>,
     /// The drones.
     pub drones: Vec<DroneSpec>,
     /// Controller settings shared by all drones.
@@ -83,6 +88,44 @@ pub struct ObstacleSpec {
     pub center: Vec3,
     /// Half extents of the box \[m\], all > 0.
     pub half_extents: Vec3,
+}
+
+/// A named box that moves along a script, e.g.
+/// `(name: "door", center: (0.0, 0.5, 1.0), half_extents: (0.3, 0.05, 0.5),
+/// motion: Sine(amplitude_m: (0.6, 0.0, 0.0), period_s: 4.0), prediction: Script)`.
+///
+/// `motion` is one of `Bounce(velocity_mps: (..), min: (..), max: (..))`,
+/// `Loop(waypoints: [(..), ..], speed_mps: ..)`, `Circle(radius_m: .., period_s: .., axis: Z,
+/// phase_rad: ..)` and `Sine(amplitude_m: (..), period_s: .., phase_rad: ..)` (see
+/// [`safeflight_free_space::Motion`]); the box is at `center` at `t = 0`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MovingObstacleSpec {
+    /// Unique name (among the static and moving obstacles and the drones), used in collision
+    /// reports and the log.
+    pub name: String,
+    /// Centre of the box at `t = 0` \[m\].
+    pub center: Vec3,
+    /// Half extents of the box \[m\], all > 0.
+    pub half_extents: Vec3,
+    /// How its centre moves.
+    pub motion: Motion,
+    /// How the safety filter predicts it: `Script` (known exactly, the default) or
+    /// `ConstantVelocity(accel_bound_mps2: ..)`.
+    #[serde(default)]
+    pub prediction: ObstaclePrediction,
+}
+
+impl MovingObstacleSpec {
+    /// The box and its script.
+    pub fn script(&self) -> MovingBox {
+        MovingBox {
+            name: self.name.clone(),
+            center: self.center,
+            half_extents: self.half_extents,
+            motion: self.motion.clone(),
+        }
+    }
 }
 
 /// One drone.

@@ -1,8 +1,9 @@
 //! Semantic checks after parsing: each error names the field and what is allowed.
 
 use super::ranges::{self, Invalid, count_within, finite, positive_up_to, within};
-use super::{FilterCostSpec, FilterSpec, MissionSpec, Scenario, Vec3};
-use safeflight_free_space::FreeSpace;
+use super::{FilterCostSpec, FilterSpec, MissionSpec, MovingObstacleSpec, Scenario, Vec3};
+use safeflight_core::ObstaclePrediction;
+use safeflight_free_space::{FreeSpace, Motion, MotionError, MovingBox, RoomFace};
 use safeflight_vehicle::VehicleParams;
 use std::collections::HashSet;
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -75,6 +76,7 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
     }
     room(s)?;
     obstacles(s)?;
+    let moving = moving_obstacles(s)?;
     // The clearances before the placements that use them.
     planner(s)?;
     filter(&s.filter)?;
@@ -97,6 +99,9 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
         coordinates(&format!("{f}.start"), &d.start)?;
         within(&format!("{f}.start_yaw_rad"), d.start_yaw_rad, (-PI, PI), "rad")?;
         if let Some(problem) = placement_problem(space, &d.start, hold, &why) {
+            return Err((format!("{f}.start"), problem));
+        }
+        if let Some(problem) = moving_start_problem(&moving, &d.start, hold, &why) {
             return Err((format!("{f}.start"), problem));
         }
         for (j, (other, ov)) in s.drones[..k].iter().zip(vehicles).enumerate() {
@@ -173,6 +178,133 @@ fn obstacles(s: &Scenario) -> Result<(), Invalid> {
         }
     }
     Ok(())
+}
+
+/// Checks the moving obstacles and returns their scripts (valid), in scenario order: count,
+/// names (unique among every name a collision report may give: obstacles, moving obstacles,
+/// room sides and drones), the box, the script's numbers ([`MovingBox::validate`]), its top
+/// speed and reach, and the prediction.
+fn moving_obstacles(s: &Scenario) -> Result<Vec<MovingBox>, Invalid> {
+    count_within("moving_obstacles (count)", s.moving_obstacles.len(), (0, ranges::MAX_MOVING_OBSTACLES))?;
+    let mut taken: HashSet<&str> = RoomFace::ALL.iter().map(|f| f.name()).collect();
+    taken.extend(s.obstacles.iter().map(|o| o.name.as_str()));
+    taken.extend(s.drones.iter().map(|d| d.name.as_str()));
+    let mut scripts = Vec::with_capacity(s.moving_obstacles.len());
+    for (k, m) in s.moving_obstacles.iter().enumerate() {
+        let f = format!("moving_obstacles[{k}]");
+        ranges::name(&format!("{f}.name"), &m.name)?;
+        if !taken.insert(m.name.as_str()) {
+            return Err((
+                format!("{f}.name"),
+                format!(
+                    "= \"{}\": must differ from every obstacle, moving obstacle, drone and room side (`floor`, `wall_x_min`, ...): collision reports name it",
+                    m.name
+                ),
+            ));
+        }
+        coordinates(&format!("{f}.center"), &m.center)?;
+        for i in 0..3 {
+            let field = format!("{f}.half_extents[{i}]");
+            positive_up_to(&field, m.half_extents[i], ranges::MAX_ROOM_EXTENT_M, "m")?;
+        }
+        match &m.motion {
+            Motion::Loop { waypoints, .. } => {
+                let count = waypoints.len();
+                count_within(
+                    &format!("{f}.motion.waypoints (count)"),
+                    count,
+                    (1, ranges::MAX_LOOP_WAYPOINTS),
+                )?;
+                for (j, w) in waypoints.iter().enumerate() {
+                    coordinates(&format!("{f}.motion.waypoints[{j}]"), w)?;
+                }
+            }
+            Motion::Bounce { min, max, .. } => {
+                coordinates(&format!("{f}.motion.min"), min)?;
+                coordinates(&format!("{f}.motion.max"), max)?;
+            }
+            Motion::Circle { .. } | Motion::Sine { .. } => {}
+        }
+        let script = m.script();
+        script.validate().map_err(|MotionError::Invalid { field, allowed }| {
+            (format!("{f}.{field}"), format!("= {}: must be {allowed}", motion_value(m, field)))
+        })?;
+        let speed = script.max_speed_mps();
+        if speed > ranges::MOVING_OBSTACLE_SPEED_MPS {
+            return Err((
+                format!("{f}.motion"),
+                format!(
+                    "= {}: its centre reaches {speed:.3} m/s, more than the {} m/s allowed",
+                    motion_text(&m.motion),
+                    ranges::MOVING_OBSTACLE_SPEED_MPS
+                ),
+            ));
+        }
+        let path = script.swept(0.0, f64::INFINITY);
+        let c = ranges::MAX_COORDINATE_M;
+        if (0..3).any(|i| path.min[i] < -c || path.max[i] > c) {
+            return Err((
+                format!("{f}.motion"),
+                format!(
+                    "= {}: the box's path reaches {} to {}, beyond the {c} m from the origin allowed",
+                    motion_text(&m.motion),
+                    fmt3(&path.min.into()),
+                    fmt3(&path.max.into())
+                ),
+            ));
+        }
+        if let ObstaclePrediction::ConstantVelocity { accel_bound_mps2 } = m.prediction {
+            let field = format!("{f}.prediction.ConstantVelocity.accel_bound_mps2");
+            within(&field, accel_bound_mps2, ranges::PREDICTION_ACCEL_MPS2, "m/s^2")?;
+        }
+        scripts.push(script);
+    }
+    Ok(scripts)
+}
+
+/// A motion as a scenario file writes it (RON).
+fn motion_text(m: &Motion) -> String {
+    ron::to_string(m).unwrap_or_else(|_| format!("{m:?}"))
+}
+
+/// The value of the field of a moving obstacle that [`MovingBox::validate`] names, as written.
+fn motion_value(m: &MovingObstacleSpec, field: &str) -> String {
+    match (&m.motion, field) {
+        (_, "center") => fmt3(&m.center),
+        (_, "half_extents") => fmt3(&m.half_extents),
+        (Motion::Bounce { velocity_mps, .. }, "motion.velocity_mps") => fmt3(velocity_mps),
+        (Motion::Bounce { min, max, .. }, _) => format!("{} / {}", fmt3(min), fmt3(max)),
+        (Motion::Loop { waypoints, .. }, "motion.waypoints") => ron::to_string(waypoints).unwrap_or_default(),
+        (Motion::Loop { speed_mps, .. }, _) => speed_mps.to_string(),
+        (Motion::Circle { radius_m, .. }, "motion.radius_m") => radius_m.to_string(),
+        (Motion::Circle { period_s, .. } | Motion::Sine { period_s, .. }, "motion.period_s") => {
+            period_s.to_string()
+        }
+        (Motion::Circle { phase_rad, .. } | Motion::Sine { phase_rad, .. }, "motion.phase_rad") => {
+            phase_rad.to_string()
+        }
+        (Motion::Sine { amplitude_m, .. }, _) => fmt3(amplitude_m),
+        (Motion::Circle { .. }, _) => motion_text(&m.motion),
+    }
+}
+
+/// Where a sphere of `radius` at `p` comes too close to a moving box at `t = 0`, if anywhere;
+/// `what` says where the radius comes from.
+fn moving_start_problem(moving: &[MovingBox], p: &Vec3, radius: f64, what: &str) -> Option<String> {
+    moving.iter().find_map(|m| {
+        let gap = m.aabb_at(0.0).distance(&(*p).into());
+        if gap <= 0.0 {
+            Some(format!("= {}: inside moving obstacle `{}` at t = 0 ({what})", fmt3(p), m.name))
+        } else if gap < radius {
+            Some(format!(
+                "= {}: {gap:.4} m from moving obstacle `{}` at t = 0, closer than the {radius:.4} m it needs ({what})",
+                fmt3(p),
+                m.name
+            ))
+        } else {
+            None
+        }
+    })
 }
 
 /// The vehicle's hover thrust with the scenario's gravity (which overrides the vehicle file's)
