@@ -1,7 +1,8 @@
 //! The physics plant: rapier3d-f64 owns the truth.
 //!
 //! Each drone is a dynamic rigid body with the vehicle's mass and inertia and a sphere collider;
-//! obstacles and the room's floor, ceiling and sides are static cuboids. One control step holds
+//! obstacles and the room's floor, ceiling and sides are static cuboids; moving obstacles are
+//! kinematic cuboids that follow their scripts in simulation time. One control step holds
 //! the commanded motor thrusts (clamped to the motor bounds) over `substeps` physics steps:
 //! thrust along body +z and the mixer's torques, rotated into the world frame, plus a bounded
 //! random disturbance drawn once per control step from a seeded stream.

@@ -5,6 +5,7 @@ use crate::disturbance::DisturbanceStream;
 use nalgebra::{UnitQuaternion, Vector3};
 use rapier3d_f64::glamx::DPose3;
 use rapier3d_f64::prelude::*;
+use safeflight_free_space::MovingBox;
 use safeflight_vehicle::{Input, QuadrotorModel, State};
 use std::sync::Arc;
 
@@ -74,13 +75,28 @@ struct DroneBody {
     frozen: bool,
 }
 
+/// A box moved along its script: a kinematic position-based body whose next pose is set at
+/// every physics substep, so that rapier gives it the velocity that reaches it.
+struct MovingBody {
+    body: RigidBodyHandle,
+    script: MovingBox,
+    /// The script's top speed [m/s] (for [`Plant::no_solver_contact_possible`]).
+    max_speed_mps: f64,
+}
+
 /// Most moving drones for which [`Plant::step`] looks for steps that cannot have a contact: the
 /// test is pairwise, and with more drones it costs what the skipped passes save (callgrind of
 /// `bench-case`: 4 drones 461.7 M instructions with it, 461.4 M without; 16 drones 1820 M and
 /// 1802 M; one drone on paper_maze saves about 10 M).
 const IDLE_GATE_MAX_DRONES: usize = 1;
 
-/// The physics world: drones, obstacles and the room, stepped at the control rate.
+/// The physics world: drones, obstacles, moving obstacles and the room, stepped at the control
+/// rate.
+///
+/// Moving obstacles are kinematic bodies that follow their scripts in simulation time: a step
+/// from `t0` moves each to `center_at(t0 + (k + 1) dt / substeps)` over substep `k`, pushing
+/// the drones in their way (with the box's velocity) and counting those contacts like any
+/// other.
 ///
 /// ## Performance note
 /// All drones share one rapier world and one step, so contacts between drones are found too.
@@ -94,6 +110,10 @@ pub struct Plant {
     touching_now: Vec<u32>,
     /// The static boxes (centre, half extents) [m], for [`Self::no_solver_contact_possible`].
     boxes: Vec<(Vector3<f64>, Vector3<f64>)>,
+    /// The moving boxes, in the order they were added.
+    moving: Vec<MovingBody>,
+    /// Control steps taken by [`Self::step`] (its clock: `steps * dt`).
+    steps: u64,
     /// rapier's (PGS, stabilization) iterations per internal substep when a contact is possible.
     solver_passes: (usize, usize),
     /// Skip the solver passes of the steps that cannot have a contact (off only in tests).
@@ -125,6 +145,8 @@ impl Plant {
             drones: Vec::new(),
             touching_now: Vec::new(),
             boxes: Vec::new(),
+            moving: Vec::new(),
+            steps: 0,
             solver_passes,
             skip_idle_solver_passes: true,
             quarantined: Vec::new(),
@@ -150,6 +172,30 @@ impl Plant {
     /// Adds a static axis-aligned box obstacle, centre and half extents \[m\].
     pub fn add_obstacle(&mut self, name: &str, center: Vector3<f64>, half_extents: Vector3<f64>) {
         self.add_static_box(name, center, half_extents);
+    }
+
+    /// Adds a box that moves along `script` (named `script.name` in contacts), placed where the
+    /// script has it at time `t_s` \[s\] (0 before the first step). The script must be valid
+    /// ([`MovingBox::validate`]).
+    pub fn add_moving_obstacle(&mut self, script: MovingBox, t_s: f64) {
+        let id = self.names.len() as u128;
+        self.names.push(script.name.clone());
+        let center = script.center_at(t_s);
+        let body = RigidBodyBuilder::kinematic_position_based()
+            .translation(to_glam(&center))
+            .can_sleep(false)
+            .build();
+        let body = self.world.bodies.insert(body);
+        let [hx, hy, hz] = script.half_extents;
+        let collider = ColliderBuilder::cuboid(hx, hy, hz).user_data(id).build();
+        self.world.colliders.insert_with_parent(collider, body, &mut self.world.bodies);
+        let max_speed_mps = script.max_speed_mps();
+        self.moving.push(MovingBody { body, script, max_speed_mps });
+    }
+
+    /// The centre of each moving obstacle now \[m\], in the order they were added.
+    pub fn moving_obstacle_centers(&self) -> Vec<Vector3<f64>> {
+        self.moving.iter().map(|m| from_glam(self.world.bodies[m.body].translation())).collect()
     }
 
     /// Encloses the room `[min, max]` \[m\] with a floor, a ceiling and four sides.
@@ -275,11 +321,20 @@ impl Plant {
         ])
     }
 
-    /// Advances the world by one control step of `dt` \[s\]: `substeps` physics steps holding each
-    /// drone's command and its disturbance sample. Returns the contacts that began.
+    /// Advances the world by one control step of `dt` \[s\] from the time `steps * dt` (`steps`:
+    /// the control steps taken so far): [`Self::step_from`] on the plant's own clock.
     pub fn step(&mut self, dt: f64) -> Vec<ContactStart> {
+        self.step_from(self.steps as f64 * dt, dt)
+    }
+
+    /// Advances the world by one control step of `dt` \[s\] that starts at simulation time `t0_s`
+    /// \[s\]: `substeps` physics steps holding each drone's command and its disturbance sample,
+    /// each moving obstacle reaching its scripted pose at the end of each substep. Returns the
+    /// contacts that began.
+    pub fn step_from(&mut self, t0_s: f64, dt: f64) -> Vec<ContactStart> {
         let n = self.settings.substeps.max(1);
         self.world.integration_parameters.dt = dt / n as f64;
+        self.steps += 1;
         // One sample per drone and control step, drawn in drone order (kept in the drone: no
         // allocation per step).
         for d in &mut self.drones {
@@ -304,13 +359,19 @@ impl Plant {
                 body.add_force(to_glam(&force), true);
                 body.add_torque(to_glam(&torque), true);
             }
+            let t_end = t0_s + dt * (substep + 1) as f64 / n as f64;
+            for m in &self.moving {
+                let next = m.script.center_at(t_end);
+                self.world.bodies[m.body].set_next_kinematic_translation(to_glam(&next));
+            }
             // The PGS and stabilization passes only solve constraints: with no solver contact
             // (and no joint) they change nothing, so steps that cannot have one skip them.
-            let (pgs, stabilization) = if self.skip_idle_solver_passes && self.no_solver_contact_possible() {
-                (0, 0)
-            } else {
-                self.solver_passes
-            };
+            let (pgs, stabilization) =
+                if self.skip_idle_solver_passes && self.no_solver_contact_possible(t_end) {
+                    (0, 0)
+                } else {
+                    self.solver_passes
+                };
             let ip = &mut self.world.integration_parameters;
             ip.num_internal_pgs_iterations = pgs;
             ip.num_internal_stabilization_iterations = stabilization;
@@ -321,12 +382,14 @@ impl Plant {
         started
     }
 
-    /// Whether the next rapier step surely has no solver contact: every moving drone is farther
-    /// from every box and every other drone than twice the prediction distance plus twice the
-    /// distance the two can close in one step. rapier only makes solver contacts closer than the
-    /// prediction distance (or that close within the step), measured at the poses the step
-    /// starts from, which are the current ones.
-    fn no_solver_contact_possible(&self) -> bool {
+    /// Whether the next rapier step (ending at `t_end_s` \[s\]) surely has no solver contact:
+    /// every moving drone is farther from every box and every other drone than twice the
+    /// prediction distance plus twice the distance the two can close in one step. rapier only
+    /// makes solver contacts closer than the prediction distance (or that close within the
+    /// step), measured at the poses the step starts from, which are the current ones; a moving
+    /// box counts with the hull of its poses over the step (from its current pose to its next)
+    /// and its top speed.
+    fn no_solver_contact_possible(&self, t_end_s: f64) -> bool {
         if self.drones.iter().filter(|d| !d.frozen).count() > IDLE_GATE_MAX_DRONES {
             return false;
         }
@@ -346,6 +409,15 @@ impl Plant {
             for (center, half) in &self.boxes {
                 let outside = ((p - center).abs() - half).map(|v| v.max(0.0)).norm();
                 if !clear(outside - r, speed) {
+                    return false;
+                }
+            }
+            for m in &self.moving {
+                let now = from_glam(self.world.bodies[m.body].translation());
+                let half = Vector3::from(m.script.half_extents);
+                let hull =
+                    m.script.swept(t_end_s - dt, t_end_s).including(&(now - half)).including(&(now + half));
+                if !clear(hull.distance(&p) - r, speed + m.max_speed_mps) {
                     return false;
                 }
             }

@@ -4,16 +4,19 @@ use crate::{DisturbanceStream, PlantBody, PlantResource};
 use bevy_ecs::prelude::*;
 use safeflight_core::{
     AppliedControl, CollisionRecord, Collisions, Drone, InitialState, Journal, MeasuredState, MissionPhase,
-    MissionStatus, Obstacle, Room, RunState, Severity, SimClock, Vehicle,
+    MissionStatus, MovingObstacle, Obstacle, Room, RunState, Severity, SimClock, Vehicle,
 };
 
-/// Creates the room's walls once, a static box for each new obstacle, and a body for each new
+/// Creates the room's walls once, a static box for each new obstacle, a kinematic box for each
+/// new moving obstacle (where its script has it now, in spawn order) and a body for each new
 /// drone (in the order of the drones' scenario index, so that runs are reproducible).
 pub fn create_bodies(
     mut commands: Commands,
     mut plant: ResMut<PlantResource>,
+    clock: Res<SimClock>,
     room: Option<Res<Room>>,
     obstacles: Query<&Obstacle, Added<Obstacle>>,
+    moving: Query<&MovingObstacle, Added<MovingObstacle>>,
     drones: Query<(Entity, &Drone, &Vehicle, &InitialState), Without<PlantBody>>,
 ) {
     let plant = &mut *plant;
@@ -25,6 +28,9 @@ pub fn create_bodies(
     }
     for o in &obstacles {
         plant.plant.add_obstacle(&o.name, o.center, o.half_extents);
+    }
+    for m in &moving {
+        plant.plant.add_moving_obstacle(m.script.clone(), clock.time_s());
     }
     let mut new: Vec<_> = drones.iter().collect();
     new.sort_by_key(|(_, d, _, _)| d.index);
@@ -97,7 +103,7 @@ pub fn actuate_plant(
         }
         plant.plant.set_command(body.id, &u.0);
     }
-    let contacts = plant.plant.step(clock.dt_s);
+    let contacts = plant.plant.step_from(clock.time_s(), clock.dt_s);
     for id in plant.plant.take_quarantined() {
         if let Some((drone, mut body, ..)) = drones.iter_mut().find(|d| d.1.id == id) {
             let msg = format!(

@@ -250,3 +250,112 @@ fn a_drone_passing_the_edge_of_a_beam_feels_no_stale_contact() {
         }
     }
 }
+
+/// A box of half extents (0.1, 0.2, 0.2) that starts at x = -0.6 and slides along +x at 0.5 m/s
+/// (bouncing at x = 0.6), its centre at height 1 m and `y` \[m\].
+fn sliding_box(y: f64) -> MovingBox {
+    use safeflight_free_space::Motion;
+    MovingBox {
+        name: "door".into(),
+        center: [-0.6, y, 1.0],
+        half_extents: [0.1, 0.2, 0.2],
+        motion: Motion::Bounce { velocity_mps: [0.5, 0.0, 0.0], min: [-0.6, y, 1.0], max: [0.6, y, 1.0] },
+    }
+}
+
+/// A hovering drone at (0, 0, 1) next to `script` for `steps` control steps: its states and the
+/// contacts that began, after each step, with or without the idle gate.
+fn hover_next_to(
+    script: Option<MovingBox>,
+    steps: usize,
+    skip: bool,
+) -> (Vec<State>, Vec<Vec<ContactStart>>) {
+    let m = model();
+    let mut plant = Plant::new(PlantSettings::default());
+    plant.skip_idle_solver_passes = skip;
+    plant.add_room(Vector3::new(-1.0, -1.0, -0.1), Vector3::new(1.0, 1.0, 2.0));
+    if let Some(script) = script {
+        plant.add_moving_obstacle(script, 0.0);
+    }
+    let id = plant.add_drone("cf1", m.clone(), &hover_state(1.0), None);
+    let (mut states, mut contacts) = (Vec::new(), Vec::new());
+    for _ in 0..steps {
+        plant.set_command(id, &m.hover_input());
+        contacts.push(plant.step(0.02));
+        states.push(plant.state(id));
+    }
+    (states, contacts)
+}
+
+#[test]
+fn a_moving_box_follows_its_script_in_simulation_time() {
+    let script = sliding_box(0.5);
+    let mut plant = Plant::new(PlantSettings::default());
+    plant.add_moving_obstacle(script.clone(), 0.0);
+    for step in 1..=150 {
+        plant.step(0.02);
+        let c = plant.moving_obstacle_centers()[0];
+        let want = script.center_at(step as f64 * 0.02);
+        assert!((c - want).norm() < 1e-12, "step {step}: {c} vs {want}");
+    }
+    // The step's start time comes from the caller (the simulation clock).
+    plant.step_from(10.0, 0.02);
+    assert!((plant.moving_obstacle_centers()[0] - script.center_at(10.02)).norm() < 1e-12);
+}
+
+#[test]
+fn a_box_sliding_into_a_hovering_drone_pushes_it_with_a_contact_named_after_the_box() {
+    let (states, contacts) = hover_next_to(Some(sliding_box(0.0)), 100, true);
+    let contacts = contacts.concat();
+    assert!(!contacts.is_empty(), "no contact");
+    assert_eq!(contacts[0].with, "door");
+    assert_eq!(contacts[0].drone, DroneId(0));
+    // The box's face meets the drone's sphere at x = -0.07 after (0.6 - 0.1 - 0.07) / 0.5 s.
+    let first = states.iter().position(|x| x[3] > 0.1).expect("the drone is pushed along +x");
+    assert!((40..=46).contains(&first), "pushed from step {first}");
+    let x = states.last().unwrap();
+    assert!(x[0] > 0.1, "carried along by the box: x = {}", x[0]);
+}
+
+/// A box passing a hovering drone 5 mm clear leaves it exactly as without the box; at every
+/// gap, closer ones included, the drone's state departs from the free flight only after a
+/// contact with the box was counted.
+#[test]
+fn no_force_reaches_a_drone_from_a_passing_box_without_a_counted_contact() {
+    let r = model().params.collision_radius_m;
+    let (free, _) = hover_next_to(None, 150, true);
+    let mut touched = 0;
+    for gap_mm in [-1.0, 0.0, 0.05, 0.2, 1.0, 3.0, 5.0] {
+        // The box's face passes at `gap_mm` from the sphere's side at y = -r.
+        let (passed, contacts) = hover_next_to(Some(sliding_box(-(r + gap_mm * 1e-3 + 0.2))), 150, true);
+        let first_contact = contacts.iter().position(|c| c.iter().any(|c| c.with == "door"));
+        let departure = passed.iter().zip(&free).position(|(a, b)| (a - b).amax() > 0.0);
+        if let Some(k) = departure {
+            assert!(
+                first_contact.is_some_and(|c| c <= k),
+                "gap {gap_mm} mm: pushed at step {k}, contact {first_contact:?}"
+            );
+            touched += 1;
+        }
+        if gap_mm >= 3.0 {
+            assert!(first_contact.is_none() && departure.is_none(), "gap {gap_mm} mm: {contacts:?}");
+        }
+    }
+    assert!(touched >= 2, "the overlapping passes push the drone ({touched})");
+}
+
+/// The idle gate sees moving boxes: a box sliding into a drone gives bit for bit the states and
+/// contacts of the plant that always runs the solver passes, and the same run twice the same.
+#[test]
+fn skipping_idle_solver_passes_is_bit_identical_with_a_moving_box() {
+    let bits = |xs: &[State]| xs.iter().flat_map(|x| x.iter().map(|v| v.to_bits())).collect::<Vec<_>>();
+    for y in [0.0, -0.277, 0.25] {
+        let (skipped, contacts) = hover_next_to(Some(sliding_box(y)), 150, true);
+        let (reference, reference_contacts) = hover_next_to(Some(sliding_box(y)), 150, false);
+        assert_eq!(contacts, reference_contacts, "y = {y}");
+        assert!(bits(&skipped) == bits(&reference), "y = {y}");
+        let (again, again_contacts) = hover_next_to(Some(sliding_box(y)), 150, true);
+        assert_eq!(contacts, again_contacts, "y = {y}");
+        assert!(bits(&skipped) == bits(&again), "y = {y}");
+    }
+}
