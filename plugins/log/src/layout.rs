@@ -4,9 +4,10 @@
 //! no topic wildcards), so a layout that plots every drone must list every drone's topics: the
 //! log writes one for the run's drones next to the log file (`run.mcap` -> `run.layout.json`,
 //! *Layout -> Import from file*). The 3D panel shows `/scene` and `/tf` (every drone's body,
-//! start, goal, trail and paths) and the Log panel shows `/events` (every journal entry).
+//! start, goal, trail and paths) and `/scene/moving` (the moving obstacles, when the run has
+//! some), and the Log panel shows `/events` (every journal entry).
 
-use crate::{EVENTS_TOPIC, LogError, SCENE_TOPIC, TF_TOPIC, WORLD_FRAME};
+use crate::{EVENTS_TOPIC, LogError, MOVING_SCENE_TOPIC, SCENE_TOPIC, TF_TOPIC, WORLD_FRAME};
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 
@@ -82,7 +83,11 @@ fn three_d() -> Value {
         "followTf": WORLD_FRAME,
         "scene": { "enableStats": false, "transforms": { "showLabel": true, "axisScale": 0.15 } },
         "transforms": {},
-        "topics": { SCENE_TOPIC: { "visible": true }, TF_TOPIC: { "visible": true } },
+        "topics": {
+            SCENE_TOPIC: { "visible": true },
+            MOVING_SCENE_TOPIC: { "visible": true },
+            TF_TOPIC: { "visible": true }
+        },
         "layers": {
             "grid": {
                 "visible": true, "frameLocked": true, "label": "Grid", "instanceId": "grid",

@@ -11,6 +11,7 @@
 //! |---|---|---|
 //! | `/tf` | `foxglove.FrameTransform` (`world` -> drone name, ZYX angles) | each logged step, per drone |
 //! | `/scene` | `foxglove.SceneUpdate` (room edges, obstacle cubes, telemetry paths; per drone its body in its frame, start, goal and trail) | every `scene_period_s`, and when a path changes |
+//! | `/scene/moving` | `foxglove.SceneUpdate` (one translucent orange cube `moving/<name>` per moving obstacle, where it is) | each logged step, if the run has moving obstacles |
 //! | `/<drone>/state` | `safeflight.State` (x, y, z, vx, vy, vz, roll, pitch, yaw, p, q, r) | each logged step |
 //! | `/<drone>/reference` | `safeflight.Reference` (x, y, z, vx, vy, vz, yaw) | each logged step |
 //! | `/<drone>/u_des`, `/<drone>/u_safe` | `safeflight.MotorThrusts` (f1..f4, total \[N\]) | each logged step |
@@ -48,13 +49,15 @@ pub use layout::{LayoutDrone, foxglove_layout, layout_path, write_layout};
 pub use messages::RUN_LOG_NAME;
 pub use plugin::{McapLog, McapLogPlugin, finish_log};
 pub use recorder::{
-    DroneId, EVENTS_TOPIC, METADATA_NAME, McapRecorder, RunInfo, SCENE_TOPIC, SceneDrone, ScenePath,
-    TF_TOPIC, WORLD_FRAME,
+    DroneId, EVENTS_TOPIC, METADATA_NAME, MOVING_SCENE_TOPIC, McapRecorder, RunInfo, SCENE_TOPIC, SceneDrone,
+    ScenePath, TF_TOPIC, WORLD_FRAME,
 };
 pub use recovery::readable_until_s;
+pub use scene::MovingBoxPose;
 pub use settings::LogSettings;
 pub use systems::{
-    WALL_CLOCK_PREFIX, close_chunk_on_period, log_drones, log_events, log_scene, write_layout_once,
+    WALL_CLOCK_PREFIX, close_chunk_on_period, log_drones, log_events, log_moving_obstacles, log_scene,
+    write_layout_once,
 };
 
 /// Everything a runner usually needs.

@@ -1,7 +1,9 @@
 //! The wiring: the recorder as a resource, the log systems in `SimSystems::Log`.
 
 use crate::layout::{layout_path, write_layout};
-use crate::systems::{close_chunk_on_period, log_drones, log_events, log_scene, write_layout_once};
+use crate::systems::{
+    close_chunk_on_period, log_drones, log_events, log_moving_obstacles, log_scene, write_layout_once,
+};
 use crate::trail::Trails;
 use crate::{LogError, LogSettings, McapRecorder, RunInfo};
 use bevy_app::{App, Plugin};
@@ -52,7 +54,14 @@ impl Plugin for McapLogPlugin {
         }
         app.add_systems(
             SimStep,
-            (log_scene, log_drones, write_layout_once, log_events, close_chunk_on_period)
+            (
+                log_scene,
+                log_moving_obstacles,
+                log_drones,
+                write_layout_once,
+                log_events,
+                close_chunk_on_period,
+            )
                 .chain()
                 .in_set(SimSystems::Log),
         );

@@ -5,7 +5,7 @@ use crate::drone_marks::{DroneBody, GoalRegion, drone_color};
 use crate::foxglove::{FrameTransform, Quaternion, Time, Vector3};
 use crate::layout::LayoutDrone;
 use crate::messages::{LogMsg, RecordMsg, ReferenceMsg, StateMsg, ThrustMsg};
-use crate::scene::{self, DroneMarks, MarkIds, PathLine};
+use crate::scene::{self, DroneMarks, MarkIds, MovingBoxPose, PathLine};
 use crate::schemas::{self, MESSAGE_ENCODING, SCHEMA_ENCODING, minify_json, names};
 use crate::{LogError, LogSettings};
 use mcap::records::{MessageHeader, Metadata};
@@ -27,6 +27,9 @@ pub const METADATA_NAME: &str = "safeflight";
 pub const TF_TOPIC: &str = "/tf";
 /// Topic of the scene (room, obstacles, paths).
 pub const SCENE_TOPIC: &str = "/scene";
+/// Topic of the moving obstacles' poses (`foxglove.SceneUpdate`, one cube `moving/<name>` each,
+/// every logged step; registered with the first such message).
+pub const MOVING_SCENE_TOPIC: &str = "/scene/moving";
 /// Topic of the run's journal entries (`foxglove.Log`, `name` = the drone or `safeflight`).
 pub const EVENTS_TOPIC: &str = "/events";
 
@@ -165,6 +168,8 @@ pub struct McapRecorder {
     schemas: SchemaIds,
     tf: usize,
     scene: usize,
+    /// `/scene/moving`, once a moving obstacle has been written.
+    moving: Option<usize>,
     events: usize,
     drones: Vec<DroneChannels>,
 }
@@ -211,6 +216,7 @@ impl McapRecorder {
             schemas: SchemaIds::default(),
             tf: 0,
             scene: 0,
+            moving: None,
             events: 0,
             drones: Vec::new(),
         };
@@ -405,6 +411,26 @@ impl McapRecorder {
             .collect();
         scene::with_scene_update(time_ns, room, obstacles, &lines, &marks, |msg| {
             write_message(&mut self.out, &mut self.channels[self.scene], time_ns, msg);
+        });
+    }
+
+    /// Writes one `/scene/moving` update ([`MOVING_SCENE_TOPIC`]): each box as a translucent
+    /// orange cube where it is at `time_ns` (entity `moving/<name>`, frame `world`), replacing
+    /// the previous update's. The channel is registered with the first call, so a run without
+    /// moving obstacles has none.
+    pub fn write_moving_obstacles(&mut self, time_ns: u64, boxes: &[MovingBoxPose<'_>]) {
+        let slot = match self.moving {
+            Some(slot) => slot,
+            None => {
+                let schema = self
+                    .add_schema(names::SCENE_UPDATE, minify_json(schemas::SCENE_UPDATE_JSON).into_bytes());
+                let slot = self.add_channel(schema, MOVING_SCENE_TOPIC.into());
+                self.moving = Some(slot);
+                slot
+            }
+        };
+        scene::with_moving_update(time_ns, boxes, |msg| {
+            write_message(&mut self.out, &mut self.channels[slot], time_ns, msg);
         });
     }
 

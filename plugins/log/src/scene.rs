@@ -1,7 +1,8 @@
 //! The scene drawn on `/scene`: the room's edges, the obstacles as boxes, the telemetry paths as
 //! line strips, and each drone's body, start, goal and trail (see [`crate::drone_marks`]);
 //! every entity with infinite lifetime and a stable id, in frame `world` except the bodies, which
-//! are locked to their drone's frame.
+//! are locked to their drone's frame. The moving obstacles are drawn on `/scene/moving`, where
+//! they are at each logged step (see [`with_moving_update`]).
 
 use crate::WORLD_FRAME;
 use crate::drone_marks::{self, BodyPrimitives, DroneBody, GoalRegion};
@@ -160,6 +161,52 @@ pub(crate) fn with_scene_update<R>(
             entities.push(SceneEntity { lines: trail, ..entity(&ids.trail) });
         }
     }
+    f(&SceneUpdate { deletions: EmptyArray, entities: &entities })
+}
+
+/// A moving obstacle where it is at one time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MovingBoxPose<'a> {
+    /// Its name (entity `moving/<name>`).
+    pub name: &'a str,
+    /// Centre \[m\], world frame.
+    pub center: NaVector3<f64>,
+    /// Half extents \[m\].
+    pub half_extents: NaVector3<f64>,
+}
+
+/// Colour of the moving obstacles: translucent orange, apart from the static ones' brick red.
+const MOVING_COLOR: Color = Color { r: 1.0, g: 0.6, b: 0.0, a: 0.6 };
+
+/// Builds the `/scene/moving` update of `boxes` (entity `moving/<name>` each: one cube in frame
+/// `world`, infinite lifetime, replaced by the next update) and hands it to `f`.
+pub(crate) fn with_moving_update<R>(
+    time_ns: u64,
+    boxes: &[MovingBoxPose<'_>],
+    f: impl FnOnce(&SceneUpdate<'_>) -> R,
+) -> R {
+    let timestamp = Time::from_ns(time_ns);
+    let cubes: Vec<CubePrimitive> = boxes
+        .iter()
+        .map(|b| CubePrimitive {
+            pose: Pose { position: (&b.center).into(), orientation: Quaternion::IDENTITY },
+            size: (&(2.0 * b.half_extents)).into(),
+            color: MOVING_COLOR,
+        })
+        .collect();
+    let ids: Vec<String> = boxes.iter().map(|b| format!("moving/{}", b.name)).collect();
+    let meta: Vec<[KeyValuePair; 1]> =
+        boxes.iter().map(|b| [KeyValuePair { key: "name", value: b.name }]).collect();
+    let entities: Vec<SceneEntity> = cubes
+        .iter()
+        .zip(&ids)
+        .zip(&meta)
+        .map(|((cube, id), meta)| SceneEntity {
+            metadata: meta,
+            cubes: std::slice::from_ref(cube),
+            ..blank_entity(timestamp, WORLD_FRAME, id)
+        })
+        .collect();
     f(&SceneUpdate { deletions: EmptyArray, entities: &entities })
 }
 

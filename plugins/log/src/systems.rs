@@ -4,11 +4,12 @@
 use crate::McapLog;
 use crate::drone_marks::{DroneBody, GoalRegion};
 use crate::recorder::{SceneDrone, ScenePath};
+use crate::scene::MovingBoxPose;
 use bevy_ecs::prelude::*;
 use safeflight_core::TelemetryValue;
 use safeflight_core::{
-    AppliedControl, DesiredControl, Drone, InitialState, Journal, MeasuredState, Obstacle, Reference, Room,
-    SimClock, Telemetry, Vehicle,
+    AppliedControl, DesiredControl, Drone, InitialState, Journal, MeasuredState, MovingObstacle, Obstacle,
+    Reference, Room, SimClock, Telemetry, Vehicle,
 };
 use safeflight_mission::Goal;
 use safeflight_vehicle::StateExt;
@@ -154,6 +155,31 @@ pub fn log_scene(
     } else if !paths.is_empty() {
         rec.write_scene(clock.time_ns(), None, &[], &paths);
     }
+}
+
+/// Writes `/scene/moving` at each logged step: every moving obstacle where its script has it at
+/// the start of the step (the drones' logged states are of that time too), sorted by name.
+/// Nothing without moving obstacles.
+pub fn log_moving_obstacles(
+    clock: Res<SimClock>,
+    log: Option<ResMut<McapLog>>,
+    moving: Query<&MovingObstacle>,
+) {
+    let Some(mut log) = log else { return };
+    if moving.is_empty() || !clock.step.is_multiple_of(u64::from(log.settings.every_n_steps)) {
+        return;
+    }
+    let t = clock.time_s();
+    let mut boxes: Vec<MovingBoxPose> = moving
+        .iter()
+        .map(|m| MovingBoxPose {
+            name: &m.script.name,
+            center: m.script.center_at(t),
+            half_extents: m.script.half_extents.into(),
+        })
+        .collect();
+    boxes.sort_by(|a, b| a.name.cmp(b.name));
+    log.recorder.write_moving_obstacles(clock.time_ns(), &boxes);
 }
 
 /// Writes the Foxglove layout of the drones logged so far, once, after the first logged step

@@ -55,6 +55,7 @@ fn the_generated_layout_plots_every_drone_with_fields_of_the_schemas() {
     let config = &l["configById"];
     assert_eq!(config["3D!safeflight"]["followTf"], "world");
     assert_eq!(config["3D!safeflight"]["topics"]["/scene"]["visible"], true);
+    assert_eq!(config["3D!safeflight"]["topics"]["/scene/moving"]["visible"], true);
     assert_eq!(config["RosOut!events"]["topicToRender"], "/events");
     assert!(config.get("Plot!intervention").is_none(), "no filter, no filter panels");
     let paths = plotted(&l);
