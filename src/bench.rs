@@ -293,8 +293,12 @@ pub struct ScalingPoint {
     pub step_mean_us: f64,
     /// Median step time per drone \[us\].
     pub per_drone_us: f64,
-    /// Real-time factor from the median step.
+    /// Real-time factor of the whole run: simulated time over wall time, i.e. the control
+    /// period over the mean step (replanning steps included).
     pub real_time_factor: f64,
+    /// The control period over the median step (what a typical step allows; above the whole
+    /// run's factor when some steps replan).
+    pub real_time_factor_median: f64,
     /// Peak resident memory of the process that ran this case alone, not counting the log (none
     /// is written) \[MB\]; `None` where the system does not report it.
     pub peak_rss_mb: Option<f64>,
@@ -354,7 +358,8 @@ pub fn scaling_case(n: usize, threads: usize) -> ScalingPoint {
         step_median_us: t.median_us,
         step_mean_us: t.mean_us,
         per_drone_us: t.median_us / n as f64,
-        real_time_factor: 1e6 / loaded.scenario.control_rate_hz / t.median_us,
+        real_time_factor: 1e6 / loaded.scenario.control_rate_hz / t.mean_us,
+        real_time_factor_median: 1e6 / loaded.scenario.control_rate_hz / t.median_us,
         peak_rss_mb: peak_rss_bytes().map(|b| b as f64 / 1e6),
     }
 }
@@ -399,17 +404,19 @@ fn scaling_case_in_child(drones: usize, threads: usize) -> Result<ScalingPoint, 
 
 /// The scaling table as text.
 pub fn scaling_text(points: &[ScalingPoint]) -> String {
-    let mut out =
-        String::from("  drones  threads   step median   step mean   per drone   real time   peak RSS\n");
+    let mut out = String::from(
+        "  drones  threads   step median   step mean   per drone   real time (mean)   (median)   peak RSS\n",
+    );
     for p in points {
         out += &format!(
-            "  {:>6} {:>8} {:>10.0} us {:>9.0} us {:>9.0} us {:>10.1}x {:>8} MB\n",
+            "  {:>6} {:>8} {:>10.0} us {:>9.0} us {:>9.0} us {:>17.1}x {:>9.1}x {:>8} MB\n",
             p.drones,
             p.threads,
             p.step_median_us,
             p.step_mean_us,
             p.per_drone_us,
             p.real_time_factor,
+            p.real_time_factor_median,
             p.peak_rss_mb.map_or("-".into(), |m| format!("{m:.0}"))
         );
     }

@@ -381,7 +381,7 @@ impl FilterSettings {
         check("corridor.max_planes", planes as f64, planes <= 64, "must be in 0..=64")?;
         pos("corridor.trust_radius_m", self.corridor.trust_radius_m)?;
         let lookahead = self.moving_lookahead_s;
-        if !(lookahead >= 0.0) {
+        if lookahead.is_nan() || lookahead < 0.0 {
             let allowed = "must be >= 0 (inf: the obstacle's whole path)";
             return Err(SettingsError::OutOfRange { field: "moving_lookahead_s", value: lookahead, allowed });
         }
