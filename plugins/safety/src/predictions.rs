@@ -58,6 +58,61 @@ impl BoxForecast {
     }
 }
 
+/// How wrong the constant-velocity forecasts were: each step, the forecast made `lag` steps
+/// ago for now against where the box is, per box (scripted boxes are exact and not audited).
+#[derive(Clone, Debug, Default)]
+pub struct ForecastAudit {
+    /// Per box (in forecast order): the last `lag + 1` observations `(centre, velocity)`.
+    history: Vec<std::collections::VecDeque<(Vector3<f64>, Vector3<f64>)>>,
+    /// Per box: the largest error seen \[m\] and whether it ever exceeded its bound.
+    pub worst: Vec<(f64, bool)>,
+}
+
+/// One box's forecast that missed: its error beyond the bound it assumed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ForecastMiss {
+    /// The box's name.
+    pub name: String,
+    /// How far ahead the forecast looked \[s\].
+    pub ahead_s: f64,
+    /// Distance between the forecast centre and the true one \[m\].
+    pub error_m: f64,
+    /// The error bound the forecast assumed, `0.5 a ahead^2` \[m\].
+    pub bound_m: f64,
+}
+
+impl ForecastAudit {
+    /// Adds this step's forecasts; returns the boxes whose forecast of `lag` steps of `dt_s`
+    /// ago missed now by more than its bound, the first time each does.
+    pub fn record(&mut self, forecasts: &[BoxForecast], lag: usize, dt_s: f64) -> Vec<ForecastMiss> {
+        self.history.resize_with(forecasts.len(), Default::default);
+        self.worst.resize(forecasts.len(), (0.0, false));
+        let mut misses = Vec::new();
+        for (k, f) in forecasts.iter().enumerate() {
+            let ObstaclePrediction::ConstantVelocity { accel_bound_mps2 } = f.prediction else { continue };
+            let h = &mut self.history[k];
+            h.push_back(f.observed);
+            if h.len() > lag + 1 {
+                h.pop_front();
+            }
+            if h.len() < lag + 1 {
+                continue;
+            }
+            let ahead_s = lag as f64 * dt_s;
+            let (p, v) = h[0];
+            let error_m = (p + v * ahead_s - f.observed.0).norm();
+            let bound_m = 0.5 * accel_bound_mps2 * ahead_s * ahead_s;
+            let worst = &mut self.worst[k];
+            worst.0 = worst.0.max(error_m);
+            if error_m > bound_m + 1e-9 && !worst.1 {
+                worst.1 = true;
+                misses.push(ForecastMiss { name: f.script.name.clone(), ahead_s, error_m, bound_m });
+            }
+        }
+        misses
+    }
+}
+
 /// A drone's plan as the others see it: positions at the plan's steps and how far the drone may
 /// be from each (its radius plus its tube there).
 #[derive(Clone, Debug, Default)]
@@ -170,6 +225,34 @@ mod tests {
         assert!((s.swept(0, 0.0, 0.0).max.y - 1.5).abs() < 1e-9);
         assert!((s.swept(1, 0.0, 0.0).min.x - (0.0 - 0.1)).abs() < 1e-12);
         assert!((s.swept(2, 0.0, 0.0).min.x - (2.0 - 0.1)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_audit_names_a_forecast_that_misses_its_bound_once() {
+        let bounce = MovingBox {
+            name: "b".into(),
+            center: [0.0; 3],
+            half_extents: [0.1; 3],
+            motion: Motion::Bounce {
+                velocity_mps: [0.5, 0.0, 0.0],
+                min: [-0.2, 0.0, 0.0],
+                max: [0.2, 0.0, 0.0],
+            },
+        };
+        let forecast = |t: f64, a: f64| BoxForecast {
+            script: bounce.clone(),
+            prediction: ObstaclePrediction::ConstantVelocity { accel_bound_mps2: a },
+            observed: (bounce.center_at(t), bounce.velocity_at(t)),
+        };
+        for (a, missed) in [(0.1, true), (1e6, false)] {
+            let mut audit = ForecastAudit::default();
+            let mut misses = Vec::new();
+            for k in 0..100 {
+                misses.extend(audit.record(&[forecast(k as f64 * 0.02, a)], 20, 0.02));
+            }
+            assert_eq!(misses.len(), usize::from(missed), "{misses:?}");
+            assert!(audit.worst[0].0 > 0.1, "the bounce turns within the look-ahead");
+        }
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The filter's system: read the drone, run the pure filter, write the command.
 
-use crate::predictions::{BoxForecast, PlanTrack, Surroundings};
+use crate::predictions::{BoxForecast, ForecastAudit, PlanTrack, Surroundings};
 use crate::{DroneSeparation, FilterStats, SafetyFilter};
 use bevy_ecs::prelude::*;
 use nalgebra::Vector3;
@@ -35,6 +35,8 @@ pub struct FilterBuffers {
     /// Every filtered drone's plan track (by `Drone::index` order): this step's for the drones
     /// already filtered, the previous step's for the others.
     tracks: Vec<PlanTrack>,
+    /// How wrong the constant-velocity forecasts were.
+    audit: ForecastAudit,
 }
 
 impl FilterBuffers {
@@ -171,8 +173,18 @@ pub fn filter_controls(
             Arc::new(FreeSpace::new(nothing, Vec::new()).expect("a valid tiny room"))
         });
     let (step, time_s, dt_s) = (clock.step, clock.time_s(), clock.dt_s);
-    let FilterBuffers { jobs, points, forecasts, tracks, .. } = &mut *buffers;
+    let FilterBuffers { jobs, points, forecasts, tracks, audit, .. } = &mut *buffers;
     forecast_boxes(&scene.moving, time_s, dt_s, forecasts);
+    let lag = drones.iter().next().map_or(1, |d| d.4.0.settings().horizon);
+    for miss in audit.record(forecasts, lag, dt_s) {
+        if let Some(j) = journal.as_deref_mut() {
+            let msg = format!(
+                "the constant-velocity forecast of `{}` missed by {:.3} m at {:.2} s ahead, more than the {:.3} m its acceleration bound allows: the filter's certificate does not hold for it",
+                miss.name, miss.error_m, miss.ahead_s, miss.bound_m
+            );
+            j.push(step, time_s, None, Severity::Warning, msg);
+        }
+    }
     let mut items: Vec<_> = drones.iter_mut().collect();
     items.sort_by_key(|item| item.0.index);
 
