@@ -41,9 +41,9 @@ pub enum CollisionPolicy {
 }
 
 /// What was measured of one drone's flight (a drone with it also gets
-/// [`crate::ProximityStats`]).
+/// [`crate::ProximityStats`] and [`crate::ProgressStats`]).
 #[derive(Component, Clone, Debug, Default, PartialEq)]
-#[require(crate::ProximityStats)]
+#[require(crate::ProximityStats, crate::ProgressStats)]
 pub struct FlightStats {
     /// Steps flown.
     pub steps: u64,

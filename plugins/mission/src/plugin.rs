@@ -1,5 +1,6 @@
 //! Mission systems: references from routes, monitoring, the end of the run.
 
+use crate::progress::{ProgressEvent, ProgressSettings, ProgressStats};
 use crate::proximity::{CollisionKind, Nearest, Obstruction, ProximitySettings, ProximityStats, Sphere};
 use crate::{AngleBounds, CollisionPolicy, FlightStats, RouteFollower, nearest_drones, nearest_obstacle};
 use bevy_app::{App, Plugin};
@@ -32,9 +33,9 @@ pub struct Goal {
 }
 
 /// Adds the route follower (in [`SimSystems::Reference`]) and the monitors (in
-/// [`SimSystems::Monitor`]: flights, proximity, the end of the run). Inserts default
-/// [`AngleBounds`], [`CollisionPolicy`] and [`ProximitySettings`] unless the app already has
-/// them.
+/// [`SimSystems::Monitor`]: flights, proximity, progress, the end of the run). Inserts default
+/// [`AngleBounds`], [`CollisionPolicy`], [`ProximitySettings`] and [`ProgressSettings`] unless
+/// the app already has them.
 pub struct MissionPlugin;
 
 impl Plugin for MissionPlugin {
@@ -42,10 +43,13 @@ impl Plugin for MissionPlugin {
         app.init_resource::<AngleBounds>()
             .init_resource::<CollisionPolicy>()
             .init_resource::<ProximitySettings>()
+            .init_resource::<ProgressSettings>()
             .add_systems(SimStep, follow_missions.in_set(SimSystems::Reference))
             .add_systems(
                 SimStep,
-                (monitor_flights, monitor_proximity, finish_runs).chain().in_set(SimSystems::Monitor),
+                (monitor_flights, monitor_proximity, monitor_progress, finish_runs)
+                    .chain()
+                    .in_set(SimSystems::Monitor),
             );
     }
 }
@@ -225,6 +229,60 @@ pub fn monitor_proximity(
                 }
             }
             telemetry.set_record("proximity", clock.step, &fields[..n]);
+        }
+    }
+}
+
+/// Accounts each drone's distance to go to its goal region at the step's measured state in its
+/// [`ProgressStats`] (see [`crate::progress`]; only flying missions stall), writes a journal
+/// warning when a stall begins and a note when it ends, and writes the telemetry record
+/// `progress` (`goal_distance_m` \[m\], `stalled`).
+pub fn monitor_progress(
+    clock: Res<SimClock>,
+    settings: Res<ProgressSettings>,
+    mut journal: ResMut<Journal>,
+    mut drones: Query<(
+        &Drone,
+        &MeasuredState,
+        &Goal,
+        &MissionStatus,
+        &mut ProgressStats,
+        Option<&mut Telemetry>,
+    )>,
+) {
+    let t = clock.time_s();
+    for (drone, x, goal, status, mut stats, telemetry) in &mut drones {
+        let p = x.0.fixed_rows::<3>(0).into_owned();
+        let to_go_m = ((p - goal.center).norm() - goal.radius_m).max(0.0);
+        let flying = status.phase == MissionPhase::Flying;
+        let event = stats.tracker.update(t, to_go_m, flying, &settings);
+        if let Some(event) = event {
+            let (severity, message) = describe_progress(event);
+            journal.push(clock.step, t, Some(&drone.name), severity, message);
+        }
+        if let Some(mut telemetry) = telemetry {
+            telemetry.set_record(
+                "progress",
+                clock.step,
+                &[
+                    ("goal_distance_m", to_go_m.into()),
+                    ("stalled", TelemetryValue::Flag(stats.tracker.is_stalled())),
+                ],
+            );
+        }
+    }
+}
+
+/// The journal entry of a stall beginning (a warning) or ending.
+fn describe_progress(event: ProgressEvent) -> (Severity, String) {
+    match event {
+        ProgressEvent::StallBegan { since_s, to_go_m } => (
+            Severity::Warning,
+            format!("no progress towards the goal for {since_s:.1} s ({to_go_m:.2} m to go)"),
+        ),
+        ProgressEvent::StallEnded { stalled_s, to_go_m, by_progress } => {
+            let why = if by_progress { "progress towards the goal again" } else { "mission over" };
+            (Severity::Info, format!("{why} after {stalled_s:.1} s stalled ({to_go_m:.2} m to go)"))
         }
     }
 }

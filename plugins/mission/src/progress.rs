@@ -1,0 +1,191 @@
+//! Whether each drone is still getting closer to its goal: stalls (deadlock, livelock) detected
+//! and reported, not resolved.
+//!
+//! # What is measured
+//! At each control step `t_k` a drone's **distance to go** is the gap between its position `p`
+//! \[m\] (world frame, the step's measured state) and its goal ball (centre `c`, radius `r`):
+//! `d_k = max(0, |p - c| - r)` \[m\], 0 inside the goal region.
+//!
+//! The tracker keeps an *anchor* `(d_a, t_a)`: the distance at the last step that made
+//! **progress**, i.e. `d_k <= d_a - min_progress_m`, or `d_k = 0` (a drone in its goal region is
+//! holding, not stuck). A drone whose mission is still flying is **stalled** from the first step
+//! with `t_k - t_a >= window_s` until the next step that makes progress, or until its mission is
+//! over (finished or stopped). Each such interval is a [`StallEpisode`]; one still open at the end
+//! of the run is *unresolved* (two drones that stop in front of each other in a corridor for good
+//! is the typical case: a deadlock). A drone going back and forth without getting closer (a
+//! livelock) is stalled the same way, since only the best distance so far counts.
+//!
+//! A route whose waypoints lead away from the goal for longer than the window reads as a stall:
+//! the measure is the distance to the goal, not to the route's next waypoint.
+//!
+//! A non-finite distance (a drone lost to a non-finite state) never counts as progress.
+
+use bevy_ecs::prelude::{Component, Resource};
+
+/// Progress below which a drone has not got closer \[m\], 0.05 m unless set.
+pub const DEFAULT_MIN_PROGRESS_M: f64 = 0.05;
+
+/// Time without progress after which a flying drone is stalled \[s\], 3 s unless set.
+pub const DEFAULT_STALL_WINDOW_S: f64 = 3.0;
+
+/// Slack on the window's comparison of simulation times \[s\], so that a window of 150 steps of
+/// 0.02 s is 3.0 s whatever the rounding of `k dt`.
+const WINDOW_TOLERANCE_S: f64 = 1e-9;
+
+/// Settings of the progress monitor (see the module docs).
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct ProgressSettings {
+    /// A step makes progress when it is at least this much closer to the goal than the anchor
+    /// \[m\] (default [`DEFAULT_MIN_PROGRESS_M`]).
+    pub min_progress_m: f64,
+    /// Time without progress after which a flying drone is stalled \[s\] (default
+    /// [`DEFAULT_STALL_WINDOW_S`]).
+    pub window_s: f64,
+}
+
+impl Default for ProgressSettings {
+    fn default() -> Self {
+        Self { min_progress_m: DEFAULT_MIN_PROGRESS_M, window_s: DEFAULT_STALL_WINDOW_S }
+    }
+}
+
+/// One interval in which a drone was stalled.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StallEpisode {
+    /// Simulation time of the step the stall was detected at \[s\] (the window after the last
+    /// progress).
+    pub start_s: f64,
+    /// Simulation time it ended at: the step that made progress again, the step its mission was
+    /// over, or (while it lasts) the latest step \[s\].
+    pub end_s: f64,
+    /// Whether it has ended (progress again or the mission over); `false` while it lasts.
+    pub ended: bool,
+}
+
+impl StallEpisode {
+    /// Its length \[s\].
+    pub fn duration_s(&self) -> f64 {
+        self.end_s - self.start_s
+    }
+}
+
+/// What an update changed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ProgressEvent {
+    /// A stall began: no progress for `since_s` \[s\], `to_go_m` \[m\] from the goal.
+    StallBegan {
+        /// Time since the last progress \[s\].
+        since_s: f64,
+        /// Distance to go \[m\].
+        to_go_m: f64,
+    },
+    /// A stall ended after `stalled_s` \[s\]: by progress, or because the mission is over.
+    StallEnded {
+        /// Length of the episode \[s\].
+        stalled_s: f64,
+        /// Distance to go \[m\].
+        to_go_m: f64,
+        /// Whether it ended by progress (else the mission is over).
+        by_progress: bool,
+    },
+}
+
+/// One drone's progress towards its goal over a run (see the module docs): plain data, fed one
+/// step at a time by [`ProgressTracker::update`].
+///
+/// ```
+/// # use safeflight_mission::{ProgressEvent, ProgressSettings, ProgressTracker};
+/// let settings = ProgressSettings::default();
+/// let mut tracker = ProgressTracker::default();
+/// // Stuck 1.2 m from the goal from t = 0.
+/// for k in 0..=200 {
+///     tracker.update(f64::from(k) * 0.02, 1.2, true, &settings);
+/// }
+/// assert!(tracker.is_stalled());
+/// assert_eq!(tracker.episodes().len(), 1);
+/// assert!((tracker.stalled_s() - 1.0).abs() < 1e-9);
+/// ```
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ProgressTracker {
+    current_m: Option<f64>,
+    best_m: Option<f64>,
+    anchor: Option<(f64, f64)>,
+    episodes: Vec<StallEpisode>,
+}
+
+impl ProgressTracker {
+    /// Accounts the step at `time_s` \[s\]: the drone is `to_go_m` \[m\] from its goal region (0
+    /// inside it), and its mission is `flying` (neither finished nor stopped). Returns the stall
+    /// that began or ended at this step, if any.
+    pub fn update(
+        &mut self,
+        time_s: f64,
+        to_go_m: f64,
+        flying: bool,
+        settings: &ProgressSettings,
+    ) -> Option<ProgressEvent> {
+        self.current_m = Some(to_go_m);
+        if to_go_m.is_finite() && self.best_m.is_none_or(|b| to_go_m < b) {
+            self.best_m = Some(to_go_m);
+        }
+        let (anchor_m, anchor_s) = *self.anchor.get_or_insert((f64::INFINITY, time_s));
+        let progress = to_go_m <= 0.0 || to_go_m <= anchor_m - settings.min_progress_m;
+        if progress {
+            self.anchor = Some((to_go_m, time_s));
+        }
+        if let Some(open) = self.episodes.last_mut().filter(|e| !e.ended) {
+            open.end_s = time_s;
+            if progress || !flying {
+                open.ended = true;
+                return Some(ProgressEvent::StallEnded {
+                    stalled_s: open.duration_s(),
+                    to_go_m,
+                    by_progress: progress,
+                });
+            }
+            return None;
+        }
+        let since_s = time_s - anchor_s;
+        if flying && !progress && since_s + WINDOW_TOLERANCE_S >= settings.window_s {
+            self.episodes.push(StallEpisode { start_s: time_s, end_s: time_s, ended: false });
+            return Some(ProgressEvent::StallBegan { since_s, to_go_m });
+        }
+        None
+    }
+
+    /// The distance to go at the latest step \[m\]; `None` before the first.
+    pub fn current_m(&self) -> Option<f64> {
+        self.current_m
+    }
+
+    /// The smallest finite distance to go so far \[m\].
+    pub fn best_m(&self) -> Option<f64> {
+        self.best_m
+    }
+
+    /// Whether the drone is stalled at the latest step.
+    pub fn is_stalled(&self) -> bool {
+        self.episodes.last().is_some_and(|e| !e.ended)
+    }
+
+    /// The stall episodes, in order (the last may still be open).
+    pub fn episodes(&self) -> &[StallEpisode] {
+        &self.episodes
+    }
+
+    /// Total time stalled \[s\], an open episode up to the latest step.
+    pub fn stalled_s(&self) -> f64 {
+        self.episodes.iter().map(StallEpisode::duration_s).sum()
+    }
+}
+
+/// A drone's progress towards its goal over the run. Every drone with [`crate::FlightStats`]
+/// has one; [`crate::monitor_progress`] fills it.
+#[derive(Component, Clone, Debug, Default, PartialEq)]
+pub struct ProgressStats {
+    /// The drone's tracker.
+    pub tracker: ProgressTracker,
+}
+
+#[cfg(test)]
+mod test;
