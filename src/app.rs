@@ -22,7 +22,7 @@ use safeflight_mission::{
 use safeflight_physics::{DisturbanceSettings, PhysicsPlugin, PlantSettings};
 use safeflight_planner::{Budget, PlannerSettings, PlanningWorld, TrajectorySettings};
 use safeflight_replan::{PlannedFlight, PlannerLog, ReplanPlugin, ReplanSettings};
-use safeflight_safety::{FilterStats, SafetyFilter, SafetyFilterPlugin};
+use safeflight_safety::{DroneSeparation, FilterStats, SafetyFilter, SafetyFilterPlugin};
 use safeflight_vehicle::{QuadrotorModel, State};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -138,6 +138,7 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
     app.insert_resource(DroneThreads(options.threads.unwrap_or(cores).max(1)));
     if filtered {
         app.add_plugins(SafetyFilterPlugin);
+        app.insert_resource(DroneSeparation(s.filter.separate_drones));
     }
     let planned = s.drones.iter().any(|d| matches!(d.mission, MissionSpec::PlanTo(_)));
     if planned {
@@ -377,6 +378,7 @@ pub fn filter_settings(s: &crate::scenario::Scenario, dt_s: f64) -> FilterSettin
         angle_margin_rad: f.angle_margin_rad,
         terminal: f.terminal.clone(),
         tail_proximal_weight: f.tail_weight,
+        moving_lookahead_s: f.moving_lookahead_s,
         ..FilterSettings::default()
     }
 }

@@ -122,6 +122,21 @@ fn bad_moving_obstacles_name_the_field_and_what_is_allowed() {
             "`moving_obstacles[0].prediction.ConstantVelocity.accel_bound_mps2`",
             "[0, 1000] m/s^2",
         ),
+        // A forecast whose error grows without limit, asked to hold forever.
+        (
+            with(
+                "phase_rad: -1.5707963267948966)",
+                "phase_rad: -1.5707963267948966), prediction: ConstantVelocity(accel_bound_mps2: 1.0)",
+            )
+            .replace("filter: (enabled: false)", "filter: (enabled: false, moving_lookahead_s: inf)"),
+            "`moving_obstacles[0].prediction`",
+            "needs a finite `filter.moving_lookahead_s`",
+        ),
+        (
+            with("filter: (enabled: false)", "filter: (enabled: false, moving_lookahead_s: -1.0)"),
+            "`filter.moving_lookahead_s`",
+            "s (or inf)",
+        ),
         // At t = 0 the box (x from -1.1 to -0.9) holds a drone started at x = -1.
         (
             with("start: (0.0, 0.0, 1.0)", "start: (-1.0, 0.3, 1.0)"),

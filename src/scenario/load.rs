@@ -17,6 +17,10 @@ pub const BUILTIN_SCENARIOS: &[(&str, &str)] = &[
     ("two_drones", include_str!("../../scenarios/two_drones.ron")),
     ("paper_maze_gusts", include_str!("../../scenarios/paper_maze_gusts.ron")),
     ("paper_maze_wind", include_str!("../../scenarios/paper_maze_wind.ron")),
+    ("sliding_door", include_str!("../../scenarios/sliding_door.ron")),
+    ("pendulum", include_str!("../../scenarios/pendulum.ron")),
+    ("maze_crossing", include_str!("../../scenarios/maze_crossing.ron")),
+    ("swap_8", include_str!("../../scenarios/swap_8.ron")),
 ];
 
 /// Vehicles built into the binary, by name.

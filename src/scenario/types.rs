@@ -220,6 +220,12 @@ pub struct FilterSpec {
     /// exact eq. 7 (`u(0)` closest to `u_des` among every certified plan; more fallbacks in
     /// closed loop, see the README).
     pub tail_weight: f64,
+    /// Keep the drones apart: each drone's filter keeps its plan off the other drones' plans
+    /// (one after the other, in the drones' order; see `safeflight_safety::predictions`).
+    pub separate_drones: bool,
+    /// How long after a plan's end its hover point must stay off every moving obstacle \[s\]
+    /// (`inf`: off the obstacle's whole path; see `safeflight_filter::FilterSettings`).
+    pub moving_lookahead_s: f64,
 }
 
 impl Default for FilterSpec {
@@ -235,6 +241,8 @@ impl Default for FilterSpec {
             angle_margin_rad: 1e-3,
             terminal: safeflight_filter::TerminalSetSettings::default(),
             tail_weight: 1.0,
+            separate_drones: true,
+            moving_lookahead_s: 1.0,
         }
     }
 }

@@ -80,6 +80,16 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
     // The clearances before the placements that use them.
     planner(s)?;
     filter(&s.filter)?;
+    if s.filter.moving_lookahead_s == f64::INFINITY
+        && let Some(k) = s.moving_obstacles.iter().position(|m| {
+            matches!(m.prediction, safeflight_core::ObstaclePrediction::ConstantVelocity { .. })
+        })
+    {
+        return Err((
+            format!("moving_obstacles[{k}].prediction"),
+            "= ConstantVelocity(..): its error bound grows without limit, so it needs a finite `filter.moving_lookahead_s`; use `Script` or a finite look-ahead".into(),
+        ));
+    }
     count_within("drones (count)", s.drones.len(), (1, ranges::MAX_DRONES))?;
     // Built once for every placement below (the room and the obstacles are valid by now).
     let space = crate::app::free_space(s).ok();
@@ -457,5 +467,8 @@ fn filter(f: &FilterSpec) -> Result<(), Invalid> {
         within(&format!("filter.terminal.braking_q[{i}]"), *v, (0.0, ranges::MAX_LQR_WEIGHT), "")?;
     }
     positive_up_to("filter.terminal.braking_r", t.braking_r, ranges::MAX_LQR_WEIGHT, "1/N^2")?;
+    if f.moving_lookahead_s != f64::INFINITY {
+        within("filter.moving_lookahead_s", f.moving_lookahead_s, ranges::MOVING_LOOKAHEAD_S, "s (or inf)")?;
+    }
     within("filter.tail_weight", f.tail_weight, ranges::TAIL_WEIGHT, "")
 }
