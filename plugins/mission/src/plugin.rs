@@ -237,6 +237,7 @@ pub fn monitor_proximity(
 /// [`ProgressStats`] (see [`crate::progress`]; only flying missions stall), writes a journal
 /// warning when a stall begins and a note when it ends, and writes the telemetry record
 /// `progress` (`goal_distance_m` \[m\], `stalled`).
+#[allow(clippy::type_complexity)]
 pub fn monitor_progress(
     clock: Res<SimClock>,
     settings: Res<ProgressSettings>,

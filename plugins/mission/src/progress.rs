@@ -6,21 +6,30 @@
 //! \[m\] (world frame, the step's measured state) and its goal ball (centre `c`, radius `r`):
 //! `d_k = max(0, |p - c| - r)` \[m\], 0 inside the goal region.
 //!
-//! The tracker keeps an *anchor* `(d_a, t_a)`: the distance at the last step that made
-//! **progress**, i.e. `d_k <= d_a - min_progress_m`, or `d_k = 0` (a drone in its goal region is
-//! holding, not stuck). A drone whose mission is still flying is **stalled** from the first step
-//! with `t_k - t_a >= window_s` until the next step that makes progress, or until its mission is
-//! over (finished or stopped). Each such interval is a [`StallEpisode`]; one still open at the end
-//! of the run is *unresolved* (two drones that stop in front of each other in a corridor for good
-//! is the typical case: a deadlock). A drone going back and forth without getting closer (a
-//! livelock) is stalled the same way, since only the best distance so far counts.
+//! Let `b_k = min_{j <= k} d_j` be the best distance so far. The step makes **progress** when
+//! the best distance improved by at least `min_progress_m` over the last `window_s`,
+//! `b(t_k - window_s) - b_k >= min_progress_m` (`b` at the latest step at or before that time),
+//! or when `d_k = 0` (a drone in its goal region is holding, not stuck). A drone whose mission is
+//! still flying is **stalled** at every step without progress once a whole window has been
+//! flown, until the next step with progress or until its mission is over (finished or stopped).
+//! Each such interval is a [`StallEpisode`]; one still open at the end of the run is
+//! *unresolved*: two drones stopped in front of each other in a corridor for good is the typical
+//! case (a deadlock), and a pair that slides slowly along, one gaining a few centimetres while
+//! the other loses them, stays stalled as long as the gain is slower than
+//! `min_progress_m / window_s`. A drone going back and forth without getting closer (a livelock)
+//! is stalled the same way, since only the best distance counts.
 //!
 //! A route whose waypoints lead away from the goal for longer than the window reads as a stall:
 //! the measure is the distance to the goal, not to the route's next waypoint.
 //!
 //! A non-finite distance (a drone lost to a non-finite state) never counts as progress.
+//!
+//! ## Performance note
+//! The tracker keeps the best distance of each step of the last window (150 samples at 50 Hz and
+//! 3 s) in a ring buffer that stops growing once it holds a window.
 
 use bevy_ecs::prelude::{Component, Resource};
+use std::collections::VecDeque;
 
 /// Progress below which a drone has not got closer \[m\], 0.05 m unless set.
 pub const DEFAULT_MIN_PROGRESS_M: f64 = 0.05;
@@ -35,8 +44,8 @@ const WINDOW_TOLERANCE_S: f64 = 1e-9;
 /// Settings of the progress monitor (see the module docs).
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub struct ProgressSettings {
-    /// A step makes progress when it is at least this much closer to the goal than the anchor
-    /// \[m\] (default [`DEFAULT_MIN_PROGRESS_M`]).
+    /// A step makes progress when the best distance to the goal improved at least this much
+    /// over the last window \[m\] (default [`DEFAULT_MIN_PROGRESS_M`]).
     pub min_progress_m: f64,
     /// Time without progress after which a flying drone is stalled \[s\] (default
     /// [`DEFAULT_STALL_WINDOW_S`]).
@@ -52,8 +61,7 @@ impl Default for ProgressSettings {
 /// One interval in which a drone was stalled.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StallEpisode {
-    /// Simulation time of the step the stall was detected at \[s\] (the window after the last
-    /// progress).
+    /// Simulation time of the step the stall was detected at \[s\] (a window without progress).
     pub start_s: f64,
     /// Simulation time it ended at: the step that made progress again, the step its mission was
     /// over, or (while it lasts) the latest step \[s\].
@@ -72,9 +80,9 @@ impl StallEpisode {
 /// What an update changed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ProgressEvent {
-    /// A stall began: no progress for `since_s` \[s\], `to_go_m` \[m\] from the goal.
+    /// A stall began: no progress over the last `since_s` \[s\], `to_go_m` \[m\] from the goal.
     StallBegan {
-        /// Time since the last progress \[s\].
+        /// The window looked back over \[s\].
         since_s: f64,
         /// Distance to go \[m\].
         to_go_m: f64,
@@ -109,7 +117,9 @@ pub enum ProgressEvent {
 pub struct ProgressTracker {
     current_m: Option<f64>,
     best_m: Option<f64>,
-    anchor: Option<(f64, f64)>,
+    /// `(t_j, b_j)` of the steps from the latest at or before `t_k - window_s` to `t_k`; `b_j`
+    /// infinite before the first finite distance.
+    history: VecDeque<(f64, f64)>,
     episodes: Vec<StallEpisode>,
 }
 
@@ -128,11 +138,15 @@ impl ProgressTracker {
         if to_go_m.is_finite() && self.best_m.is_none_or(|b| to_go_m < b) {
             self.best_m = Some(to_go_m);
         }
-        let (anchor_m, anchor_s) = *self.anchor.get_or_insert((f64::INFINITY, time_s));
-        let progress = to_go_m <= 0.0 || to_go_m <= anchor_m - settings.min_progress_m;
-        if progress {
-            self.anchor = Some((to_go_m, time_s));
+        let best_m = self.best_m.unwrap_or(f64::INFINITY);
+        self.history.push_back((time_s, best_m));
+        let window_start_s = time_s - settings.window_s + WINDOW_TOLERANCE_S;
+        while self.history.get(1).is_some_and(|&(t, _)| t <= window_start_s) {
+            self.history.pop_front();
         }
+        let (then_s, then_m) = self.history[0];
+        let window_flown = then_s <= window_start_s;
+        let progress = to_go_m <= 0.0 || !window_flown || then_m - best_m >= settings.min_progress_m;
         if let Some(open) = self.episodes.last_mut().filter(|e| !e.ended) {
             open.end_s = time_s;
             if progress || !flying {
@@ -145,8 +159,8 @@ impl ProgressTracker {
             }
             return None;
         }
-        let since_s = time_s - anchor_s;
-        if flying && !progress && since_s + WINDOW_TOLERANCE_S >= settings.window_s {
+        let since_s = time_s - then_s;
+        if flying && !progress {
             self.episodes.push(StallEpisode { start_s: time_s, end_s: time_s, ended: false });
             return Some(ProgressEvent::StallBegan { since_s, to_go_m });
         }

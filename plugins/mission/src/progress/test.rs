@@ -40,7 +40,7 @@ fn a_drone_stuck_short_of_its_goal_stalls_after_the_window_and_is_unresolved() {
     let events = feed(&mut tracker, 0..400, true, to_go);
     assert_eq!(events.len(), 1, "{events:?}");
     let (t, ProgressEvent::StallBegan { since_s, to_go_m }) = events[0] else { panic!("{events:?}") };
-    // The last step 0.05 m closer than its anchor is at most a few steps before t = 1 s.
+    // The best distance is 1.22 m from about t = 1.5 s, within 0.05 m of the best at 0.96 s.
     assert!((3.9..=4.0 + TOL).contains(&t), "stall detected at {t}");
     assert!((since_s - 3.0).abs() < DT_S, "{since_s}");
     assert!((to_go_m - 1.23).abs() < 0.011);
@@ -69,6 +69,24 @@ fn a_stall_ends_when_the_drone_gets_closer_again() {
     assert!(!tracker.is_stalled());
     assert_eq!(tracker.episodes().len(), 1);
     assert!((tracker.stalled_s() - stalled_s).abs() < TOL);
+}
+
+#[test]
+fn a_drone_creeping_slower_than_the_least_progress_per_window_stays_stalled() {
+    let mut tracker = ProgressTracker::default();
+    // Stuck at 1 m for 4 s, then 1.2 cm/s closer (0.036 m per window) for 6 s; then 0.03 m/s.
+    let to_go = |t: f64| match t {
+        t if t < 4.0 => 1.0,
+        t if t < 10.0 => 1.0 - 0.012 * (t - 4.0),
+        t => 1.0 - 0.072 - 0.03 * (t - 10.0),
+    };
+    let events = feed(&mut tracker, 0..800, true, to_go);
+    assert_eq!(events.len(), 2, "{events:?}");
+    // 0.05 m per 3 s again once the faster creep has made up the window's shortfall.
+    let (t_end, ProgressEvent::StallEnded { by_progress: true, .. }) = events[1] else {
+        panic!("{events:?}")
+    };
+    assert!(t_end > 10.0 && t_end < 12.0, "{t_end}");
 }
 
 #[test]
