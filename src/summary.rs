@@ -4,7 +4,9 @@ use crate::scenario::LoadedScenario;
 use crate::simulation::RunEnd;
 use bevy_ecs::prelude::*;
 use safeflight_core::{Collisions, Drone, MissionPhase, MissionStatus, SimClock};
-use safeflight_mission::{AngleBounds, FlightStats, GapTrack, ProximitySettings, ProximityStats};
+use safeflight_mission::{
+    AngleBounds, FlightStats, GapTrack, ProgressSettings, ProgressStats, ProximitySettings, ProximityStats,
+};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -190,6 +192,13 @@ pub struct DroneSummary {
     pub near_misses: u64,
     /// The near misses by kind.
     pub near_misses_by_kind: NearMissesByKind,
+    /// Total time the drone was stalled: flying without getting `min_progress_m` closer to its
+    /// goal for `stall_window_s` (see `safeflight_mission::progress`) \[s\].
+    pub stalled_s: f64,
+    /// Stall episodes.
+    pub stall_episodes: usize,
+    /// Whether it was still stalled at the end of the run (a deadlock, if the others are too).
+    pub stalled_at_end: bool,
     /// Largest |roll|, |pitch|, |yaw| \[rad\].
     pub max_abs_angle_rad: Angles,
     /// Largest excess over each bound \[rad\].
@@ -235,6 +244,11 @@ pub struct Summary {
     pub angle_bounds_rad: Angles,
     /// The gap below which a separation or clearance is a near miss \[m\].
     pub near_miss_threshold_m: f64,
+    /// A drone flying this long without getting `min_progress_m` closer to its goal is stalled
+    /// \[s\].
+    pub stall_window_s: f64,
+    /// The least progress that counts \[m\].
+    pub min_progress_m: f64,
     /// The log file, if any.
     pub log_path: Option<PathBuf>,
     /// The Foxglove layout written next to the log, if any.
@@ -259,18 +273,20 @@ impl Summary {
         let clock = world.resource::<SimClock>().clone();
         let bounds = world.resource::<AngleBounds>().clone();
         let near_miss_m = world.get_resource::<ProximitySettings>().copied().unwrap_or_default().near_miss_m;
+        let progress_settings = world.get_resource::<ProgressSettings>().copied().unwrap_or_default();
         let mut query = world.query::<(
             &Drone,
             &MissionStatus,
             &Collisions,
             &FlightStats,
             Option<&ProximityStats>,
+            Option<&ProgressStats>,
             Option<&safeflight_replan::PlannedFlight>,
             Option<&safeflight_safety::FilterStats>,
         )>();
         let mut drones: Vec<(usize, DroneSummary)> = query
             .iter(world)
-            .map(|(d, status, collisions, stats, proximity, flight, filter)| {
+            .map(|(d, status, collisions, stats, proximity, progress, flight, filter)| {
                 let proximity = proximity.cloned().unwrap_or_default();
                 let closest = |g: &GapTrack| match &g.min {
                     Some(m) => (Some(m.gap_m), Some(m.with.clone()), Some(m.time_s)),
@@ -281,6 +297,7 @@ impl Summary {
                 let (min_clearance_m, min_clearance_with, min_clearance_time_s) =
                     closest(&proximity.clearance);
                 let c = proximity.collisions;
+                let progress = progress.map(|p| &p.tracker);
                 let summary = DroneSummary {
                     name: d.name.clone(),
                     reached_goal: status.reached_goal_at_s.is_some(),
@@ -312,6 +329,9 @@ impl Summary {
                         drone: proximity.separation.near_misses,
                         obstacle: proximity.clearance.near_misses,
                     },
+                    stalled_s: progress.map_or(0.0, |p| p.stalled_s()),
+                    stall_episodes: progress.map_or(0, |p| p.episodes().len()),
+                    stalled_at_end: progress.is_some_and(|p| p.is_stalled()),
                     max_abs_angle_rad: Angles::from(&stats.max_abs_angle_rad),
                     max_violation_rad: Angles::from(&stats.max_violation_rad),
                     violation_steps: stats.violation_steps,
@@ -339,6 +359,8 @@ impl Summary {
             end: end.describe(),
             angle_bounds_rad: Angles { roll: bounds.roll_rad, pitch: bounds.pitch_rad, yaw: bounds.yaw_rad },
             near_miss_threshold_m: near_miss_m,
+            stall_window_s: progress_settings.window_s,
+            min_progress_m: progress_settings.min_progress_m,
             layout_path: log_path.as_deref().map(safeflight_log::layout_path).filter(|p| p.exists()),
             log_path,
             log_error,
@@ -438,6 +460,9 @@ impl Summary {
                 d.violation_steps, self.steps, d.max_speed_mps, d.distance_m
             );
             let _ = writeln!(out, "  {}", proximity_line(d, self.near_miss_threshold_m));
+            if let Some(line) = progress_line(d) {
+                let _ = writeln!(out, "  {line}");
+            }
             if let Some(f) = &d.filter {
                 let _ = writeln!(
                     out,
@@ -501,4 +526,18 @@ fn proximity_line(d: &DroneSummary, near_miss_m: f64) -> String {
         );
     }
     line
+}
+
+/// `stalled 4.20 s in 1 episode without progress towards the goal, still stalled at the end
+/// (deadlock?)`, or `None` for a drone that never stalled.
+fn progress_line(d: &DroneSummary) -> Option<String> {
+    if d.stall_episodes == 0 {
+        return None;
+    }
+    let episodes = if d.stall_episodes == 1 { "episode" } else { "episodes" };
+    let end = if d.stalled_at_end { ", still stalled at the end (deadlock?)" } else { "" };
+    Some(format!(
+        "stalled {:.2} s in {} {episodes} without progress towards the goal{end}",
+        d.stalled_s, d.stall_episodes
+    ))
 }

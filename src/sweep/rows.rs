@@ -64,6 +64,12 @@ const FIXED: &[(&str, Kind, bool)] = &[
     ("violation_steps_yaw", Kind::Int, false),
     ("max_speed_mps", Kind::Float, false),
     ("distance_m", Kind::Float, false),
+    ("min_separation_m", Kind::Float, false),
+    ("min_clearance_m", Kind::Float, false),
+    ("near_misses", Kind::Int, false),
+    ("stalled_s", Kind::Float, false),
+    ("stall_episodes", Kind::Int, false),
+    ("stalled_at_end", Kind::Bool, false),
     ("replans", Kind::Int, false),
     ("replans_adopted", Kind::Int, false),
     ("replan_failures", Kind::Int, false),
@@ -211,6 +217,12 @@ fn drone_row(mut row: Row, d: &DroneSummary) -> Row {
     put("violation_steps_yaw", json!(d.violation_steps_per_axis[2]));
     put("max_speed_mps", json!(d.max_speed_mps));
     put("distance_m", json!(d.distance_m));
+    put("min_separation_m", d.min_separation_m.map_or(Value::Null, finite));
+    put("min_clearance_m", d.min_clearance_m.map_or(Value::Null, finite));
+    put("near_misses", json!(d.near_misses));
+    put("stalled_s", json!(d.stalled_s));
+    put("stall_episodes", json!(d.stall_episodes));
+    put("stalled_at_end", json!(d.stalled_at_end));
     if let Some(p) = &d.planner {
         put("replans", json!(p.replans));
         put("replans_adopted", json!(p.adopted));
