@@ -1,0 +1,52 @@
+//! Stalled drones: two drones head on in a corridor too tight to pass stop in front of each other
+//! for good and are both reported stalled at the end; drones that fly their routes are not.
+
+mod common;
+
+use safeflight::RunOptions;
+
+/// The head-on corridor of tests/separation.rs: 0.22 m wide and high, the filters keep the two
+/// drones apart, so neither gets to its goal.
+const HEAD_ON: &str = r#"Scenario(
+    name: "head_on", seed: 1, duration_s: 8.0,
+    room: (min: (-1.5, -0.11, 0.68), max: (1.5, 0.11, 0.92)),
+    drones: [
+        (name: "cf1", start: (-1.0, 0.0, 0.8),
+            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (1.0, 0.0, 0.8), hold_s: 1.0)]))),
+        (name: "cf2", start: (1.0, 0.0, 0.8),
+            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (-1.0, 0.0, 0.8), hold_s: 1.0)]))),
+    ],
+    on_collision: Continue,
+    filter: (enabled: true),
+)"#;
+
+#[test]
+fn head_on_in_a_tight_corridor_both_drones_are_stalled_at_the_end() {
+    let summary = common::run(common::from_text(HEAD_ON), &RunOptions::default());
+    let text = summary.to_text();
+    for d in &summary.drones {
+        assert!(!d.reached_goal, "{text}");
+        assert!(d.stalled_at_end, "{text}");
+        assert!(d.stall_episodes >= 1, "{text}");
+        // Stalled at least the run's last second (the stall needs 3 s without progress).
+        assert!(d.stalled_s > 1.0 && d.stalled_s < summary.sim_time_s - 3.0 + 1e-9, "{text}");
+    }
+    assert_eq!(text.matches("still stalled at the end (deadlock?)").count(), 2, "{text}");
+    let json: serde_json::Value = serde_json::from_str(&summary.to_json()).unwrap();
+    assert_eq!(json["drones"][0]["stalled_at_end"], serde_json::json!(true));
+    assert!(json["drones"][1]["stalled_s"].as_f64().unwrap() > 1.0);
+    assert_eq!(json["stall_window_s"].as_f64(), Some(3.0));
+}
+
+#[test]
+fn the_two_drones_flying_their_routes_never_stall() {
+    let summary = common::run(common::builtin("two_drones"), &RunOptions::default());
+    let text = summary.to_text();
+    for d in &summary.drones {
+        assert!(d.reached_goal, "{text}");
+        assert_eq!(d.stall_episodes, 0, "{text}");
+        assert_eq!(d.stalled_s, 0.0, "{text}");
+        assert!(!d.stalled_at_end, "{text}");
+    }
+    assert!(!text.contains("stalled"), "{text}");
+}
