@@ -184,13 +184,7 @@ pub fn replay(problems: &[Problem], settings: &ReplaySettings) -> Result<Vec<Ans
         .iter()
         .map(|p| Answer {
             k: p.k,
-            outcome: filter.step(&FilterRequest {
-                state: &p.state,
-                u_des: &p.u_des,
-                reference: &p.state,
-                free_space: &space,
-                moving: None,
-            }),
+            outcome: filter.step(&FilterRequest::new(&p.state, &p.u_des, &p.state, &space)),
         })
         .collect())
 }

@@ -18,19 +18,11 @@ use std::time::Duration;
 /// (`separate_drones: false`), so they meet whichever way
 /// each filter makes its drone swerve; the hit throws them past their body-rate bound, where
 /// no input is certified and the filters fall back.
-const HEAD_ON: &str = r#"Scenario(
-    name: "head_on", seed: 1, duration_s: 8.0,
-    room: (min: (-1.5, -0.11, 0.68), max: (1.5, 0.11, 0.92)),
-    obstacles: [],
-    drones: [
-        (name: "cf1", start: (-1.0, 0.0, 0.8),
-            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (1.0, 0.0, 0.8), hold_s: 1.0)]))),
-        (name: "cf2", start: (1.0, 0.0, 0.8),
-            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (-1.0, 0.0, 0.8), hold_s: 1.0)]))),
-    ],
-    on_collision: Continue,
-    filter: (enabled: true, body_rate_bound_radps: Some((1.0, 1.0, 1.0)), separate_drones: false),
-)"#;
+fn head_on() -> String {
+    common::head_on_corridor(
+        "(enabled: true, body_rate_bound_radps: Some((1.0, 1.0, 1.0)), separate_drones: false)",
+    )
+}
 
 struct LoggedRun {
     summary: Summary,
@@ -163,7 +155,7 @@ fn count_path_updates(scenes: &[(u64, Value)]) -> usize {
 
 #[test]
 fn a_collision_and_a_filter_fallback_reach_events_in_words() {
-    let run = logged_run(common::from_text(HEAD_ON), "fox_head_on", None);
+    let run = logged_run(common::from_text(&head_on()), "fox_head_on", None);
     let s = &run.summary;
     // Head on, neither knowing of the other: they meet, at least once.
     assert!(s.drones[0].collisions >= 1 && s.drones[1].collisions >= 1, "{}", s.to_text());

@@ -5,24 +5,14 @@ mod common;
 
 use safeflight::RunOptions;
 
-/// The head-on corridor of tests/separation.rs: 0.22 m wide and high, the filters keep the two
-/// drones apart, so neither gets to its goal.
-const HEAD_ON: &str = r#"Scenario(
-    name: "head_on", seed: 1, duration_s: 8.0,
-    room: (min: (-1.5, -0.11, 0.68), max: (1.5, 0.11, 0.92)),
-    drones: [
-        (name: "cf1", start: (-1.0, 0.0, 0.8),
-            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (1.0, 0.0, 0.8), hold_s: 1.0)]))),
-        (name: "cf2", start: (1.0, 0.0, 0.8),
-            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (-1.0, 0.0, 0.8), hold_s: 1.0)]))),
-    ],
-    on_collision: Continue,
-    filter: (enabled: true),
-)"#;
+/// The head-on corridor with the filters keeping the two drones apart: neither gets to its goal.
+fn head_on() -> String {
+    common::head_on_corridor("(enabled: true)")
+}
 
 #[test]
 fn head_on_in_a_tight_corridor_both_drones_are_stalled_at_the_end() {
-    let summary = common::run(common::from_text(HEAD_ON), &RunOptions::default());
+    let summary = common::run(common::from_text(&head_on()), &RunOptions::default());
     let text = summary.to_text();
     for d in &summary.drones {
         assert!(!d.reached_goal, "{text}");

@@ -60,18 +60,7 @@ fn without_separation_the_crossing_drones_collide() {
 /// (neither reaches its goal), and they never touch.
 #[test]
 fn head_on_in_a_tight_corridor_the_drones_stop_short_of_each_other() {
-    let text = r#"Scenario(
-    name: "head_on", seed: 1, duration_s: 8.0,
-    room: (min: (-1.5, -0.11, 0.68), max: (1.5, 0.11, 0.92)),
-    drones: [
-        (name: "cf1", start: (-1.0, 0.0, 0.8),
-            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (1.0, 0.0, 0.8), hold_s: 1.0)]))),
-        (name: "cf2", start: (1.0, 0.0, 0.8),
-            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (-1.0, 0.0, 0.8), hold_s: 1.0)]))),
-    ],
-    on_collision: Continue,
-    filter: (enabled: true),
-)"#;
+    let text = &common::head_on_corridor("(enabled: true)");
     let summary = common::run(common::from_text(text), &RunOptions::default());
     for d in &summary.drones {
         assert_eq!(d.collisions, 0, "{}", summary.to_text());

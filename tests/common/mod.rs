@@ -18,6 +18,26 @@ pub fn from_text(text: &str) -> LoadedScenario {
     LoadedScenario::from_text(text, "test.ron", None).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// Two drones head on in a corridor too tight to pass (0.22 m wide, 0.24 m high, for two
+/// spheres of 0.07 m), 8 s, collisions do not stop the run; `filter` is the scenario's filter
+/// field, e.g. `(enabled: true)`.
+pub fn head_on_corridor(filter: &str) -> String {
+    format!(
+        r#"Scenario(
+    name: "head_on", seed: 1, duration_s: 8.0,
+    room: (min: (-1.5, -0.11, 0.68), max: (1.5, 0.11, 0.92)),
+    drones: [
+        (name: "cf1", start: (-1.0, 0.0, 0.8),
+            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (1.0, 0.0, 0.8), hold_s: 1.0)]))),
+        (name: "cf2", start: (1.0, 0.0, 0.8),
+            mission: Waypoints((max_speed_mps: Some(0.6), waypoints: [(position: (-1.0, 0.0, 0.8), hold_s: 1.0)]))),
+    ],
+    on_collision: Continue,
+    filter: {filter},
+)"#
+    )
+}
+
 /// Runs a scenario to its end and returns the summary.
 pub fn run(loaded: LoadedScenario, options: &RunOptions) -> Summary {
     let mut sim = Simulation::new(loaded, options).expect("builds");

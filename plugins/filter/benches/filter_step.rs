@@ -104,13 +104,7 @@ fn run(label: &str, motion: Motion, settings: FilterSettings) {
         let mut e = x - x_ref;
         e[8] = wrap_angle(e[8]);
         let u_des = model.clamp_input(&(model.hover_input() - k * e));
-        let o = filter.step(&FilterRequest {
-            state: &x,
-            u_des: &u_des,
-            reference: &x_ref,
-            free_space: &space,
-            moving: None,
-        });
+        let o = filter.step(&FilterRequest::new(&x, &u_des, &x_ref, &space));
         step_us.push(o.solve_time_us);
         if o.qp_solved {
             qp_steps += 1;

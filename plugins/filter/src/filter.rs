@@ -119,6 +119,13 @@ pub struct FilterRequest<'a> {
     pub moving: Option<&'a dyn MovingObstacles>,
 }
 
+impl<'a> FilterRequest<'a> {
+    /// A request in the free space alone (no moving obstacles).
+    pub fn new(state: &'a State, u_des: &'a Input, reference: &'a State, free_space: &'a FreeSpace) -> Self {
+        Self { state, u_des, reference, free_space, moving: None }
+    }
+}
+
 /// The predictive safety filter of one drone. Build once, call [`PredictiveFilter::step`] every
 /// control period.
 ///

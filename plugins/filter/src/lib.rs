@@ -27,7 +27,7 @@
 //! let space = FreeSpace::new(room, vec![BoxObstacle::new("pillar", [0.6, 0.0, 1.0], [0.1, 0.1, 1.0])]).unwrap();
 //! // Motors 1 and 4 up, 2 and 3 down: a pitch the 0.05 rad bound cannot absorb.
 //! let u_des = model.hover_input() + nalgebra::Vector4::new(0.05, -0.03, -0.03, 0.05);
-//! let out = filter.step(&FilterRequest { state: &x, u_des: &u_des, reference: &x, free_space: &space, moving: None });
+//! let out = filter.step(&FilterRequest::new(&x, &u_des, &x, &space));
 //! assert!(out.status.is_certified() && out.intervened);
 //! ```
 //!

@@ -19,8 +19,7 @@ fn active_set_shortcut_matches_clarabel_along_a_closed_loop_run() {
     for s in 0..300 {
         let x_ref = step_reference(s as f64 * DT);
         let u_des = lqr_input(&m, &k, &x, &x_ref);
-        let req =
-            FilterRequest { state: &x, u_des: &u_des, reference: &x_ref, free_space: &space, moving: None };
+        let req = FilterRequest::new(&x, &u_des, &x_ref, &space);
         let oa = a.step(&req);
         let ob = b.step(&req);
         if oa.status == FilterStatus::SolvedByActiveSet && ob.status == FilterStatus::Solved {

@@ -21,13 +21,7 @@ fn state_outside_c_before_any_plan_is_reported_loudly_and_u_des_not_applied() {
     let mut f = PredictiveFilter::new(m.clone(), FilterSettings::default()).unwrap();
     let x = tilted(0.2); // pitch bound is 0.05
     let u_des = m.hover_input();
-    let o = f.step(&FilterRequest {
-        state: &x,
-        u_des: &u_des,
-        reference: &x,
-        free_space: &space(),
-        moving: None,
-    });
+    let o = f.step(&FilterRequest::new(&x, &u_des, &x, &space()));
     assert!(!o.status.is_certified(), "{:?}", o.status);
     assert_eq!(o.status, FilterStatus::Infeasible);
     assert_eq!(o.fallback, Some(FallbackKind::NoCertifiedPlan));
@@ -44,13 +38,7 @@ fn failure_after_a_plan_uses_the_backup_then_the_hover_hold() {
     let mut f = PredictiveFilter::new(m.clone(), FilterSettings::default()).unwrap();
     let x = hover_at([0.0, 0.0, 1.0].into());
     let u_des = m.hover_input();
-    let o = f.step(&FilterRequest {
-        state: &x,
-        u_des: &u_des,
-        reference: &x,
-        free_space: &space(),
-        moving: None,
-    });
+    let o = f.step(&FilterRequest::new(&x, &u_des, &x, &space()));
     assert_eq!(o.status, FilterStatus::DesiredCertified);
     let plan = o.predicted.clone();
     // The plan: the horizon and the braking tail after it.
@@ -59,13 +47,7 @@ fn failure_after_a_plan_uses_the_backup_then_the_hover_hold() {
     // The world jumps outside C: nothing is certifiable any more.
     let bad = tilted(-0.3);
     for k in 1..=steps + 5 {
-        let o = f.step(&FilterRequest {
-            state: &bad,
-            u_des: &u_des,
-            reference: &x,
-            free_space: &space(),
-            moving: None,
-        });
+        let o = f.step(&FilterRequest::new(&bad, &u_des, &x, &space()));
         assert!(o.fallback.is_some(), "step {k}: {:?}", o.status);
         assert!(o.intervened, "u_des must never pass uncertified");
         let expected =
@@ -74,13 +56,7 @@ fn failure_after_a_plan_uses_the_backup_then_the_hover_hold() {
     }
     // Non-finite numbers are reported, not propagated.
     let nan = State::repeat(f64::NAN);
-    let o = f.step(&FilterRequest {
-        state: &nan,
-        u_des: &u_des,
-        reference: &x,
-        free_space: &space(),
-        moving: None,
-    });
+    let o = f.step(&FilterRequest::new(&nan, &u_des, &x, &space()));
     assert_eq!(o.status, FilterStatus::NonFiniteInput);
     assert!(o.u_safe.iter().all(|v| v.is_finite()));
 }
@@ -91,13 +67,7 @@ fn safe_u_des_passes_unchanged() {
     let x = hover_at([0.0, 0.0, 1.0].into());
     let u_des = m.hover_input() + nalgebra::Vector4::new(1e-3, -1e-3, 5e-4, -5e-4);
     let mut f = PredictiveFilter::new(m.clone(), FilterSettings::default()).unwrap();
-    let o = f.step(&FilterRequest {
-        state: &x,
-        u_des: &u_des,
-        reference: &x,
-        free_space: &space(),
-        moving: None,
-    });
+    let o = f.step(&FilterRequest::new(&x, &u_des, &x, &space()));
     assert_eq!(o.status, FilterStatus::DesiredCertified);
     assert_eq!(o.u_safe, u_des);
     assert!(!o.intervened && !o.qp_solved);
@@ -106,26 +76,14 @@ fn safe_u_des_passes_unchanged() {
     let settings =
         FilterSettings { certify_desired_first: false, tail_proximal_weight: 1e-6, ..Default::default() };
     let mut f = PredictiveFilter::new(m.clone(), settings).unwrap();
-    let o = f.step(&FilterRequest {
-        state: &x,
-        u_des: &u_des,
-        reference: &x,
-        free_space: &space(),
-        moving: None,
-    });
+    let o = f.step(&FilterRequest::new(&x, &u_des, &x, &space()));
     assert!(o.qp_solved && o.status.is_certified(), "{:?}", o.status);
     assert!((o.u_safe - u_des).norm() < 1e-6, "{:e}", (o.u_safe - u_des).norm());
     // With the default proximal weight the QP trades a little of u(0) for a tail closer to the
     // previous plan: the documented price of that term (0.04 % of the hover thrust here).
     let settings = FilterSettings { certify_desired_first: false, ..Default::default() };
     let mut f = PredictiveFilter::new(m.clone(), settings).unwrap();
-    let o = f.step(&FilterRequest {
-        state: &x,
-        u_des: &u_des,
-        reference: &x,
-        free_space: &space(),
-        moving: None,
-    });
+    let o = f.step(&FilterRequest::new(&x, &u_des, &x, &space()));
     println!("QP only, default tail weight: |u_safe - u_des| = {:.2e} N", (o.u_safe - u_des).norm());
     assert!((o.u_safe - u_des).norm() < 1e-4);
 }

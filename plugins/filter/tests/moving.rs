@@ -55,6 +55,19 @@ impl MovingObstacles for BouncingBox {
     }
 }
 
+/// A box coming along x at 0.25 m/s at a drone hovering at (0, 0, 1) and turning back with its
+/// near face at x = 0.02: 5 cm inside the sphere of a drone that stays where it hovers.
+fn box_coming_at_the_hover_point() -> BouncingBox {
+    BouncingBox {
+        start: Vector3::new(1.2, 0.0, 1.0),
+        half: Vector3::new(0.1, 0.3, 0.3),
+        speed: -0.25,
+        lo: 0.12,
+        hi: 1.2,
+        now: 0.0,
+    }
+}
+
 /// The gap between a sphere of `r` at `p` and the box `b` \[m\].
 fn gap(b: &Aabb, p: &Vector3<f64>, r: f64) -> f64 {
     b.distance(p) - r
@@ -71,14 +84,7 @@ fn a_drone_backs_away_from_a_box_that_comes_at_it() {
     let space = space_with(&[]);
     let r = model.params.collision_radius_m;
     let hover = hover_at(Vector3::new(0.0, 0.0, 1.0));
-    let mut bx = BouncingBox {
-        start: Vector3::new(1.2, 0.0, 1.0),
-        half: Vector3::new(0.1, 0.3, 0.3),
-        speed: -0.25,
-        lo: 0.12,
-        hi: 1.2,
-        now: 0.0,
-    };
+    let mut bx = box_coming_at_the_hover_point();
     let mut x = hover;
     let (mut min_gap, mut interventions, mut min_x) = (f64::INFINITY, 0, f64::INFINITY);
     for step in 0..500 {
@@ -116,26 +122,13 @@ fn a_filter_that_does_not_know_the_box_lets_it_hit() {
     let space = space_with(&[]);
     let r = model.params.collision_radius_m;
     let hover = hover_at(Vector3::new(0.0, 0.0, 1.0));
-    let bx = BouncingBox {
-        start: Vector3::new(1.2, 0.0, 1.0),
-        half: Vector3::new(0.1, 0.3, 0.3),
-        speed: -0.25,
-        lo: 0.12,
-        hi: 1.2,
-        now: 0.0,
-    };
+    let bx = box_coming_at_the_hover_point();
     let mut x = hover;
     let mut min_gap = f64::INFINITY;
     for step in 0..500 {
         let t = step as f64 * DT;
         let u_des = lqr_input(&model, &k, &x, &hover);
-        let out = filter.step(&FilterRequest {
-            state: &x,
-            u_des: &u_des,
-            reference: &hover,
-            free_space: &space,
-            moving: None,
-        });
+        let out = filter.step(&FilterRequest::new(&x, &u_des, &hover, &space));
         min_gap = min_gap.min(gap(&bx.aabb_at(t), &x.position(), r));
         x = plant_step(&model, &x, &out.u_safe, &[0.0; 6]);
     }

@@ -64,13 +64,7 @@ fn space() -> FreeSpace {
 fn clarabel_solutions_satisfy_kkt() {
     let mut f = filter(20);
     for (x, u_des) in recorded() {
-        let o = f.step(&FilterRequest {
-            state: &x,
-            u_des: &u_des,
-            reference: &x,
-            free_space: &space(),
-            moving: None,
-        });
+        let o = f.step(&FilterRequest::new(&x, &u_des, &x, &space()));
         assert!(matches!(o.status, FilterStatus::Solved | FilterStatus::NotVerified), "{:?}", o.status);
         assert!(o.intervention_n > 1e-3, "the recorded problems should need an intervention");
         let (p, a) = (dense(&f.layout.P), dense(&f.layout.A));
@@ -128,13 +122,7 @@ fn admm(
 fn clarabel_matches_an_independent_admm_solver_on_a_small_instance() {
     let mut f = filter(4);
     for (x, u_des) in recorded() {
-        let o = f.step(&FilterRequest {
-            state: &x,
-            u_des: &u_des,
-            reference: &x,
-            free_space: &space(),
-            moving: None,
-        });
+        let o = f.step(&FilterRequest::new(&x, &u_des, &x, &space()));
         if !o.qp_solved || !matches!(o.status, FilterStatus::Solved | FilterStatus::NotVerified) {
             continue;
         }
@@ -164,13 +152,7 @@ fn clarabel_matches_an_independent_admm_solver_on_a_small_instance() {
 fn dual_active_set_matches_clarabel_on_recorded_problems() {
     let mut f = filter(20);
     for (x, u_des) in recorded() {
-        f.step(&FilterRequest {
-            state: &x,
-            u_des: &u_des,
-            reference: &x,
-            free_space: &space(),
-            moving: None,
-        });
+        f.step(&FilterRequest::new(&x, &u_des, &x, &space()));
         let clarabel = f.solver.solution.x.clone();
         let terminal: Vec<usize> = (0..f.layout.n_ineq())
             .filter(|&k| {
@@ -252,13 +234,7 @@ fn random_problems_never_panic_and_the_active_set_agrees_with_clarabel() {
             if k % 89 == 5 {
                 x[4] = f64::INFINITY;
             }
-            let o = f.step(&FilterRequest {
-                state: &x,
-                u_des: &u,
-                reference: &x,
-                free_space: &space(),
-                moving: None,
-            });
+            let o = f.step(&FilterRequest::new(&x, &u, &x, &space()));
             *statuses.entry(format!("{:?}", o.status)).or_insert(0) += 1;
             assert_eq!(o.fallback.is_none(), o.status.is_certified(), "{:?} {:?}", o.status, o.fallback);
             assert!(o.u_safe.iter().all(|v| v.is_finite()), "{o:?}");

@@ -162,13 +162,7 @@ pub fn run(
         let u_des = lqr_input(model, &k, &x, &x_ref);
         let u = match filter.as_deref_mut() {
             Some(f) => {
-                let o = f.step(&FilterRequest {
-                    state: &x,
-                    u_des: &u_des,
-                    reference: &x_ref,
-                    free_space: &space,
-                    moving: None,
-                });
+                let o = f.step(&FilterRequest::new(&x, &u_des, &x_ref, &space));
                 let u = o.u_safe;
                 out.outcomes.push(o);
                 u
