@@ -6,6 +6,7 @@
 //! monitor, log; the clock advances after the log. Nothing reads the wall clock.
 #![warn(missing_docs)]
 
+pub mod bench_baseline;
 mod clock;
 mod components;
 mod journal;

@@ -9,8 +9,11 @@
 //!
 //! `cargo bench -p safeflight_filter --bench filter_step` (release). Plain `std::time`; prints
 //! median / p90 / p99 / max of the whole `PredictiveFilter::step` and where the time goes.
-//! `FILTER_BENCH_ONLY="LTV, T=80"` runs only the case with that label.
+//! `FILTER_BENCH_ONLY="LTV, T=80"` runs only the case with that label. `-- --save-baseline NAME`
+//! keeps each case's step median and p99, `-- --baseline NAME` prints each case's ratio to a
+//! kept run (`safeflight_core::bench_baseline`).
 
+use safeflight_core::bench_baseline::BenchBaseline;
 use safeflight_filter::{
     BoxObstacle, CostKind, FilterRequest, FilterSettings, FreeSpace, Linearisation, PredictiveFilter, Room,
     discrete_lqr_gain,
@@ -75,7 +78,7 @@ fn quantile(v: &[f64], p: f64) -> f64 {
     q.unwrap_or(f64::NAN)
 }
 
-fn run(label: &str, motion: Motion, settings: FilterSettings) {
+fn run(base: &mut BenchBaseline, label: &str, motion: Motion, settings: FilterSettings) {
     // `FILTER_BENCH_ONLY="LTV, T=80"` runs only the case with that label (profiling).
     if std::env::var("FILTER_BENCH_ONLY").is_ok_and(|only| label != only) {
         return;
@@ -127,9 +130,10 @@ fn run(label: &str, motion: Motion, settings: FilterSettings) {
     }
     let (n, m, p) = filter.qp_size();
     let q = |v: &[f64], p: f64| if v.is_empty() { 0.0 } else { quantile(v, p) };
+    let vs = base.record(label, q(&step_us, 0.5), q(&step_us, 0.99));
     println!(
         "{label:<40} QP {n}x({m}+{p}) build {build_ms:6.1} ms | step median {:7.1} p90 {:7.1} p99 {:7.1} max {:7.1} us | \
-         QP on {qp_steps}/500 steps, {:.2} QPs/step, {:.1} it/QP, QP-step median {:7.1} us, Clarabel median {:7.1} us | active set on {shortcut}, {:.1} steps/QP step (max {as_max}) | fallbacks {fallbacks} | chattering {:.1} N/s",
+         QP on {qp_steps}/500 steps, {:.2} QPs/step, {:.1} it/QP, QP-step median {:7.1} us, Clarabel median {:7.1} us | active set on {shortcut}, {:.1} steps/QP step (max {as_max}) | fallbacks {fallbacks} | chattering {:.1} N/s{vs}",
         q(&step_us, 0.5),
         q(&step_us, 0.9),
         q(&step_us, 0.99),
@@ -144,44 +148,75 @@ fn run(label: &str, motion: Motion, settings: FilterSettings) {
 }
 
 fn main() {
+    let mut base = match BenchBaseline::from_env("filter_step") {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("filter_step bench: {e}");
+            std::process::exit(2);
+        }
+    };
     use Motion::{Forest, GentleCircle, StepTracking};
-    run("forest, T=20", Forest, FilterSettings::default());
+    run(&mut base, "forest, T=20", Forest, FilterSettings::default());
     for t in [10, 20, 40, 80] {
-        run(&format!("LTV, T={t}"), StepTracking, FilterSettings { horizon: t, ..Default::default() });
-    }
-    for t in [10, 20, 40, 80] {
-        run(&format!("safe u_des, T={t}"), GentleCircle, FilterSettings { horizon: t, ..Default::default() });
+        run(
+            &mut base,
+            &format!("LTV, T={t}"),
+            StepTracking,
+            FilterSettings { horizon: t, ..Default::default() },
+        );
     }
     for t in [10, 20, 40, 80] {
         run(
+            &mut base,
+            &format!("safe u_des, T={t}"),
+            GentleCircle,
+            FilterSettings { horizon: t, ..Default::default() },
+        );
+    }
+    for t in [10, 20, 40, 80] {
+        run(
+            &mut base,
             &format!("safe u_des, QP (no pre-check), T={t}"),
             GentleCircle,
             FilterSettings { horizon: t, certify_desired_first: false, ..Default::default() },
         );
     }
     run(
+        &mut base,
         "LTV, T=20, Clarabel refinement on",
         StepTracking,
         FilterSettings { solver_refinement: true, ..Default::default() },
     );
     run(
+        &mut base,
         "LTV, T=20, no active-set method",
         StepTracking,
         FilterSettings { active_set_shortcut: false, ..Default::default() },
     );
     run(
+        &mut base,
         "LTV, T=20, no u_des pre-check",
         StepTracking,
         FilterSettings { certify_desired_first: false, ..Default::default() },
     );
     run(
+        &mut base,
         "LTV, T=20, multi-step cost M=10",
         StepTracking,
         FilterSettings { cost: CostKind::MultiStep { steps: 10, decay: 0.85 }, ..Default::default() },
     );
     run(
+        &mut base,
         "hover model, T=20",
         StepTracking,
         FilterSettings { linearisation: Linearisation::Hover, ..Default::default() },
     );
+    match base.finish() {
+        Ok(Some(path)) => println!("baseline saved: {}", path.display()),
+        Ok(None) => {}
+        Err(e) => {
+            eprintln!("filter_step bench: {e}");
+            std::process::exit(1);
+        }
+    }
 }

@@ -1,6 +1,8 @@
 //! Planner benchmark on the paper maze (plain `std::time`, medians and worst over seeds).
 //!
-//! `cargo bench -p safeflight_planner --bench rrt`
+//! `cargo bench -p safeflight_planner --bench rrt` (`-- --save-baseline NAME` keeps this run's
+//! medians and worsts, `-- --baseline NAME` prints each measure's ratio to a kept run; see
+//! `safeflight_core::bench_baseline`).
 //!
 //! One line per measure, `name median=.. worst=.. seeds=N | context`, so that
 //! `grep '^cost_after_' ...` or `awk` picks a measure out of the output. Units are in the name.
@@ -8,6 +10,8 @@
 //! ([`Budget::Time`]) make the costs and rates depend on machine load.
 
 use std::time::{Duration, Instant};
+
+use safeflight_core::bench_baseline::BenchBaseline;
 
 use nalgebra::Vector3;
 use rand::rngs::ChaCha8Rng;
@@ -29,16 +33,36 @@ enum Worst {
 }
 
 /// Prints one measure: `name median=.. worst=.. <over>=<n> | note`, `decimals` after the point.
-fn report(name: &str, values: &[f64], worst: Worst, decimals: usize, over: &str, note: &str) {
+fn report(
+    base: &mut BenchBaseline,
+    name: &str,
+    values: &[f64],
+    worst: Worst,
+    decimals: usize,
+    over: &str,
+    note: &str,
+) {
     let w = match worst {
         Worst::Highest => values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         Worst::Lowest => values.iter().copied().fold(f64::INFINITY, f64::min),
     };
     let m = median(values.to_vec());
-    println!("{name:<32} median={m:<10.decimals$} worst={w:<10.decimals$} {over}={} | {note}", values.len());
+    let vs = base.record(name, m, w);
+    println!(
+        "{name:<32} median={m:<10.decimals$} worst={w:<10.decimals$} {over}={} | {note}{vs}",
+        values.len()
+    );
 }
 
 fn main() {
+    let mut base = match BenchBaseline::from_env("rrt") {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("rrt bench: {e}");
+            std::process::exit(2);
+        }
+    };
+
     let world = paper_maze(0.0).expect("world");
     let (start, goal) = (Vector3::from(PAPER_MAZE_START), Vector3::from(PAPER_MAZE_GOAL));
 
@@ -57,6 +81,7 @@ fn main() {
         first_iters.push(p.stats.first_solution_iteration.expect("first") as f64);
     }
     report(
+        &mut base,
         "first_solution_ms",
         &first,
         Worst::Highest,
@@ -86,6 +111,7 @@ fn main() {
             }
         }
         report(
+            &mut base,
             &format!("cost_after_{budget_ms}ms_m"),
             &costs,
             Worst::Highest,
@@ -99,6 +125,7 @@ fn main() {
         );
     }
     report(
+        &mut base,
         "segment_checks_per_s",
         &rates.0,
         Worst::Lowest,
@@ -137,6 +164,7 @@ fn main() {
         }
     }
     report(
+        &mut base,
         "replan_loop_plan_1500_iter_ms",
         &t_plan,
         Worst::Highest,
@@ -145,6 +173,7 @@ fn main() {
         "maze margin 0.02, cold plan",
     );
     report(
+        &mut base,
         "replan_loop_trajectory_ms",
         &t_traj,
         Worst::Highest,
@@ -153,6 +182,7 @@ fn main() {
         "v_max 0.5 m/s, a_max 0.29 m/s^2",
     );
     report(
+        &mut base,
         "replan_loop_duration_ratio",
         &ratio,
         Worst::Highest,
@@ -161,6 +191,7 @@ fn main() {
         "duration / (L/v_max + v_max/a_max)",
     );
     report(
+        &mut base,
         "replan_loop_warm_300_iter_ms",
         &t_warm,
         Worst::Highest,
@@ -191,5 +222,21 @@ fn main() {
         per.push(t.elapsed().as_secs_f64() * 1e9 / segs.len() as f64);
         std::hint::black_box(free);
     }
-    report("capsule_check_ns", &per, Worst::Highest, 0, "runs", "per random segment, 10 000 a run");
+    report(
+        &mut base,
+        "capsule_check_ns",
+        &per,
+        Worst::Highest,
+        0,
+        "runs",
+        "per random segment, 10 000 a run",
+    );
+    match base.finish() {
+        Ok(Some(path)) => println!("baseline saved: {}", path.display()),
+        Ok(None) => {}
+        Err(e) => {
+            eprintln!("rrt bench: {e}");
+            std::process::exit(1);
+        }
+    }
 }
