@@ -227,8 +227,8 @@ pub fn summary(problems: &[Problem], answers: &[Answer], hover_n: f64) -> String
     let times: Vec<f64> = answers.iter().map(|a| a.outcome.solve_time_us).collect();
     let _ = writeln!(
         out,
-        "replayed {n} problems: {certified} certified ({} fallbacks); step median {:.0} us, p99 {:.0} us, max {:.0} us",
-        n - certified,
+        "replayed {n} problems: {certified} certified ({}); step median {:.0} us, p99 {:.0} us, max {:.0} us",
+        crate::summary::counted((n - certified) as u64, "fallback", "fallbacks"),
         quantile(times.clone(), 0.5),
         quantile(times.clone(), 0.99),
         quantile(times, 1.0),

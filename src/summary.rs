@@ -466,12 +466,12 @@ impl Summary {
             if let Some(f) = &d.filter {
                 let _ = writeln!(
                     out,
-                    "  filter: {} interventions in {} steps; {} fallbacks ({} infeasible, {} solver failures, {} uncertified); step {:.0} us median, {:.0} us p90, {:.0} us p99, {:.0} us max; chattering {:.2} N/s",
-                    f.interventions,
+                    "  filter: {} in {} steps; {} ({} infeasible, {}, {} uncertified); step {:.0} us median, {:.0} us p90, {:.0} us p99, {:.0} us max; chattering {:.2} N/s",
+                    counted(f.interventions, "intervention", "interventions"),
                     f.steps,
-                    f.fallbacks,
+                    counted(f.fallbacks, "fallback", "fallbacks"),
                     f.infeasible,
-                    f.solver_failures,
+                    counted(f.solver_failures, "solver failure", "solver failures"),
                     f.uncertified_steps,
                     f.solve_us.median,
                     f.solve_us.p90,
@@ -492,13 +492,24 @@ impl Summary {
                 };
                 let _ = writeln!(
                     out,
-                    "  planner: {} plans ({} adopted), {} failed{reasons}; {:.1} ms median, {:.1} ms max; last plan {:.3} m to go",
-                    p.replans, p.adopted, p.failures, p.plan_ms.median, p.plan_ms.max, p.last_cost_m
+                    "  planner: {} ({} adopted), {} failed{reasons}; {:.1} ms median, {:.1} ms max; last plan {:.3} m to go",
+                    counted(p.replans, "plan", "plans"),
+                    p.adopted,
+                    p.failures,
+                    p.plan_ms.median,
+                    p.plan_ms.max,
+                    p.last_cost_m
                 );
             }
         }
         out
     }
+}
+
+/// `n` and the noun in its number: `1 fallback`, `0 fallbacks`, `2 fallbacks`.
+pub(crate) fn counted<N: Into<u64> + Copy>(n: N, one: &str, many: &str) -> String {
+    let n: u64 = n.into();
+    format!("{n} {}", if n == 1 { one } else { many })
 }
 
 /// `min separation 0.412 m (cf2 at 7.30 s); min clearance 0.128 m (pillar at 3.12 s); 0 near
@@ -510,10 +521,10 @@ fn proximity_line(d: &DroneSummary, near_miss_m: f64) -> String {
     };
     let n = &d.near_misses_by_kind;
     let mut line = format!(
-        "min separation {}; min clearance {}; {} near misses below {near_miss_m:.3} m ({} drone, {} obstacle)",
+        "min separation {}; min clearance {}; {} below {near_miss_m:.3} m ({} drone, {} obstacle)",
         gap(d.min_separation_m, &d.min_separation_with, d.min_separation_time_s),
         gap(d.min_clearance_m, &d.min_clearance_with, d.min_clearance_time_s),
-        d.near_misses,
+        counted(d.near_misses, "near miss", "near misses"),
         n.drone,
         n.obstacle
     );

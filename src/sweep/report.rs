@@ -5,6 +5,7 @@
 
 use super::journal::{self, Header, float};
 use super::rows::{Row, SET_PREFIX};
+use crate::summary::counted;
 use safeflight_core::stats::{median, quantile};
 use serde_json::Value;
 use std::fmt::Write as _;
@@ -102,20 +103,23 @@ fn miss(r: &Row, filter: bool) -> Option<String> {
     }
     if count("collisions") > 0 {
         let with = r.get("first_collision_with").and_then(Value::as_str).unwrap_or("?");
-        why.push(format!("{} collision(s), first with `{with}`", count("collisions")));
+        why.push(format!("{}, first with `{with}`", counted(count("collisions"), "collision", "collisions")));
     }
     if filter && count("violation_steps") > 0 {
-        why.push(format!("{} steps over an angle bound", count("violation_steps")));
+        why.push(format!("{} over an angle bound", counted(count("violation_steps"), "step", "steps")));
     }
     if filter && count("uncertified_steps") > 0 {
-        why.push(format!("{} uncertified steps", count("uncertified_steps")));
+        why.push(counted(count("uncertified_steps"), "uncertified step", "uncertified steps"));
     }
     if filter && count("fallbacks") > 0 && !why.is_empty() {
-        why.push(format!("{} filter fallbacks", count("fallbacks")));
+        why.push(counted(count("fallbacks"), "filter fallback", "filter fallbacks"));
     }
     if count("replan_failures") > 0 && !why.is_empty() {
         let reasons = r.get("replan_failure_reasons").and_then(Value::as_str).unwrap_or("");
-        why.push(format!("{} failed replans ({reasons})", count("replan_failures")));
+        why.push(format!(
+            "{} ({reasons})",
+            counted(count("replan_failures"), "failed replan", "failed replans")
+        ));
     }
     (!why.is_empty()).then(|| why.join("; "))
 }
