@@ -26,7 +26,9 @@
 //! at the first step at or above it. Separation and clearance episodes are counted apart, each
 //! over the drone's nearest neighbour whoever it is (a drone passing one neighbour and then
 //! another without the gap rising above the threshold in between counts one episode). A
-//! collision is also a near miss (its gap is below 0).
+//! collision is also a near miss (its gap is below 0). A gap already below the threshold at its
+//! first measurement (a drone started 3 cm above the floor) is where the drone was put, not an
+//! approach: it opens no episode, and leaving and coming back below does.
 //!
 //! ## Performance note
 //! The pairwise pass [`nearest_drones`] visits the `n (n - 1) / 2` pairs once (2016 for 64
@@ -232,6 +234,7 @@ pub struct GapTrack {
     /// Near-miss episodes begun.
     pub near_misses: u64,
     below: bool,
+    measured: bool,
 }
 
 impl GapTrack {
@@ -250,10 +253,12 @@ impl GapTrack {
             None => self.min = Some(ClosestApproach { gap_m, with: with.to_owned(), time_s }),
         }
         let below = gap_m < near_miss_m;
-        if below && !self.below {
+        // Below at the first measurement is where the drone was put, not an approach.
+        if below && !self.below && self.measured {
             self.near_misses += 1;
         }
         self.below = below;
+        self.measured = true;
     }
 
     /// A step with nothing to measure (no other drone): ends an episode.

@@ -120,6 +120,15 @@ fn near_misses_are_episodes_and_the_minimum_keeps_its_name_and_time() {
     track.record_none();
     track.record(0.0, "a", 0.24, 0.05);
     assert_eq!(track.near_misses, 5, "a step without a neighbour ends an episode");
+
+    // A drone put down 3 cm from the floor has not approached it; leaving and coming back has.
+    let mut start = GapTrack::default();
+    start.record(0.03, "floor", 0.0, 0.05);
+    start.record(0.04, "floor", 0.02, 0.05);
+    assert_eq!((start.near_misses, start.in_near_miss()), (0, true));
+    start.record(0.3, "floor", 0.04, 0.05);
+    start.record(0.01, "floor", 0.06, 0.05);
+    assert_eq!(start.near_misses, 1);
 }
 
 #[test]
@@ -209,7 +218,8 @@ mod system {
         let clear = sc.clearance.min.as_ref().unwrap();
         assert_eq!(clear.with, "door");
         assert!((clear.gap_m - (0.1 - r)).abs() < 1e-9, "{}", clear.gap_m);
-        assert_eq!(sc.clearance.near_misses, 1, "{} m is below 0.05 m", clear.gap_m);
+        assert!(sc.clearance.in_near_miss(), "{} m is below 0.05 m", clear.gap_m);
+        assert_eq!(sc.clearance.near_misses, 0, "below at its first measurement: where it was put");
 
         let sb = stats(&world, b);
         assert_eq!(sb.collisions, CollisionCounts { drone: 1, static_obstacle: 1, moving_obstacle: 1 });
@@ -225,7 +235,7 @@ mod system {
         world.resource_mut::<SimClock>().step = 51;
         schedule.run(&mut world);
         assert_eq!(stats(&world, b).collisions.drone, 1);
-        assert_eq!(stats(&world, c).clearance.near_misses, 1);
+        assert_eq!(stats(&world, c).clearance.near_misses, 0);
     }
 
     #[test]
