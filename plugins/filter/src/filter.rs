@@ -479,6 +479,12 @@ impl PredictiveFilter {
         self.position.reach()
     }
 
+    /// How many of the request's moving obstacles the last step kept its plans off: those whose
+    /// reach came near [`Self::moving_region`] (with many drones, the neighbours).
+    pub fn moving_near(&self) -> usize {
+        self.position.moving_near()
+    }
+
     /// The safe corridors of the last QP, one per step `1..=T` of the horizon, built around that
     /// QP's nominal (empty planes and a zero box before the first QP).
     pub fn corridors(&self) -> &[StepCorridor] {

@@ -61,10 +61,12 @@ pub trait MovingObstacles: std::fmt::Debug + Sync {
     /// How many there are.
     fn count(&self) -> usize;
     /// A box holding obstacle `j` (`< count()`) at every time of `[t0_s, t1_s]` \[s\] from
-    /// now (`t1_s` may be infinite).
+    /// now (`t1_s` may be infinite). A function of its arguments within a step: the filter
+    /// asks once per distinct window.
     fn swept(&self, j: usize, t0_s: f64, t1_s: f64) -> Aabb;
     /// A box holding obstacle `j` from now on (by default `swept(j, 0, inf)`): the filter asks
-    /// [`Self::swept`] only about the obstacles whose reach comes near it.
+    /// [`Self::swept`] only about the obstacles whose reach comes near it. It asks every
+    /// obstacle every step, so an implementation with many obstacles should make this cheap.
     fn reach(&self, j: usize) -> Aabb {
         self.swept(j, 0.0, f64::INFINITY)
     }
@@ -175,8 +177,14 @@ impl PositionConstraints {
         if m.count() > 0 {
             self.region = Some(region);
         }
-        self.moving_count = self.near.len();
-        for &(t0, t1) in &self.windows {
+        let n = self.near.len();
+        self.moving_count = n;
+        for (w, &(t0, t1)) in self.windows.iter().enumerate() {
+            if w > 0 && self.windows[w - 1] == (t0, t1) {
+                // The steps from `T` on share one window: the same boxes.
+                self.moving.extend_from_within((w - 1) * n..w * n);
+                continue;
+            }
             for &j in &self.near {
                 self.moving.push(m.swept(j, t0, t1));
             }
@@ -187,6 +195,11 @@ impl PositionConstraints {
     /// sphere's radius and the widest tightening of any plan step.
     pub(crate) fn reach(&self) -> f64 {
         self.radius + self.qp_shrink.iter().fold(0.0f64, |w, s| w.max(s.max()))
+    }
+
+    /// How many moving obstacles this step's plans are kept off (those near the region).
+    pub(crate) fn moving_near(&self) -> usize {
+        self.moving_count
     }
 
     /// Whether every moving obstacle's box is finite (checked before any plan is accepted).

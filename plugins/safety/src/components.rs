@@ -41,6 +41,9 @@ pub struct FilterStats {
     pub solver_failures: u64,
     /// Fallback steps before any plan was certified (nothing guaranteed the input).
     pub uncertified_steps: u64,
+    /// Moving obstacles (boxes and other drones) the filter kept its plans off, summed over
+    /// the steps: over `steps`, the mean number of neighbours.
+    pub moving_near_sum: u64,
     /// Wall-clock time of each step \[us\] (reports only).
     pub solve_times_us: Vec<f64>,
     /// `sum_k ||(u_safe(k) - u_safe(k-1)) f_ctrl||^2` [N^2/s^2].

@@ -115,21 +115,79 @@ impl ForecastAudit {
 
 /// A drone's plan as the others see it: positions at the plan's steps and how far the drone may
 /// be from each (its radius plus its tube there).
+///
+/// ## Performance note
+/// Every other drone's filter asks for the track's reach (the box holding it from now on) each
+/// step, so the box from every step to the end is kept ([`Self::reach`] is one look-up): a new
+/// plan costs one pass over its steps when it is published, not one per neighbour and step.
 #[derive(Clone, Debug, Default)]
 pub struct PlanTrack {
     /// Plan positions \[m\]; `positions[offset]` is now, one entry per `dt` after it.
-    pub positions: Vec<Vector3<f64>>,
+    positions: Vec<Vector3<f64>>,
     /// Per-axis half size of the drone around each position \[m\] (its collision radius plus
     /// its disturbance tube; the last entry also holds the terminal law's excursion).
-    pub extent: Vec<Vector3<f64>>,
+    extent: Vec<Vector3<f64>>,
     /// Index of now in `positions` (1 for a plan of the previous step).
-    pub offset: usize,
+    offset: usize,
+    /// `reach[k]`: the box holding the drone at every step from `k` to the end (and after it).
+    reach: Vec<Aabb>,
 }
 
 impl PlanTrack {
     /// A drone holding `p` \[m\] with a half size `extent` \[m\].
     pub fn hold(p: Vector3<f64>, extent: Vector3<f64>) -> Self {
-        Self { positions: vec![p], extent: vec![extent], offset: 0 }
+        let mut track = Self::default();
+        track.set_hold(p, extent);
+        track
+    }
+
+    /// A plan starting now: `positions` \[m\] one per `dt`, with the drone's half size
+    /// `extent` \[m\] around each (at least one position, as many extents).
+    pub fn new(positions: Vec<Vector3<f64>>, extent: Vec<Vector3<f64>>) -> Self {
+        let mut track = Self::default();
+        track.set(positions.into_iter().zip(extent));
+        track
+    }
+
+    /// Makes this the track of a drone holding `p` \[m\] with a half size `extent` \[m\]
+    /// (reusing its buffers).
+    pub fn set_hold(&mut self, p: Vector3<f64>, extent: Vector3<f64>) {
+        self.set(std::iter::once((p, extent)));
+    }
+
+    /// Makes this the track of a plan starting now, from `(position, extent)` per plan step
+    /// \[m\] (at least one; reusing its buffers).
+    pub fn set(&mut self, steps: impl Iterator<Item = (Vector3<f64>, Vector3<f64>)>) {
+        self.positions.clear();
+        self.extent.clear();
+        for (p, e) in steps {
+            self.positions.push(p);
+            self.extent.push(e);
+        }
+        assert!(!self.positions.is_empty(), "a plan track has at least one position");
+        self.offset = 0;
+        // The suffix hulls, from the end. For finite positions and non-negative extents the
+        // union of the step boxes does not depend on the order (min and max are exact), so
+        // `reach[k]` is the box `swept` folds from `k` to the end.
+        let last = self.positions.len() - 1;
+        self.reach.clear();
+        self.reach.resize(last + 1, Aabb::point(&self.positions[last]));
+        let mut hull = Aabb::point(&self.positions[last]);
+        for k in (0..=last).rev() {
+            let b = Aabb::from_center_half_extents(&self.positions[k], &self.extent[k]);
+            hull = hull.including(&b.min).including(&b.max);
+            self.reach[k] = hull;
+        }
+    }
+
+    /// One step later: what was the next step is now.
+    pub fn advance(&mut self) {
+        self.offset += 1;
+    }
+
+    /// The box holding the drone at every time from now on.
+    pub fn reach(&self) -> Aabb {
+        self.reach[self.offset.min(self.positions.len() - 1)]
     }
 
     /// The box holding the drone at every time of `[t0, t1]` \[s\] from now, steps of `dt_s`;
@@ -178,6 +236,17 @@ impl MovingObstacles for Surroundings<'_> {
         }
         self.drones[d].swept(self.dt_s, t0_s, t1_s)
     }
+
+    fn reach(&self, j: usize) -> Aabb {
+        if j < self.boxes.len() {
+            return self.boxes[j].swept(self.now_s, 0.0, f64::INFINITY);
+        }
+        let mut d = j - self.boxes.len();
+        if d >= self.me {
+            d += 1;
+        }
+        self.drones[d].reach()
+    }
 }
 
 #[cfg(test)]
@@ -189,14 +258,32 @@ mod tests {
     fn a_plan_track_covers_its_steps_and_holds_its_end() {
         let positions: Vec<_> = (0..5).map(|k| Vector3::new(0.1 * k as f64, 0.0, 1.0)).collect();
         let extent = vec![Vector3::repeat(0.07); 5];
-        let now = PlanTrack { positions: positions.clone(), extent: extent.clone(), offset: 0 };
+        let now = PlanTrack::new(positions, extent);
         let b = now.swept(0.02, 0.02, 0.04);
         assert!((b.min.x - (0.1 - 0.07)).abs() < 1e-12 && (b.max.x - (0.2 + 0.07)).abs() < 1e-12);
-        let shifted = PlanTrack { offset: 1, ..now.clone() };
+        let mut shifted = now.clone();
+        shifted.advance();
         let b = shifted.swept(0.02, 0.0, 0.0);
         assert!((b.min.x - (0.1 - 0.07)).abs() < 1e-12 && (b.max.x - (0.1 + 0.07)).abs() < 1e-12);
         let end = now.swept(0.02, 1.0, f64::INFINITY);
         assert!((end.min.x - (0.4 - 0.07)).abs() < 1e-12 && (end.max.x - (0.4 + 0.07)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_plan_tracks_reach_is_its_swept_box_from_now_on_bit_for_bit() {
+        let positions: Vec<_> = (0..9)
+            .map(|k| Vector3::new((0.3 * k as f64).sin(), 0.1 * k as f64 - 0.35, 1.0 - 0.02 * k as f64))
+            .collect();
+        let extent: Vec<_> = (0..9).map(|k| Vector3::new(0.07, 0.08, 0.07 + 0.001 * k as f64)).collect();
+        let mut track = PlanTrack::new(positions, extent);
+        for _ in 0..12 {
+            let swept = track.swept(0.02, 0.0, f64::INFINITY);
+            assert_eq!((track.reach().min, track.reach().max), (swept.min, swept.max));
+            track.advance();
+        }
+        track.set_hold(Vector3::new(1.0, 2.0, 3.0), Vector3::repeat(0.1));
+        let swept = track.swept(0.02, 0.0, f64::INFINITY);
+        assert_eq!((track.reach().min, track.reach().max), (swept.min, swept.max));
     }
 
     #[test]

@@ -10,7 +10,7 @@ use safeflight_core::{
     Vehicle, map_in_groups,
 };
 use safeflight_filter::{
-    FallbackKind, FilterRequest, FilterStatus, FreeSpace, PredictiveFilter, StepCorridor,
+    Aabb, FallbackKind, FilterRequest, FilterStatus, FreeSpace, PredictiveFilter, StepCorridor,
 };
 use safeflight_vehicle::{Input, State, StateExt};
 use std::sync::Arc;
@@ -35,6 +35,8 @@ pub struct FilterBuffers {
     /// Every filtered drone's plan track (by `Drone::index` order): this step's for the drones
     /// already filtered, the previous step's for the others.
     tracks: Vec<PlanTrack>,
+    /// The scratch of [`filter_in_priority_order`].
+    priority: Priority,
     /// How wrong the constant-velocity forecasts were.
     audit: ForecastAudit,
 }
@@ -109,18 +111,45 @@ pub struct SceneParams<'w, 's> {
     scene: Option<Res<'w, SceneFreeSpace>>,
     room: Option<Res<'w, Room>>,
     obstacles: Query<'w, 's, Ref<'static, Obstacle>>,
-    moving: Query<'w, 's, &'static MovingObstacle>,
+    moving: Query<'w, 's, Ref<'static, MovingObstacle>>,
     separation: Option<Res<'w, DroneSeparation>>,
 }
 
 /// This step's forecasts of the moving boxes (sorted by name): observed where their script puts
-/// them now, with the velocity of the last step.
-fn forecast_boxes(moving: &Query<&MovingObstacle>, now_s: f64, dt_s: f64, out: &mut Vec<BoxForecast>) {
-    out.clear();
-    out.extend(moving.iter().map(|m| {
+/// them now, with the velocity of the last step. The scripts are copied only when a box was
+/// added, changed or removed; otherwise only the observations are updated.
+fn forecast_boxes(moving: &Query<Ref<MovingObstacle>>, now_s: f64, dt_s: f64, out: &mut Vec<BoxForecast>) {
+    let observe = |m: &MovingObstacle| {
         let p = m.script.center_at(now_s);
-        let v = (p - m.script.center_at(now_s - dt_s)) / dt_s;
-        BoxForecast { script: m.script.clone(), prediction: m.prediction, observed: (p, v) }
+        (p, (p - m.script.center_at(now_s - dt_s)) / dt_s)
+    };
+    let same = moving.iter().len() == out.len()
+        && !moving.iter().any(|m| m.is_changed())
+        && out.windows(2).all(|w| w[0].script.name < w[1].script.name);
+    if same {
+        for m in moving {
+            let found = out.binary_search_by(|f| f.script.name.as_str().cmp(&m.script.name));
+            match found {
+                Ok(k) if out[k].prediction == m.prediction => out[k].observed = observe(&m),
+                _ => return forecast_boxes_anew(moving, observe, out),
+            }
+        }
+        return;
+    }
+    forecast_boxes_anew(moving, observe, out);
+}
+
+/// [`forecast_boxes`] from scratch.
+fn forecast_boxes_anew(
+    moving: &Query<Ref<MovingObstacle>>,
+    observe: impl Fn(&MovingObstacle) -> (Vector3<f64>, Vector3<f64>),
+    out: &mut Vec<BoxForecast>,
+) {
+    out.clear();
+    out.extend(moving.iter().map(|m| BoxForecast {
+        script: m.script.clone(),
+        prediction: m.prediction,
+        observed: observe(&m),
     }));
     out.sort_by(|a, b| a.script.name.cmp(&b.script.name));
 }
@@ -173,7 +202,7 @@ pub fn filter_controls(
             Arc::new(FreeSpace::new(nothing, Vec::new()).expect("a valid tiny room"))
         });
     let (step, time_s, dt_s) = (clock.step, clock.time_s(), clock.dt_s);
-    let FilterBuffers { jobs, points, forecasts, tracks, audit, .. } = &mut *buffers;
+    let FilterBuffers { jobs, points, forecasts, tracks, priority, audit, .. } = &mut *buffers;
     forecast_boxes(&scene.moving, time_s, dt_s, forecasts);
     let lag = drones.iter().next().map_or(1, |d| d.4.0.settings().horizon);
     for miss in audit.record(forecasts, lag, dt_s) {
@@ -202,7 +231,15 @@ pub fn filter_controls(
     let separate = items.len() > 1 && scene.separation.is_none_or(|s| s.0);
     let outcomes = if separate {
         let threads = threads.map_or(1, |t| t.0);
-        filter_in_priority_order(&mut items, jobs, tracks, forecasts, (&space, time_s, dt_s), threads)
+        filter_in_priority_order(
+            &mut items,
+            jobs,
+            tracks,
+            priority,
+            forecasts,
+            (&space, time_s, dt_s),
+            threads,
+        )
     } else {
         let surroundings = Surroundings { now_s: time_s, dt_s, boxes: forecasts, drones: &[], me: 0 };
         let moving: Option<&dyn safeflight_filter::MovingObstacles> =
@@ -225,6 +262,7 @@ pub fn filter_controls(
         let previous = stats.last_status;
         applied.0 = out.u_safe;
         stats.record(&out);
+        stats.moving_near_sum += filter.0.moving_near() as u64;
         if let Some(j) = journal.as_deref_mut()
             && out.fallback.is_some()
             && previous != Some((out.status, out.fallback))
@@ -269,6 +307,39 @@ pub fn filter_controls(
     }
 }
 
+/// The per-drone scratch of [`filter_in_priority_order`], kept between steps.
+#[derive(Default)]
+pub struct Priority {
+    /// Each drone's [`PredictiveFilter::moving_region`] this step.
+    regions: Vec<Aabb>,
+    /// Each drone's [`PredictiveFilter::moving_reach_m`] \[m\].
+    reach: Vec<f64>,
+    /// Each drone's half size as the others see it: radius plus widest tube \[m\].
+    extents: Vec<f64>,
+    /// Each drone's level (see [`levels_by_reach`]).
+    level: Vec<usize>,
+}
+
+/// Puts drone `i` one level after every earlier drone `j < i` it can interact with this step,
+/// i.e. whose region comes within `reach[i] + extents[j]` of its own (L-infinity gap): the
+/// levels of the one-by-one order, so that a level's drones can run in parallel.
+///
+/// ## Performance note
+/// Every pair is tested: `n^2 / 2` box gaps, about 2,000 at 64 drones, a few microseconds a
+/// step (the filters' own tests against their neighbours' tracks are look-ups, see
+/// `PlanTrack::reach`).
+fn levels_by_reach(regions: &[Aabb], reach: &[f64], extents: &[f64], level: &mut Vec<usize>) {
+    level.clear();
+    level.resize(regions.len(), 0);
+    for i in 0..regions.len() {
+        for j in 0..i {
+            if regions[i].linf_gap_to_box(&regions[j]) < reach[i] + extents[j] {
+                level[i] = level[i].max(level[j] + 1);
+            }
+        }
+    }
+}
+
 /// The radius of a drone's collision sphere \[m\] (0 without a [`Vehicle`]).
 fn radius_of(vehicle: Option<&Vehicle>) -> f64 {
     vehicle.map_or(0.0, |v| v.0.params.collision_radius_m)
@@ -292,6 +363,7 @@ fn filter_in_priority_order(
     items: &mut [FilterItem<'_>],
     jobs: &[Job],
     tracks: &mut Vec<PlanTrack>,
+    priority: &mut Priority,
     forecasts: &[BoxForecast],
     (space, time_s, dt_s): (&FreeSpace, f64, f64),
     threads: usize,
@@ -307,20 +379,17 @@ fn filter_in_priority_order(
     }
     for (k, job) in jobs.iter().enumerate() {
         if job.stopped {
-            tracks[k] = PlanTrack::hold(job.x.position(), Vector3::repeat(radius_of(items[k].9)));
+            tracks[k].set_hold(job.x.position(), Vector3::repeat(radius_of(items[k].9)));
         }
     }
-    let regions: Vec<_> = items.iter().zip(jobs).map(|(item, job)| item.4.0.moving_region(&job.x)).collect();
-    let reach: Vec<f64> = items.iter().map(|item| item.4.0.moving_reach_m()).collect();
-    let extents: Vec<f64> = items.iter().map(extent).collect();
-    let mut level = vec![0usize; n];
-    for i in 0..n {
-        for j in 0..i {
-            if regions[i].linf_gap_to_box(&regions[j]) < reach[i] + extents[j] {
-                level[i] = level[i].max(level[j] + 1);
-            }
-        }
-    }
+    let Priority { regions, reach, extents, level } = priority;
+    regions.clear();
+    regions.extend(items.iter().zip(jobs).map(|(item, job)| item.4.0.moving_region(&job.x)));
+    reach.clear();
+    reach.extend(items.iter().map(|item| item.4.0.moving_reach_m()));
+    extents.clear();
+    extents.extend(items.iter().map(extent));
+    levels_by_reach(regions, reach, extents, level);
     let mut outcomes: Vec<Option<safeflight_filter::FilterOutcome>> = (0..n).map(|_| None).collect();
     for l in 0..=level.iter().copied().max().unwrap_or(0) {
         let snapshot: &[PlanTrack] = tracks;
@@ -347,19 +416,15 @@ fn filter_in_priority_order(
             if out.fallback.is_none() && !jobs[me].stopped && !out.predicted.is_empty() {
                 let e = extents[me] - widest_tube(&items[me].4.0);
                 let tube = items[me].4.0.position_tube();
-                let len = out.predicted.len().min(tube.len());
-                tracks[me] = PlanTrack {
-                    positions: out.predicted[..len].iter().map(|s| s.position()).collect(),
-                    extent: tube[..len].iter().map(|t| t.add_scalar(e)).collect(),
-                    offset: 0,
-                };
+                let steps = out.predicted.iter().zip(tube).map(|(s, t)| (s.position(), t.add_scalar(e)));
+                tracks[me].set(steps);
             }
             outcomes[me] = Some(out);
         }
     }
     // Next step, every track is one step older.
     for t in tracks.iter_mut() {
-        t.offset += 1;
+        t.advance();
     }
     outcomes.into_iter().map(|o| o.expect("every drone is in a level")).collect()
 }
