@@ -59,6 +59,18 @@ pub fn time_steps_on(
     log: bool,
     threads: Option<usize>,
 ) -> Timing {
+    time_steps_then(loaded, repetitions, steps, log, threads, |_| ())
+}
+
+/// [`time_steps_on`], handing each finished simulation to `inspect` before it is dropped.
+fn time_steps_then(
+    loaded: &LoadedScenario,
+    repetitions: usize,
+    steps: u64,
+    log: bool,
+    threads: Option<usize>,
+    mut inspect: impl FnMut(&Simulation),
+) -> Timing {
     let mut samples = Vec::new();
     let dir = std::env::temp_dir();
     for rep in 0..repetitions {
@@ -70,6 +82,7 @@ pub fn time_steps_on(
             sim.step();
             samples.push(t.elapsed().as_secs_f64() * 1e6);
         }
+        inspect(&sim);
         drop(sim);
         if let Some(p) = log_path {
             let _ = std::fs::remove_file(p);
@@ -293,6 +306,11 @@ pub struct ScalingPoint {
     pub step_mean_us: f64,
     /// Median step time per drone \[us\].
     pub per_drone_us: f64,
+    /// Mean step time per drone \[us\]: the cost of a drone-step, replanning included.
+    pub per_drone_mean_us: f64,
+    /// Mean number of neighbours per drone and step: the other drones (and moving boxes)
+    /// whose reach came near the drone's region, which its filter kept its plans off.
+    pub neighbours_mean: f64,
     /// Real-time factor of the whole run: simulated time over wall time, i.e. the control
     /// period over the mean step (replanning steps included).
     pub real_time_factor: f64,
@@ -351,13 +369,22 @@ pub const SCALING_CASE_COMMAND: &str = "bench-case";
 pub fn scaling_case(n: usize, threads: usize) -> ScalingPoint {
     let text = grid_scenario(n, 2.0);
     let loaded = LoadedScenario::from_text(&text, "bench:grid", None).expect("grid scenario is valid");
-    let t = time_steps_on(&loaded, 1, u64::MAX, false, Some(threads));
+    let (mut near, mut drone_steps) = (0u64, 0u64);
+    let t = time_steps_then(&loaded, 1, u64::MAX, false, Some(threads), |sim| {
+        let world = sim.app().world();
+        for stats in world.iter_entities().filter_map(|e| e.get::<safeflight_safety::FilterStats>()) {
+            near += stats.moving_near_sum;
+            drone_steps += stats.steps;
+        }
+    });
     ScalingPoint {
         drones: n,
         threads,
         step_median_us: t.median_us,
         step_mean_us: t.mean_us,
         per_drone_us: t.median_us / n as f64,
+        per_drone_mean_us: t.mean_us / n as f64,
+        neighbours_mean: near as f64 / drone_steps.max(1) as f64,
         real_time_factor: 1e6 / loaded.scenario.control_rate_hz / t.mean_us,
         real_time_factor_median: 1e6 / loaded.scenario.control_rate_hz / t.median_us,
         peak_rss_mb: peak_rss_bytes().map(|b| b as f64 / 1e6),
@@ -405,16 +432,18 @@ fn scaling_case_in_child(drones: usize, threads: usize) -> Result<ScalingPoint, 
 /// The scaling table as text.
 pub fn scaling_text(points: &[ScalingPoint]) -> String {
     let mut out = String::from(
-        "  drones  threads   step median   step mean   per drone   real time (mean)   (median)   peak RSS\n",
+        "  drones  threads   step median   step mean   neighbours   per drone-step (median, mean)   real time (mean)   (median)   peak RSS\n",
     );
     for p in points {
         out += &format!(
-            "  {:>6} {:>8} {:>10.0} us {:>9.0} us {:>9.0} us {:>17.1}x {:>9.1}x {:>8} MB\n",
+            "  {:>6} {:>8} {:>10.0} us {:>9.0} us {:>12.1} {:>16.0} us {:>8.0} us {:>17.1}x {:>9.1}x {:>8} MB\n",
             p.drones,
             p.threads,
             p.step_median_us,
             p.step_mean_us,
+            p.neighbours_mean,
             p.per_drone_us,
+            p.per_drone_mean_us,
             p.real_time_factor,
             p.real_time_factor_median,
             p.peak_rss_mb.map_or("-".into(), |m| format!("{m:.0}"))
