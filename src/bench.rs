@@ -59,18 +59,6 @@ pub fn time_steps_on(
     log: bool,
     threads: Option<usize>,
 ) -> Timing {
-    time_steps_then(loaded, repetitions, steps, log, threads, |_| ())
-}
-
-/// [`time_steps_on`], handing each finished simulation to `inspect` before it is dropped.
-fn time_steps_then(
-    loaded: &LoadedScenario,
-    repetitions: usize,
-    steps: u64,
-    log: bool,
-    threads: Option<usize>,
-    mut inspect: impl FnMut(&Simulation),
-) -> Timing {
     let mut samples = Vec::new();
     let dir = std::env::temp_dir();
     for rep in 0..repetitions {
@@ -82,7 +70,6 @@ fn time_steps_then(
             sim.step();
             samples.push(t.elapsed().as_secs_f64() * 1e6);
         }
-        inspect(&sim);
         drop(sim);
         if let Some(p) = log_path {
             let _ = std::fs::remove_file(p);
@@ -142,6 +129,18 @@ pub fn thread_cpu_time_s() -> Option<f64> {
     let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
     let ns: u64 = text.split_whitespace().next()?.parse().ok()?;
     Some(ns as f64 * 1e-9)
+}
+
+/// CPU time \[s\] of this whole process so far, every thread (finished ones included), user
+/// plus system, from `/proc/self/stat` (in clock ticks, 10 ms on Linux; `None` elsewhere).
+pub fn process_cpu_time_s() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which is in parentheses and may hold spaces): state is
+    // field 3, utime 14 and stime 15.
+    let rest = text.rsplit_once(')')?.1;
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |k: usize| fields.get(k - 3)?.parse::<u64>().ok();
+    Some((ticks(14)? + ticks(15)?) as f64 / 100.0)
 }
 
 /// The median of `values` (not empty).
@@ -317,6 +316,10 @@ pub struct ScalingPoint {
     /// The control period over the median step (what a typical step allows; above the whole
     /// run's factor when some steps replan).
     pub real_time_factor_median: f64,
+    /// CPU time of the step loop, every thread, over its simulated time \[s/s\] (`None` where
+    /// `/proc/self/stat` is missing): the real-time factor is at most its inverse times the
+    /// threads, and on a loaded host it is what the run costs, whatever the other processes do.
+    pub cpu_per_sim_s: Option<f64>,
     /// Peak resident memory of the process that ran this case alone, not counting the log (none
     /// is written) \[MB\]; `None` where the system does not report it.
     pub peak_rss_mb: Option<f64>,
@@ -364,19 +367,30 @@ pub enum BenchError {
 pub const SCALING_CASE_COMMAND: &str = "bench-case";
 
 /// Times `grid_scenario(n)` (2 s of flight, no log) with the filters on `threads` threads, in
-/// this process; the peak memory is this process's, so it is the case's own only in a process
+/// this process: each step's wall time, the step loop's CPU time, and the neighbours each
+/// drone's filter kept off (from its `FilterStats`); the peak memory is this process's, so it is the case's own only in a process
 /// that ran nothing else (as [`scaling`] arranges).
 pub fn scaling_case(n: usize, threads: usize) -> ScalingPoint {
     let text = grid_scenario(n, 2.0);
     let loaded = LoadedScenario::from_text(&text, "bench:grid", None).expect("grid scenario is valid");
+    let options = RunOptions { threads: Some(threads), ..Default::default() };
+    let mut sim = Simulation::new(loaded.clone(), &options).expect("bench scenario builds");
+    let steps = sim.total_steps();
+    let mut samples = Vec::new();
+    let cpu0 = process_cpu_time_s();
+    for _ in 0..steps {
+        let started = Instant::now();
+        sim.step();
+        samples.push(started.elapsed().as_secs_f64() * 1e6);
+    }
+    let cpu_s = cpu0.zip(process_cpu_time_s()).map(|(a, b)| b - a);
     let (mut near, mut drone_steps) = (0u64, 0u64);
-    let t = time_steps_then(&loaded, 1, u64::MAX, false, Some(threads), |sim| {
-        let world = sim.app().world();
-        for stats in world.iter_entities().filter_map(|e| e.get::<safeflight_safety::FilterStats>()) {
-            near += stats.moving_near_sum;
-            drone_steps += stats.steps;
-        }
-    });
+    for stats in sim.app().world().iter_entities().filter_map(|e| e.get::<safeflight_safety::FilterStats>()) {
+        near += stats.moving_near_sum;
+        drone_steps += stats.steps;
+    }
+    let sim_s = steps as f64 / loaded.scenario.control_rate_hz;
+    let t = Timing::from_samples("grid step", samples);
     ScalingPoint {
         drones: n,
         threads,
@@ -385,6 +399,7 @@ pub fn scaling_case(n: usize, threads: usize) -> ScalingPoint {
         per_drone_us: t.median_us / n as f64,
         per_drone_mean_us: t.mean_us / n as f64,
         neighbours_mean: near as f64 / drone_steps.max(1) as f64,
+        cpu_per_sim_s: cpu_s.map(|c| c / sim_s),
         real_time_factor: 1e6 / loaded.scenario.control_rate_hz / t.mean_us,
         real_time_factor_median: 1e6 / loaded.scenario.control_rate_hz / t.median_us,
         peak_rss_mb: peak_rss_bytes().map(|b| b as f64 / 1e6),
@@ -432,11 +447,11 @@ fn scaling_case_in_child(drones: usize, threads: usize) -> Result<ScalingPoint, 
 /// The scaling table as text.
 pub fn scaling_text(points: &[ScalingPoint]) -> String {
     let mut out = String::from(
-        "  drones  threads   step median   step mean   neighbours   per drone-step (median, mean)   real time (mean)   (median)   peak RSS\n",
+        "  drones  threads   step median   step mean   neighbours   per drone-step (median, mean)   real time (mean)   (median)   CPU s/sim s   peak RSS\n",
     );
     for p in points {
         out += &format!(
-            "  {:>6} {:>8} {:>10.0} us {:>9.0} us {:>12.1} {:>16.0} us {:>8.0} us {:>17.1}x {:>9.1}x {:>8} MB\n",
+            "  {:>6} {:>8} {:>10.0} us {:>9.0} us {:>12.1} {:>16.0} us {:>8.0} us {:>17.1}x {:>9.1}x {:>13} {:>8} MB\n",
             p.drones,
             p.threads,
             p.step_median_us,
@@ -446,6 +461,7 @@ pub fn scaling_text(points: &[ScalingPoint]) -> String {
             p.per_drone_mean_us,
             p.real_time_factor,
             p.real_time_factor_median,
+            p.cpu_per_sim_s.map_or("-".into(), |c| format!("{c:.2}")),
             p.peak_rss_mb.map_or("-".into(), |m| format!("{m:.0}"))
         );
     }
