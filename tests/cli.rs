@@ -144,6 +144,12 @@ fn a_scaling_case_runs_in_its_own_process_and_reports_its_own_peak_memory() {
     let point: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!((point["drones"].as_u64(), point["threads"].as_u64()), (Some(1), Some(1)));
     assert!(point["step_median_us"].as_f64().is_some_and(|t| t > 0.0), "{point}");
+    assert!(point["per_drone_mean_us"].as_f64().is_some_and(|t| t > 0.0), "{point}");
+    // One drone has no neighbour.
+    assert_eq!(point["neighbours_mean"].as_f64(), Some(0.0), "{point}");
+    if std::path::Path::new("/proc/self/stat").exists() {
+        assert!(point["cpu_per_sim_s"].as_f64().is_some_and(|c| c >= 0.0), "{point}");
+    }
     if std::path::Path::new("/proc/self/status").exists() {
         // Linux: the process's own high-water mark, a few MB at least.
         assert!(point["peak_rss_mb"].as_f64().is_some_and(|m| m > 1.0), "{point}");
