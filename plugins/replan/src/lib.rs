@@ -3,14 +3,21 @@
 //! becomes a smooth timed trajectory that starts at the current reference (position and
 //! velocity continuous). Between replans the reference follows the trajectory.
 //!
-//! The algorithms live in `safeflight_planner` (pure); this crate only holds the per-drone
-//! state and two thin systems.
+//! Drones that block each other are resolved by priority ([`detour`]): the lower-priority one
+//! yields with a detour goal, planned by the same replanner, then returns to its own goal.
+//!
+//! The algorithms live in `safeflight_planner` (pure) and [`detour`] (pure); this crate only
+//! holds the per-drone state and three thin systems.
 #![warn(missing_docs)]
 
 mod components;
+pub mod detour;
 mod plugin;
 mod systems;
+mod yielding;
 
 pub use components::{PlannedFlight, PlannerLog, ReplanSettings};
+pub use detour::{Release, YieldSettings, YieldState};
 pub use plugin::ReplanPlugin;
 pub use systems::{follow_trajectories, replan_paths};
+pub use yielding::{Yielding, resolve_deadlocks};
