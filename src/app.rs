@@ -21,7 +21,7 @@ use safeflight_mission::{
 };
 use safeflight_physics::{DisturbanceSettings, PhysicsPlugin, PlantSettings};
 use safeflight_planner::{Budget, PlannerSettings, PlanningWorld, TrajectorySettings};
-use safeflight_replan::{PlannedFlight, PlannerLog, ReplanPlugin, ReplanSettings};
+use safeflight_replan::{PlannedFlight, PlannerLog, ReplanPlugin, ReplanSettings, YieldSettings, Yielding};
 use safeflight_safety::{DroneSeparation, FilterStats, SafetyFilter, SafetyFilterPlugin};
 use safeflight_vehicle::{QuadrotorModel, State};
 use std::path::PathBuf;
@@ -143,6 +143,7 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
     let planned = s.drones.iter().any(|d| matches!(d.mission, MissionSpec::PlanTo(_)));
     if planned {
         app.add_plugins(ReplanPlugin { settings: replan_settings(s) });
+        app.insert_resource(yield_settings(s));
     }
     if let Some(path) = &options.log_path {
         let run = RunInfo {
@@ -223,7 +224,7 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
             (MissionStatus::default(), Collisions::default(), FlightStats::default(), Telemetry::default()),
         ));
         if let Some(flight) = flight {
-            entity.insert(flight);
+            entity.insert((Yielding::new(flight.goal), flight));
         }
         if filtered {
             let settings = filter_settings(s, dt);
@@ -407,6 +408,15 @@ pub fn replan_settings(s: &crate::scenario::Scenario) -> ReplanSettings {
         planner,
         max_tracking_error_m: p.max_tracking_error_m,
         ..ReplanSettings::default()
+    }
+}
+
+/// The deadlock resolution's settings of a scenario (`mission`).
+pub fn yield_settings(s: &crate::scenario::Scenario) -> YieldSettings {
+    YieldSettings {
+        enabled: s.mission.resolve_deadlocks,
+        blocked_for_s: s.mission.yield_after_s,
+        ..YieldSettings::default()
     }
 }
 

@@ -21,6 +21,8 @@ pub const BUILTIN_SCENARIOS: &[(&str, &str)] = &[
     ("pendulum", include_str!("../../scenarios/pendulum.ron")),
     ("maze_crossing", include_str!("../../scenarios/maze_crossing.ron")),
     ("swap_8", include_str!("../../scenarios/swap_8.ron")),
+    ("grid_16", include_str!("../../scenarios/grid_16.ron")),
+    ("grid_64", include_str!("../../scenarios/grid_64.ron")),
 ];
 
 /// Vehicles built into the binary, by name.

@@ -56,6 +56,9 @@ pub struct Scenario {
     /// Planner settings (for drones whose mission is `PlanTo`).
     #[serde(default)]
     pub planner: PlannerSpec,
+    /// Settings shared by every drone's mission: the deadlock resolution.
+    #[serde(default)]
+    pub mission: MissionSettingsSpec,
     /// Log settings.
     #[serde(default)]
     pub log: LogSpec,
@@ -306,6 +309,24 @@ impl Default for PlannerSpec {
             range_m: None,
             max_tracking_error_m: 0.25,
         }
+    }
+}
+
+/// Settings shared by every drone's mission.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MissionSettingsSpec {
+    /// Resolve deadlocks: a `PlanTo` drone blocked by a drone of higher priority (earlier in
+    /// `drones`), or by one parked at its goal, yields with a detour goal and then returns to
+    /// its own (see `safeflight_replan::detour`). `false`: stalls are only reported.
+    pub resolve_deadlocks: bool,
+    /// Time a drone must be blocked without a break before it yields \[s\].
+    pub yield_after_s: f64,
+}
+
+impl Default for MissionSettingsSpec {
+    fn default() -> Self {
+        Self { resolve_deadlocks: true, yield_after_s: 1.0 }
     }
 }
 

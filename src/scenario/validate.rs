@@ -80,6 +80,7 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
     // The clearances before the placements that use them.
     planner(s)?;
     filter(&s.filter)?;
+    within("mission.yield_after_s", s.mission.yield_after_s, ranges::YIELD_AFTER_S, "s")?;
     if s.filter.moving_lookahead_s == f64::INFINITY
         && let Some(k) = s.moving_obstacles.iter().position(|m| {
             matches!(m.prediction, safeflight_core::ObstaclePrediction::ConstantVelocity { .. })
