@@ -157,6 +157,17 @@ impl FilterSummary {
     }
 }
 
+/// How a drone's yields ended.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct YieldsEnded {
+    /// The detour around a parked drone was reached.
+    pub reached: u64,
+    /// The blocker went by.
+    pub passed: u64,
+    /// The yield timed out.
+    pub timeout: u64,
+}
+
 /// What happened to one drone.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct DroneSummary {
@@ -199,6 +210,16 @@ pub struct DroneSummary {
     pub stall_episodes: usize,
     /// Whether it was still stalled at the end of the run (a deadlock, if the others are too).
     pub stalled_at_end: bool,
+    /// Times it yielded to another drone with a detour goal (`mission.resolve_deadlocks`; see
+    /// `safeflight_replan::detour`); 0 for a drone that does not plan its own way.
+    pub yields: u64,
+    /// Total time spent yielding \[s\].
+    pub yield_s: f64,
+    /// The yields ended, by why: `reached` (the detour around a parked drone), `passed` (the
+    /// blocker went by), `timeout`.
+    pub yields_ended: YieldsEnded,
+    /// Whether it was still yielding at the end of the run.
+    pub yielding_at_end: bool,
     /// Largest |roll|, |pitch|, |yaw| \[rad\].
     pub max_abs_angle_rad: Angles,
     /// Largest excess over each bound \[rad\].
@@ -283,10 +304,11 @@ impl Summary {
             Option<&ProgressStats>,
             Option<&safeflight_replan::PlannedFlight>,
             Option<&safeflight_safety::FilterStats>,
+            Option<&safeflight_replan::Yielding>,
         )>();
         let mut drones: Vec<(usize, DroneSummary)> = query
             .iter(world)
-            .map(|(d, status, collisions, stats, proximity, progress, flight, filter)| {
+            .map(|(d, status, collisions, stats, proximity, progress, flight, filter, yielding)| {
                 let proximity = proximity.cloned().unwrap_or_default();
                 let closest = |g: &GapTrack| match &g.min {
                     Some(m) => (Some(m.gap_m), Some(m.with.clone()), Some(m.time_s)),
@@ -332,6 +354,14 @@ impl Summary {
                     stalled_s: progress.map_or(0.0, |p| p.stalled_s()),
                     stall_episodes: progress.map_or(0, |p| p.episodes().len()),
                     stalled_at_end: progress.is_some_and(|p| p.is_stalled()),
+                    yields: yielding.map_or(0, |y| y.yields),
+                    yield_s: yielding.map_or(0.0, |y| y.yield_s),
+                    yields_ended: yielding.map_or_else(YieldsEnded::default, |y| YieldsEnded {
+                        reached: y.ended[0],
+                        passed: y.ended[1],
+                        timeout: y.ended[2],
+                    }),
+                    yielding_at_end: yielding.is_some_and(|y| y.is_yielding()),
                     max_abs_angle_rad: Angles::from(&stats.max_abs_angle_rad),
                     max_violation_rad: Angles::from(&stats.max_violation_rad),
                     violation_steps: stats.violation_steps,
@@ -408,6 +438,15 @@ impl Summary {
                 let _ = writeln!(out, "  log: none");
             }
         }
+        let yields: u64 = self.drones.iter().map(|d| d.yields).sum();
+        let stalled = self.drones.iter().filter(|d| d.stalled_at_end).count();
+        if yields > 0 || stalled > 0 {
+            let yielders = self.drones.iter().filter(|d| d.yields > 0).count();
+            let _ = writeln!(
+                out,
+                "  deadlocks: {yields} yields by {yielders} drones; {stalled} drones still stalled at the end"
+            );
+        }
         for d in &self.drones {
             let goal = match d.time_to_goal_s {
                 Some(t) => format!("reached its goal at {t:.2} s"),
@@ -461,6 +500,9 @@ impl Summary {
             );
             let _ = writeln!(out, "  {}", proximity_line(d, self.near_miss_threshold_m));
             if let Some(line) = progress_line(d) {
+                let _ = writeln!(out, "  {line}");
+            }
+            if let Some(line) = yield_line(d) {
                 let _ = writeln!(out, "  {line}");
             }
             if let Some(f) = &d.filter {
@@ -526,6 +568,21 @@ fn proximity_line(d: &DroneSummary, near_miss_m: f64) -> String {
         );
     }
     line
+}
+
+/// `yielded 2 times for 5.10 s (1 detour reached, 1 blocker passed, 0 timeouts)`, with `, still
+/// yielding at the end`, or `None` for a drone that never yielded.
+fn yield_line(d: &DroneSummary) -> Option<String> {
+    if d.yields == 0 {
+        return None;
+    }
+    let times = if d.yields == 1 { "time" } else { "times" };
+    let e = &d.yields_ended;
+    let end = if d.yielding_at_end { ", still yielding at the end" } else { "" };
+    Some(format!(
+        "yielded {} {times} for {:.2} s ({} detour reached, {} blocker passed, {} timeouts){end}",
+        d.yields, d.yield_s, e.reached, e.passed, e.timeout
+    ))
 }
 
 /// `stalled 4.20 s in 1 episode without progress towards the goal, still stalled at the end
