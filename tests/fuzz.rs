@@ -14,6 +14,12 @@ use std::time::{Duration, Instant};
 
 /// Mutants per shipped scenario (seeded: the same cases every run).
 const MUTANTS_PER_SCENARIO: usize = 500;
+/// Mutants of a shipped scenario of more than [`MANY_DRONES`] drones: each that flies plans for
+/// every drone at its first step, seconds a case; its fields are those of the smaller swarms,
+/// repeated, which the 500 mutants of those cover.
+const MUTANTS_OF_A_SWARM: usize = 40;
+/// Drones above which a scenario is a swarm for [`MUTANTS_OF_A_SWARM`].
+const MANY_DRONES: usize = 16;
 /// Steps a mutant that builds is flown.
 const STEPS: usize = 25;
 /// Wall-clock limit of one case (parse, build, steps) on a slow shared machine.
@@ -168,7 +174,13 @@ fn mutated_scenarios_end_in_a_named_error_or_a_run_never_a_panic_or_a_hang() {
     let (mut refused, mut failed, mut flew) = (0, 0, 0);
     for (k, (name, text)) in BUILTIN_SCENARIOS.iter().enumerate() {
         let mut rng = Rng(0x5AFE_F11E + k as u64);
-        for _ in 0..MUTANTS_PER_SCENARIO {
+        let drones = LoadedScenario::from_text(text, name, None)
+            .expect("a shipped scenario loads")
+            .scenario
+            .drones
+            .len();
+        let mutants = if drones > MANY_DRONES { MUTANTS_OF_A_SWARM } else { MUTANTS_PER_SCENARIO };
+        for _ in 0..mutants {
             let mutant = mutate(text, &mut rng);
             match run_case(mutant.clone(), None).unwrap_or_else(|e| panic!("{name}: {e}")) {
                 Outcome::Refused(e) => {
