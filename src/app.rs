@@ -21,7 +21,7 @@ use safeflight_mission::{
 };
 use safeflight_physics::{DisturbanceSettings, PhysicsPlugin, PlantSettings};
 use safeflight_planner::{Budget, PlannerSettings, PlanningWorld, TrajectorySettings};
-use safeflight_replan::{PlannedFlight, PlannerLog, ReplanPlugin, ReplanSettings};
+use safeflight_replan::{PlannedFlight, PlannerLog, ReplanPlugin, ReplanSettings, SpaceTimeSettings};
 use safeflight_safety::{DroneSeparation, FilterStats, SafetyFilter, SafetyFilterPlugin};
 use safeflight_vehicle::{QuadrotorModel, State};
 use std::path::PathBuf;
@@ -346,6 +346,7 @@ fn planned_flight(
         path: Vec::new(),
         rng,
         log: PlannerLog::default(),
+        spacetime: Default::default(),
     })
 }
 
@@ -406,6 +407,11 @@ pub fn replan_settings(s: &crate::scenario::Scenario) -> ReplanSettings {
         warm_planner: PlannerSettings { budget: Budget::Iterations(p.warm_iterations), ..planner.clone() },
         planner,
         max_tracking_error_m: p.max_tracking_error_m,
+        spacetime: SpaceTimeSettings {
+            enabled: p.moving_lookahead_s > 0.0,
+            lookahead_s: p.moving_lookahead_s,
+            ..SpaceTimeSettings::default()
+        },
         ..ReplanSettings::default()
     }
 }

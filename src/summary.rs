@@ -81,6 +81,15 @@ pub struct PlannerSummary {
     pub plan_ms: PlanTimes,
     /// Cost of the latest path \[m\].
     pub last_cost_m: f64,
+    /// Replans at which the trajectory being flown would meet a moving box within the
+    /// look-ahead (space-time conflicts).
+    pub spacetime_conflicts: u64,
+    /// Conflicts avoided by a clear replan without waiting.
+    pub conflicts_avoided: u64,
+    /// Waits begun short of a moving box.
+    pub waits: u64,
+    /// Time spent in finished waits \[s\].
+    pub wait_s: f64,
 }
 
 impl PlannerSummary {
@@ -95,6 +104,10 @@ impl PlannerSummary {
             failure_reasons: log.failure_reasons.iter().map(|(k, v)| ((*k).to_owned(), *v)).collect(),
             plan_ms: PlanTimes { median, max },
             last_cost_m: log.last_cost_m,
+            spacetime_conflicts: log.spacetime_conflicts,
+            conflicts_avoided: log.avoided,
+            waits: log.waits,
+            wait_s: log.wait_s,
         }
     }
 }
@@ -495,6 +508,13 @@ impl Summary {
                     "  planner: {} plans ({} adopted), {} failed{reasons}; {:.1} ms median, {:.1} ms max; last plan {:.3} m to go",
                     p.replans, p.adopted, p.failures, p.plan_ms.median, p.plan_ms.max, p.last_cost_m
                 );
+                if p.spacetime_conflicts > 0 || p.waits > 0 {
+                    let _ = writeln!(
+                        out,
+                        "  in time: {} space-time conflicts, {} avoided by a replan, {} waits ({:.1} s waited)",
+                        p.spacetime_conflicts, p.conflicts_avoided, p.waits, p.wait_s
+                    );
+                }
             }
         }
         out

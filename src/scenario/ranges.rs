@@ -57,6 +57,8 @@ pub const MAX_LQR_WEIGHT: f64 = 1.0e9;
 pub const TAIL_WEIGHT: (f64, f64) = (0.0, 1.0e6);
 /// The filter's look-ahead past a plan's end for moving obstacles \[s\] (or `inf`).
 pub const MOVING_LOOKAHEAD_S: (f64, f64) = (0.0, 3600.0);
+/// The planner's space-time look-ahead \[s\] (0: off; the check's cost grows with it).
+pub const PLANNER_LOOKAHEAD_S: (f64, f64) = (0.0, 60.0);
 /// RRT* iterations of one plan.
 pub const PLANNER_ITERATIONS: (u64, u64) = (1, 1_000_000);
 /// Replanning period \[control steps\].

@@ -293,6 +293,10 @@ pub struct PlannerSpec {
     pub range_m: Option<f64>,
     /// Distance from the reference beyond which the drone has left its plan \[m\].
     pub max_tracking_error_m: f64,
+    /// How far ahead the planner checks its trajectories against the moving boxes \[s\]: a
+    /// trajectory that a box would cross within it is replanned, around the box or as a wait
+    /// short of it. 0 turns the check off (the planner then knows only the static walls).
+    pub moving_lookahead_s: f64,
 }
 
 impl Default for PlannerSpec {
@@ -305,6 +309,7 @@ impl Default for PlannerSpec {
             goal_bias: 0.05,
             range_m: None,
             max_tracking_error_m: 0.25,
+            moving_lookahead_s: 6.0,
         }
     }
 }

@@ -424,6 +424,7 @@ fn planner(s: &Scenario) -> Result<(), Invalid> {
     count_within("planner.warm_iterations", p.warm_iterations, ranges::PLANNER_ITERATIONS)?;
     within("planner.safety_margin_m", p.safety_margin_m, ranges::CLEARANCE_M, "m")?;
     within("planner.goal_bias", p.goal_bias, ranges::GOAL_BIAS, "")?;
+    within("planner.moving_lookahead_s", p.moving_lookahead_s, ranges::PLANNER_LOOKAHEAD_S, "s")?;
     let diag = room_diagonal(s);
     if let Some(r) = p.range_m {
         positive_up_to("planner.range_m", r, diag, "m (the room's diagonal)")?;

@@ -10,6 +10,9 @@
 //! - [`Trajectory`]: a smooth (C^2) timed reference through the path (quintic Hermite pieces
 //!   on a speed profile, closed form), within speed and acceleration limits, swept
 //!   collision-free.
+//! - [`first_conflict`]: when a timed trajectory's sphere would first touch a moving box
+//!   (conservative bisection over swept hulls); [`plan_wait`]: a trajectory that stops short
+//!   of it and holds.
 //! - [`paper_maze`]: the maze of the paper, a ready-made world to try the planner on.
 //!
 //! Units: metres, seconds, radians; world frame, z up.
@@ -44,6 +47,7 @@ mod paper_maze;
 mod rrt_star;
 mod sampling;
 mod shortcut;
+mod spacetime;
 mod stats;
 mod trajectory;
 mod world;
@@ -54,6 +58,10 @@ mod test;
 pub use error::{InvalidReason, PlanError, TrajectoryError, WorldError};
 pub use paper_maze::{PAPER_MAZE_GOAL, PAPER_MAZE_SHORTEST_M, PAPER_MAZE_START, paper_maze};
 pub use rrt_star::{Budget, Plan, PlanOutcome, PlannerSettings, plan, plan_warm};
+pub use spacetime::{
+    BoxPrediction, Conflict, SEED_INTERVAL_S, SpaceTimeQuery, WaitPlan, WaitQuery, arc_length_at,
+    earliest_clear_start, first_conflict, plan_detour, plan_wait,
+};
 pub use stats::PlannerStats;
 pub use trajectory::{RefSample, StartState, Trajectory, TrajectorySettings};
 pub use world::{BoxObstacle, PlanningWorld, Room};

@@ -145,6 +145,34 @@ impl Poly {
     }
 }
 
+impl Poly {
+    /// Per-axis lower and upper bounds of the position over `tau` in `[u0, u1]`: the extreme
+    /// Bernstein coefficients of the piece restricted there (`tau = u0 + (u1 - u0) x`).
+    fn bernstein_range(&self, u0: f64, u1: f64) -> (Vector3<f64>, Vector3<f64>) {
+        const BINOM: [[f64; 6]; 6] = [
+            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+            [1.0, 2.0, 1.0, 0.0, 0.0, 0.0],
+            [1.0, 3.0, 3.0, 1.0, 0.0, 0.0],
+            [1.0, 4.0, 6.0, 4.0, 1.0, 0.0],
+            [1.0, 5.0, 10.0, 10.0, 5.0, 1.0],
+        ];
+        let h = u1 - u0;
+        let (mut lo, mut hi) = (Vector3::zeros(), Vector3::zeros());
+        for (ax, c) in self.c.iter().enumerate() {
+            // Power coefficients in x.
+            let d: [f64; 6] = std::array::from_fn(|m| {
+                (m..6).map(|k| c[k] * BINOM[k][m] * u0.powi((k - m) as i32)).sum::<f64>() * h.powi(m as i32)
+            });
+            let b = (0..6).map(|i| (0..=i).map(|m| BINOM[i][m] / BINOM[5][m] * d[m]).sum::<f64>());
+            let (l, u) = b.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, u), v| (l.min(v), u.max(v)));
+            lo[ax] = l;
+            hi[ax] = u;
+        }
+        (lo, hi)
+    }
+}
+
 /// A timed, smooth reference through a path (see the module docs).
 ///
 /// ## Performance note
@@ -719,6 +747,28 @@ impl Trajectory {
     /// Waypoints the curve interpolates \[m\], including those inserted by collision repair.
     pub fn waypoints(&self) -> &[Vector3<f64>] {
         &self.waypoints
+    }
+
+    /// The smallest box the Bernstein bounds give for the positions over `[t0, t1]` \[s\] from
+    /// the start (the hold before 0 and after [`Trajectory::duration`] included): it holds
+    /// every position of the interval, and tends to their exact hull as the interval shrinks
+    /// (the convex-hull property of a quintic's Bernstein coefficients on each piece's part).
+    pub fn position_hull(&self, t0: f64, t1: f64) -> safeflight_free_space::Aabb {
+        let (t0, t1) = (t0.min(t1), t0.max(t1));
+        let mut hull =
+            safeflight_free_space::Aabb::point(&self.sample(t0).pos).including(&self.sample(t1).pos);
+        if self.polys.is_empty() || t1 <= 0.0 || t0 >= self.duration() {
+            return hull;
+        }
+        let first = self.polys.partition_point(|p| p.t0 + p.dur <= t0.max(0.0));
+        for p in self.polys[first..].iter().take_while(|p| p.t0 < t1) {
+            let (u0, u1) = ((t0 - p.t0).max(0.0), (t1 - p.t0).min(p.dur));
+            if u1 > u0 {
+                let (lo, hi) = p.bernstein_range(u0, u1);
+                hull = hull.including(&lo).including(&hi);
+            }
+        }
+        hull
     }
 
     /// The reference at time `t` \[s\] from the start. Before 0 it holds the start sample;

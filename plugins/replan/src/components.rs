@@ -1,5 +1,6 @@
 //! Per-drone planning state and the replanning settings.
 
+use crate::spacetime::{SpaceTimeSettings, SpaceTimeState};
 use bevy_ecs::prelude::{Component, Resource};
 use nalgebra::Vector3;
 use rand::rngs::ChaCha8Rng;
@@ -25,6 +26,8 @@ pub struct ReplanSettings {
     /// replan would swap one random near-shortest path for another and the drone would never
     /// settle on one.
     pub min_improvement: f64,
+    /// The space-time checks against the moving boxes (see `crate::spacetime`).
+    pub spacetime: SpaceTimeSettings,
 }
 
 impl Default for ReplanSettings {
@@ -35,6 +38,7 @@ impl Default for ReplanSettings {
             warm_planner: PlannerSettings::default(),
             max_tracking_error_m: 0.25,
             min_improvement: 0.02,
+            spacetime: SpaceTimeSettings::default(),
         }
     }
 }
@@ -58,6 +62,15 @@ pub struct PlannerLog {
     pub last_cost_m: f64,
     /// Steps at which a plan was attempted.
     pub attempt_steps: Vec<u64>,
+    /// Replans at which the trajectory being flown would meet a moving box within the
+    /// look-ahead (the replans such a conflict triggered, and the regular ones that found one).
+    pub spacetime_conflicts: u64,
+    /// Conflicts avoided by a clear replan (a detour, or a later passage) without waiting.
+    pub avoided: u64,
+    /// Waits begun: trajectories stopping short of a moving box until the way is clear.
+    pub waits: u64,
+    /// Time spent in finished waits \[s\].
+    pub wait_s: f64,
 }
 
 /// A drone flying to a goal on planned trajectories.
@@ -77,6 +90,8 @@ pub struct PlannedFlight {
     pub rng: ChaCha8Rng,
     /// Statistics.
     pub log: PlannerLog,
+    /// The wait being flown, if any (see `crate::spacetime`).
+    pub spacetime: SpaceTimeState,
 }
 
 impl PlannedFlight {

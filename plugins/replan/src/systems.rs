@@ -1,11 +1,13 @@
 //! The replanning and trajectory-following systems.
 
+use crate::spacetime::{self, Timing};
 use crate::{PlannedFlight, ReplanSettings};
 use bevy_ecs::prelude::*;
 use safeflight_core::{
-    Drone, DroneThreads, Journal, MeasuredState, Reference, Severity, SimClock, Telemetry, map_in_groups,
+    Drone, DroneThreads, Journal, MeasuredState, MovingObstacle, Reference, Severity, SimClock, Telemetry,
+    map_in_groups,
 };
-use safeflight_planner::{Plan, StartState, Trajectory, plan_warm};
+use safeflight_planner::{BoxPrediction, Conflict, Plan, StartState, Trajectory, plan_warm};
 use std::time::Instant;
 
 /// Colour of the planned path in the scene.
@@ -21,6 +23,10 @@ const PATH_RGBA: [f64; 4] = [0.1, 0.4, 1.0, 1.0];
 /// flown (`plan_warm`), so it never returns a longer path than that one. A replan caused by a lost plan starts at the drone's measured
 /// position and velocity. A failed replan keeps the previous trajectory and is journaled.
 ///
+/// With moving boxes, a drone whose trajectory would meet one within the look-ahead also
+/// replans (like a regular replan, from its reference), and every replan is checked in time
+/// ([`crate::spacetime`]).
+///
 /// Each drone plans in its own world with its own RNG, so with [`DroneThreads`] > 1 the drones
 /// that are due plan in parallel; the results are applied in query order, so a run is
 /// identical whatever the thread count.
@@ -31,14 +37,23 @@ pub fn replan_paths(
     mut journal: ResMut<Journal>,
     mut drones: Query<(&Drone, &MeasuredState, &Reference, &mut PlannedFlight, &mut Telemetry)>,
     mut starts: Local<Vec<Option<(StartState, bool)>>>,
+    moving: Query<&MovingObstacle>,
+    mut boxes: Local<Vec<BoxPrediction>>,
 ) {
+    let now_s = clock.time_s();
+    spacetime::predict_boxes(&moving, now_s, clock.dt_s, &mut boxes);
+    let boxes: &[BoxPrediction] = &boxes;
+    let st = &settings.spacetime;
     // Most steps replan nothing: decide first, reading only, into a reused buffer.
     starts.clear();
-    starts.extend(
-        drones
-            .iter()
-            .map(|(_, x, reference, flight, _)| replan_start(&settings, clock.step, x, reference, flight)),
-    );
+    starts.extend(drones.iter().map(|(_, x, reference, flight, _)| {
+        replan_start(&settings, clock.step, x, reference, flight).or_else(|| {
+            spacetime::conflict_due(st, clock.step, now_s, flight, boxes).then(|| {
+                let r = reference;
+                (StartState { pos: r.position, vel: r.velocity, acc: r.acceleration }, false)
+            })
+        })
+    }));
     if starts.iter().all(Option::is_none) {
         return;
     }
@@ -51,13 +66,14 @@ pub fn replan_paths(
         .collect();
     let results = map_in_groups(&mut jobs, threads.map_or(1, |t| t.0), |(flight, start, lost)| {
         flight.log.attempt_steps.push(clock.step);
-        plan_flight(&settings, flight, start, *lost)
+        plan_flight(&settings, flight, start, *lost, now_s, boxes)
     });
     drop(jobs);
     let due =
         items.iter_mut().zip(&starts).filter_map(|(item, start)| start.map(|(s, lost)| (item, s, lost)));
     for (((drone, _, _, flight, telemetry), start, lost), (result, ms)) in due.zip(results) {
-        apply_plan(&settings, &clock, &mut journal, drone, flight, telemetry, &start, lost, result, ms);
+        let planned = Planned { start, lost, result, ms };
+        apply_plan(&settings, &clock, &mut journal, drone, flight, telemetry, boxes, planned);
     }
 }
 
@@ -102,8 +118,17 @@ pub struct ReplanFailure {
     pub message: String,
 }
 
-/// A replan's result (the path and its trajectory, or why there is none) and its wall time \[ms\].
-type PlanResult = (Result<(Plan, Trajectory), ReplanFailure>, f64);
+/// A replan's result and its wall time \[ms\]: the path, its trajectory, what it does in time
+/// and the conflict of the trajectory being flown; or why there is none.
+type PlanResult = (Result<(Plan, Trajectory, Timing, Option<Conflict>), ReplanFailure>, f64);
+
+/// A replan to apply: where it started, whether the plan was lost, its result.
+struct Planned {
+    start: StartState,
+    lost: bool,
+    result: Result<(Plan, Trajectory, Timing, Option<Conflict>), ReplanFailure>,
+    ms: f64,
+}
 
 /// Plans `flight` from `start` (pure but for the flight's RNG and log).
 fn plan_flight(
@@ -111,6 +136,8 @@ fn plan_flight(
     flight: &mut PlannedFlight,
     start: &StartState,
     lost: bool,
+    now_s: f64,
+    boxes: &[BoxPrediction],
 ) -> PlanResult {
     let started = Instant::now();
     // Warm start: the path being flown seeds the search (it bounds the informed sampling
@@ -121,12 +148,17 @@ fn plan_flight(
         (&flight.path, &settings.warm_planner)
     };
     let outcome = plan_warm(&flight.world, start.pos, flight.goal, budget, previous, &mut flight.rng);
-    let result =
-        outcome.map_err(|e| ReplanFailure { kind: e.kind(), message: e.to_string() }).and_then(|p| {
-            Trajectory::new(&flight.world, &p.path, start, &flight.limits)
-                .map(|tr| (p, tr))
-                .map_err(|e| ReplanFailure { kind: e.kind(), message: e.to_string() })
-        });
+    let result = match outcome {
+        Err(e) => Err(ReplanFailure { kind: e.kind(), message: e.to_string() }),
+        Ok(p) => match Trajectory::new(&flight.world, &p.path, start, &flight.limits) {
+            Err(e) => Err(ReplanFailure { kind: e.kind(), message: e.to_string() }),
+            Ok(tr) => {
+                let current = spacetime::current_conflict(&settings.spacetime, flight, now_s, boxes);
+                let (p, tr, timing) = spacetime::resolve(settings, flight, p, start, now_s, boxes, tr);
+                Ok((p, tr, timing, current))
+            }
+        },
+    };
     let ms = started.elapsed().as_secs_f64() * 1e3;
     flight.log.plan_ms.push(ms);
     (result, ms)
@@ -141,18 +173,23 @@ fn apply_plan(
     drone: &Drone,
     flight: &mut PlannedFlight,
     telemetry: &mut Telemetry,
-    start: &StartState,
-    lost: bool,
-    result: Result<(Plan, Trajectory), ReplanFailure>,
-    ms: f64,
+    boxes: &[BoxPrediction],
+    planned: Planned,
 ) {
     let t = clock.time_s();
+    let Planned { start, lost, result, ms } = planned;
     match result {
-        Ok((found, trajectory)) => {
+        Ok((found, trajectory, timing, current)) => {
             flight.log.replans += 1;
-            let better = flight.trajectory.is_none()
+            let plain = flight.trajectory.is_none()
                 || lost
                 || found.cost < flight.remaining_length(&start.pos) * (1.0 - settings.min_improvement);
+            let better = spacetime::adopt(&timing, plain, flight, current.as_ref(), lost);
+            let conflict_in_s = match (&timing, &current) {
+                (Timing::Wait(c, _) | Timing::Conflict(c) | Timing::Detour(c), _)
+                | (Timing::Clear, Some(c)) => c.time_s - t,
+                (Timing::Clear, None) => -1.0,
+            };
             telemetry.set_record(
                 "planner",
                 clock.step,
@@ -165,6 +202,8 @@ fn apply_plan(
                     ("wall_plan_ms", ms.into()),
                     ("trajectory_s", trajectory.duration().into()),
                     ("adopted", better.into()),
+                    ("timing", timing.as_str().into()),
+                    ("conflict_in_s", conflict_in_s.into()),
                 ],
             );
             if better {
@@ -174,6 +213,17 @@ fn apply_plan(
                 flight.path = found.path;
                 flight.trajectory = Some((trajectory, t));
             }
+            spacetime::record(
+                journal,
+                clock.step,
+                t,
+                &drone.name,
+                flight,
+                boxes,
+                &timing,
+                current.as_ref(),
+                better,
+            );
         }
         Err(failure) => {
             flight.log.failures += 1;
