@@ -12,7 +12,7 @@ fn shipped(name: &str, seed: u64, lookahead_s: f64) -> Summary {
     let path = format!("{}/scenarios/{name}.ron", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).unwrap();
     let text = text.replacen("planner: (", &format!("planner: (moving_lookahead_s: {lookahead_s:?}, "), 1);
-    let text = text.replacen(&format!("seed: 1,"), &format!("seed: {seed},"), 1);
+    let text = text.replacen("seed: 1,", &format!("seed: {seed},"), 1);
     common::run(common::from_text(&text), &RunOptions::default())
 }
 
@@ -45,27 +45,4 @@ fn the_planner_lets_the_bar_pass_without_a_collision() {
     let a = &after.drones[0];
     assert!(a.reached_goal && a.collisions == 0 && a.violation_steps == 0, "{}", after.to_text());
     assert_eq!(a.filter.as_ref().unwrap().uncertified_steps, 0);
-}
-
-#[test]
-#[ignore]
-fn debug_journal() {
-    let name = std::env::var("SCEN").unwrap_or("sliding_door".into());
-    let seed: u64 = std::env::var("SEED").map_or(1, |s| s.parse().unwrap());
-    let path = format!("{}/scenarios/{name}.ron", env!("CARGO_MANIFEST_DIR"));
-    let mut text = std::fs::read_to_string(&path).unwrap().replacen("seed: 1,", &format!("seed: {seed},"), 1);
-    if let Ok(look) = std::env::var("LOOK") {
-        text = text.replacen("planner: (", &format!("planner: (moving_lookahead_s: {look}, "), 1);
-    }
-    let mut sim = safeflight::Simulation::new(common::from_text(&text), &RunOptions::default()).unwrap();
-    let s = sim.run(
-        &std::sync::atomic::AtomicBool::new(false),
-        std::time::Duration::from_secs(3600),
-        &mut |_| {},
-    );
-    let j = sim.app_mut().world().resource::<safeflight_core::Journal>();
-    for e in &j.entries {
-        println!("{:5} {:6.2} {:?} {:?} {}", e.step, e.time_s, e.drone, e.severity, e.message);
-    }
-    println!("{}", s.to_text());
 }

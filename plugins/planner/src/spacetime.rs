@@ -10,6 +10,9 @@
 //! t* = min { t in [t_a, t_b] : dist(p(t - s), B_j(t)) < r for some j }.
 //! ```
 //!
+//! With a time margin `m` the box is taken as `B_j([t - m, t + m])` instead (every place it is
+//! within `m` of `t`): the drone may be up to `m` late or early on its trajectory.
+//!
 //! ## Method: conservative bisection, never sampled-and-hope
 //! Over an interval `I = [t0, t1]` the drone is inside the Bernstein hull `H_p(I)` of its
 //! positions ([`Trajectory::position_hull`]) and box `j` inside its swept hull `H_j(I)`
@@ -115,6 +118,11 @@ pub struct SpaceTimeQuery {
     pub radius_m: f64,
     /// Shortest interval the bisection splits \[s\], > 0.
     pub resolution_s: f64,
+    /// Slack in time \[s\], >= 0: the drone is taken as possibly this much early or late on its
+    /// trajectory, i.e. at `p(t - s)` it must keep off every place the box is within
+    /// `[t - time_margin_s, t + time_margin_s]` (a drone the filter slows down lags its
+    /// reference).
+    pub time_margin_s: f64,
 }
 
 /// Gap between two boxes (0 when they overlap) \[m\].
@@ -152,7 +160,8 @@ fn bisect(
     depth: u32,
 ) -> Option<Conflict> {
     let drone = trajectory.position_hull(t0 - q.start_s, t1 - q.start_s);
-    let hit = boxes.iter().position(|b| box_gap(&drone, &b.swept(t0, t1)) < q.radius_m)?;
+    let (a, b) = (t0 - q.time_margin_s, t1 + q.time_margin_s);
+    let hit = boxes.iter().position(|x| box_gap(&drone, &x.swept(a, b)) < q.radius_m)?;
     if t1 - t0 <= q.resolution_s || depth >= MAX_DEPTH {
         let position = trajectory.sample(t0 - q.start_s).pos;
         return Some(Conflict { obstacle: hit, time_s: t0, position });

@@ -17,7 +17,8 @@ fn world(obstacles: Vec<BoxObstacle>) -> PlanningWorld {
     PlanningWorld::new(Room { min: [-1.0, -1.0, 0.0], max: [3.0, 2.0, 1.5] }, obstacles, 0.07, 0.04).unwrap()
 }
 
-/// An L-shaped flight at 0.5 m/s from rest.
+/// A flight at up to 0.5 m/s from rest, from (0, 0, 0.5) to (1.5, 1.2, 0.8) (a straight line
+/// in the empty room: the corner is reduced away).
 fn trajectory(w: &PlanningWorld) -> (Vec<Vector3<f64>>, Trajectory) {
     let path = vec![Vector3::new(0.0, 0.0, 0.5), Vector3::new(1.5, 0.0, 0.5), Vector3::new(1.5, 1.2, 0.8)];
     let tr =
@@ -101,6 +102,7 @@ fn the_check_is_never_late_and_never_far_early() {
                 to_s: to,
                 radius_m: RADIUS,
                 resolution_s: RESOLUTION,
+                time_margin_s: 0.0,
             };
             let found = first_conflict(&tr, std::slice::from_ref(&b), &q).map(|c| c.time_s);
             let truth = brute(&tr, start_s, &b, from, to, RADIUS);
@@ -123,8 +125,14 @@ fn the_check_is_never_late_and_never_far_early() {
         }
     }
     // Box 4 never comes near, box 0 crosses: both verdicts are certain.
-    let q =
-        SpaceTimeQuery { start_s: 0.0, from_s: 0.0, to_s: 30.0, radius_m: RADIUS, resolution_s: RESOLUTION };
+    let q = SpaceTimeQuery {
+        start_s: 0.0,
+        from_s: 0.0,
+        to_s: 30.0,
+        radius_m: RADIUS,
+        resolution_s: RESOLUTION,
+        time_margin_s: 0.0,
+    };
     assert!(first_conflict(&tr, &predictions()[4..5], &q).is_none());
     assert!(first_conflict(&tr, &predictions()[0..1], &q).is_some());
 }
@@ -153,13 +161,19 @@ fn a_wait_stops_short_of_a_door_and_stays_clear() {
     let (path, tr) = trajectory(&w);
     // A door across x = 0.8, shut for good from t = 0 on (it slides only in z, far above).
     let door = BoxPrediction::Script(moving(
-        [0.8, 0.0, 0.5],
-        [0.02, 0.5, 0.5],
+        [0.8, 0.6, 0.5],
+        [0.02, 1.0, 0.6],
         Motion::Sine { amplitude_m: [0.0, 0.0, 0.01], period_s: 10.0, phase_rad: 0.0 },
     ));
     let boxes = [door];
-    let check =
-        SpaceTimeQuery { start_s: 2.0, from_s: 2.0, to_s: 8.0, radius_m: RADIUS, resolution_s: RESOLUTION };
+    let check = SpaceTimeQuery {
+        start_s: 2.0,
+        from_s: 2.0,
+        to_s: 8.0,
+        radius_m: RADIUS,
+        resolution_s: RESOLUTION,
+        time_margin_s: 0.0,
+    };
     let conflict = first_conflict(&tr, &boxes, &check).expect("the flight crosses the door");
     let start = StartState::at_rest(path[0]);
     let before_m = arc_length_at(start.pos, &path, &conflict.position);
@@ -180,16 +194,22 @@ fn a_detour_goes_around_where_the_box_will_be() {
     use rand::SeedableRng;
     let w = world(Vec::new());
     let (_, tr) = trajectory(&w);
-    // A small box swinging across the first leg, in open space: there is room around it.
+    // A small box swinging across the flight, in open space: there is room around it.
     let bar = BoxPrediction::Script(moving(
         [0.8, 0.0, 0.5],
         [0.05, 0.05, 0.1],
         Motion::Sine { amplitude_m: [0.0, 0.2, 0.0], period_s: 2.0, phase_rad: 0.0 },
     ));
     let boxes = [bar];
-    let q =
-        SpaceTimeQuery { start_s: 0.0, from_s: 0.0, to_s: 6.0, radius_m: RADIUS, resolution_s: RESOLUTION };
-    let conflict = first_conflict(&tr, &boxes, &q).expect("the bar swings through the first leg");
+    let q = SpaceTimeQuery {
+        start_s: 0.0,
+        from_s: 0.0,
+        to_s: 6.0,
+        radius_m: RADIUS,
+        resolution_s: RESOLUTION,
+        time_margin_s: 0.0,
+    };
+    let conflict = first_conflict(&tr, &boxes, &q).expect("the bar swings through the flight");
     let start = StartState::at_rest(Vector3::new(0.0, 0.0, 0.5));
     let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(3);
     let (found, detour) = safeflight_planner::plan_detour(

@@ -30,6 +30,9 @@ pub struct SpaceTimeSettings {
     pub lookahead_s: f64,
     /// Resolution of the check \[s\] (default 0.01; see `first_conflict`).
     pub resolution_s: f64,
+    /// How early or late the drone may be on its trajectory \[s\] (default 0; the filter
+    /// slows a drone down, and it lags its reference; see `SpaceTimeQuery::time_margin_s`).
+    pub time_margin_s: f64,
     /// Spacing of the stop points a wait tries along the path \[m\] (default 0.05).
     pub wait_step_m: f64,
     /// A conflict found between regular replans triggers one at most every this many steps
@@ -47,6 +50,7 @@ impl Default for SpaceTimeSettings {
             enabled: true,
             lookahead_s: 6.0,
             resolution_s: 0.01,
+            time_margin_s: 0.0,
             wait_step_m: 0.05,
             min_steps_between: 5,
             max_wait_s: 30.0,
@@ -133,6 +137,7 @@ fn query(settings: &SpaceTimeSettings, flight: &PlannedFlight, start_s: f64, now
         to_s: now_s + settings.lookahead_s,
         radius_m: flight.world.inflation(),
         resolution_s: settings.resolution_s,
+        time_margin_s: settings.time_margin_s,
     }
 }
 

@@ -30,6 +30,7 @@ const PATH_RGBA: [f64; 4] = [0.1, 0.4, 1.0, 1.0];
 /// Each drone plans in its own world with its own RNG, so with [`DroneThreads`] > 1 the drones
 /// that are due plan in parallel; the results are applied in query order, so a run is
 /// identical whatever the thread count.
+#[allow(clippy::too_many_arguments)] // a system's parameters
 pub fn replan_paths(
     settings: Res<ReplanSettings>,
     clock: Res<SimClock>,
