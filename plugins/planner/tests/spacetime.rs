@@ -34,10 +34,11 @@ fn moving(center: [f64; 3], half: [f64; 3], motion: Motion) -> MovingBox {
 fn predictions() -> Vec<BoxPrediction> {
     let script = |m| BoxPrediction::Script(m);
     vec![
+        // A door across the flight, always covering its crossing point.
         script(moving(
-            [0.8, 0.4, 0.5],
-            [0.2, 0.05, 0.5],
-            Motion::Sine { amplitude_m: [0.0, 0.6, 0.0], period_s: 5.0, phase_rad: 0.3 },
+            [0.8, 0.64, 0.66],
+            [0.02, 0.3, 0.5],
+            Motion::Sine { amplitude_m: [0.0, 0.3, 0.0], period_s: 5.0, phase_rad: 0.3 },
         )),
         script(moving(
             [1.5, 0.6, 0.6],
@@ -196,7 +197,7 @@ fn a_detour_goes_around_where_the_box_will_be() {
     let (_, tr) = trajectory(&w);
     // A small box swinging across the flight, in open space: there is room around it.
     let bar = BoxPrediction::Script(moving(
-        [0.8, 0.0, 0.5],
+        [0.8, 0.64, 0.66],
         [0.05, 0.05, 0.1],
         Motion::Sine { amplitude_m: [0.0, 0.2, 0.0], period_s: 2.0, phase_rad: 0.0 },
     ));
