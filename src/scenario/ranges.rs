@@ -59,6 +59,8 @@ pub const TAIL_WEIGHT: (f64, f64) = (0.0, 1.0e6);
 pub const MOVING_LOOKAHEAD_S: (f64, f64) = (0.0, 3600.0);
 /// The wait of a blocked drone before it yields \[s\].
 pub const YIELD_AFTER_S: (f64, f64) = (0.02, 60.0);
+/// The planner's space-time look-ahead \[s\] (0: off; the check's cost grows with it).
+pub const PLANNER_LOOKAHEAD_S: (f64, f64) = (0.0, 60.0);
 /// RRT* iterations of one plan.
 pub const PLANNER_ITERATIONS: (u64, u64) = (1, 1_000_000);
 /// Replanning period \[control steps\].
