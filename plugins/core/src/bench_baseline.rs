@@ -18,12 +18,15 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// Each measure's median and tail, by name.
+type Measures = BTreeMap<String, (f64, f64)>;
+
 /// One bench run's measures, and the baseline it is compared with.
 #[derive(Debug, Default)]
 pub struct BenchBaseline {
     dir: PathBuf,
     save: Option<String>,
-    against: Option<(String, BTreeMap<String, (f64, f64)>)>,
+    against: Option<(String, Measures)>,
     rows: Vec<(String, f64, f64)>,
 }
 
@@ -75,6 +78,28 @@ impl BenchBaseline {
         // target/<profile>/deps/<bench>-<hash>: three levels up is target/.
         let target = exe.ancestors().nth(3).unwrap_or(Path::new("target"));
         Self::new(&target.join("bench-baselines").join(bench), BaselineArgs::parse(&args)?)
+    }
+
+    /// [`Self::from_env`] for a bench's `main`: a bad flag or an unreadable baseline is printed
+    /// and ends the bench (exit 2).
+    pub fn from_env_or_exit(bench: &str) -> Self {
+        Self::from_env(bench).unwrap_or_else(|e| {
+            eprintln!("{bench} bench: {e}");
+            std::process::exit(2)
+        })
+    }
+
+    /// [`Self::finish`] for a bench's `main`: says where the baseline was saved, or prints why
+    /// it could not be and ends the bench (exit 1).
+    pub fn finish_or_exit(self, bench: &str) {
+        match self.finish() {
+            Ok(Some(path)) => println!("baseline saved: {}", path.display()),
+            Ok(None) => {}
+            Err(e) => {
+                eprintln!("{bench} bench: {e}");
+                std::process::exit(1)
+            }
+        }
     }
 
     /// The baselines kept in `dir`; reads the one to compare with, if asked.
@@ -134,7 +159,7 @@ fn ratio(now: f64, then: f64) -> String {
     }
 }
 
-fn parse_rows(text: &str) -> Result<BTreeMap<String, (f64, f64)>, String> {
+fn parse_rows(text: &str) -> Result<Measures, String> {
     let mut rows = BTreeMap::new();
     for (i, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let mut cols = line.split('\t');

@@ -148,13 +148,7 @@ fn run(base: &mut BenchBaseline, label: &str, motion: Motion, settings: FilterSe
 }
 
 fn main() {
-    let mut base = match BenchBaseline::from_env("filter_step") {
-        Ok(b) => b,
-        Err(e) => {
-            eprintln!("filter_step bench: {e}");
-            std::process::exit(2);
-        }
-    };
+    let mut base = BenchBaseline::from_env_or_exit("filter_step");
     use Motion::{Forest, GentleCircle, StepTracking};
     run(&mut base, "forest, T=20", Forest, FilterSettings::default());
     for t in [10, 20, 40, 80] {
@@ -211,12 +205,5 @@ fn main() {
         StepTracking,
         FilterSettings { linearisation: Linearisation::Hover, ..Default::default() },
     );
-    match base.finish() {
-        Ok(Some(path)) => println!("baseline saved: {}", path.display()),
-        Ok(None) => {}
-        Err(e) => {
-            eprintln!("filter_step bench: {e}");
-            std::process::exit(1);
-        }
-    }
+    base.finish_or_exit("filter_step");
 }

@@ -55,13 +55,7 @@ fn report(
 }
 
 fn main() {
-    let mut base = match BenchBaseline::from_env("rrt") {
-        Ok(b) => b,
-        Err(e) => {
-            eprintln!("rrt bench: {e}");
-            std::process::exit(2);
-        }
-    };
+    let mut base = BenchBaseline::from_env_or_exit("rrt");
 
     let world = paper_maze(0.0).expect("world");
     let (start, goal) = (Vector3::from(PAPER_MAZE_START), Vector3::from(PAPER_MAZE_GOAL));
@@ -231,12 +225,5 @@ fn main() {
         "runs",
         "per random segment, 10 000 a run",
     );
-    match base.finish() {
-        Ok(Some(path)) => println!("baseline saved: {}", path.display()),
-        Ok(None) => {}
-        Err(e) => {
-            eprintln!("rrt bench: {e}");
-            std::process::exit(1);
-        }
-    }
+    base.finish_or_exit("rrt");
 }
