@@ -84,6 +84,8 @@ pub struct Group {
     pub filter_us_p99: Vec<f64>,
     /// Plan time medians \[ms\] (per drone).
     pub plan_ms_median: Vec<f64>,
+    /// The smallest distance between two drones over every run (`None`: one drone a run).
+    pub min_separation_m: Option<f64>,
     /// The first [`MISSES_LISTED`] flights that missed (no goal, a collision, or with the
     /// filter on a bound exceeded or an uncertified input), as `key: why`; and how many in all.
     pub misses: (u64, Vec<String>),
@@ -99,7 +101,12 @@ fn miss(r: &Row, filter: bool) -> Option<String> {
     if !r.get("reached_goal").and_then(Value::as_bool).unwrap_or(false) {
         let end = r.get("end").and_then(Value::as_str).unwrap_or("?");
         let mission = r.get("mission").and_then(Value::as_str).unwrap_or("?");
-        why.push(format!("goal not reached (run ended: {end}; mission {mission})"));
+        let stalled = if r.get("stalled_at_end").and_then(Value::as_bool).unwrap_or(false) {
+            ", stalled at the end"
+        } else {
+            ""
+        };
+        why.push(format!("goal not reached (run ended: {end}; mission {mission}{stalled})"));
     }
     if count("collisions") > 0 {
         let with = r.get("first_collision_with").and_then(Value::as_str).unwrap_or("?");
@@ -161,6 +168,9 @@ impl Group {
             self.filter_us_median.extend(float(r, "filter_us_median"));
             self.filter_us_p99.extend(float(r, "filter_us_p99"));
             self.plan_ms_median.extend(float(r, "plan_ms_median"));
+            if let Some(d) = float(r, "min_separation_m") {
+                self.min_separation_m = Some(self.min_separation_m.map_or(d, |m| m.min(d)));
+            }
             if let Some(why) = miss(r, self.filter) {
                 self.misses.0 += 1;
                 if self.misses.1.len() < MISSES_LISTED {
@@ -254,13 +264,13 @@ pub fn markdown(report: &Report) -> String {
     let _ = writeln!(
         out,
         "Rates are over the drones that flew (one per run for single-drone scenarios), with 95 % Wilson intervals. \
-         Times are median (10th-90th percentile) over those drones; the filter's step is the median of the flights' medians and the largest of their 99th percentiles (wall clock, this machine).\n"
+         Times are median (10th-90th percentile) over those drones; the separation is the smallest gap between two drones' collision spheres in any run (0 is touching); the filter's step is the median of the flights' medians and the largest of their 99th percentiles (wall clock, this machine).\n"
     );
     let _ = writeln!(
         out,
-        "| scenario | configuration | filter | runs | goal reached | any angle bound exceeded | collided | time to goal [s] | interventions | filter step median / worst p99 [us] | plan median [ms] | failed | refused |"
+        "| scenario | configuration | filter | runs | goal reached | any angle bound exceeded | collided | time to goal [s] | interventions | min separation [m] | filter step median / worst p99 [us] | plan median [ms] | failed | refused |"
     );
-    let _ = writeln!(out, "|---|---|---|---:|---|---|---|---|---|---|---|---:|---:|");
+    let _ = writeln!(out, "|---|---|---|---:|---|---|---|---|---|---|---|---|---:|---:|");
     for g in &report.groups {
         let filter_us = match (median(&g.filter_us_median), quantile(&g.filter_us_p99, 1.0)) {
             (Some(m), Some(p)) => format!("{m:.0} / {p:.0}"),
@@ -268,7 +278,7 @@ pub fn markdown(report: &Report) -> String {
         };
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             g.scenario,
             if g.config.is_empty() { "(as in the file)" } else { &g.config },
             if g.filter { "on" } else { "off" },
@@ -278,6 +288,7 @@ pub fn markdown(report: &Report) -> String {
             g.collided.cell(),
             spread(&g.time_to_goal_s, 2),
             spread(&g.interventions, 0),
+            g.min_separation_m.map_or("-".into(), |m| format!("{m:.3}")),
             filter_us,
             median(&g.plan_ms_median).map_or("-".into(), |m| format!("{m:.2}")),
             g.failed,
@@ -320,6 +331,7 @@ pub fn write(dir: &Path) -> Result<(Report, Vec<PathBuf>), String> {
 #[cfg(test)]
 mod test {
     use super::*;
+    use crate::sweep::rows::Row;
 
     #[test]
     fn wilson_intervals_match_published_values() {
@@ -332,5 +344,35 @@ mod test {
         let (lo, hi) = Rate { k: 10, n: 10 }.wilson();
         assert!((hi - 1.0).abs() < 1e-12 && (lo - 0.7225).abs() < 5e-4, "{lo}");
         assert_eq!(Rate { k: 0, n: 0 }.wilson(), (0.0, 1.0));
+    }
+
+    fn drone(name: &str, reached: bool, stalled: bool, separation: Option<f64>) -> Row {
+        let mut r = Row::new();
+        r.insert("key".into(), serde_json::json!("swap/1"));
+        r.insert("drone".into(), serde_json::json!(name));
+        r.insert("reached_goal".into(), serde_json::json!(reached));
+        r.insert("stalled_at_end".into(), serde_json::json!(stalled));
+        r.insert("end".into(), serde_json::json!("duration"));
+        r.insert("mission".into(), serde_json::json!("flying"));
+        r.insert("min_separation_m".into(), separation.map_or(Value::Null, |d| serde_json::json!(d)));
+        r
+    }
+
+    #[test]
+    fn a_swarm_group_reports_its_smallest_separation_and_its_stalled_drones() {
+        let mut g = Group { filter: true, ..Default::default() };
+        g.add(&[drone("cf1", true, false, Some(0.2)), drone("cf2", false, true, Some(0.04))]);
+        g.add(&[drone("cf1", true, false, Some(0.1)), drone("cf2", true, false, Some(0.1))]);
+        assert_eq!(g.min_separation_m, Some(0.04));
+        assert_eq!((g.goals.k, g.goals.n), (3, 4));
+        assert_eq!(g.misses.0, 1);
+        assert!(
+            g.misses.1[0].contains("cf2") && g.misses.1[0].contains("stalled at the end"),
+            "{:?}",
+            g.misses
+        );
+        let mut alone = Group::default();
+        alone.add(&[drone("cf1", true, false, None)]);
+        assert_eq!(alone.min_separation_m, None);
     }
 }

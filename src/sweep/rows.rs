@@ -70,11 +70,17 @@ const FIXED: &[(&str, Kind, bool)] = &[
     ("stalled_s", Kind::Float, false),
     ("stall_episodes", Kind::Int, false),
     ("stalled_at_end", Kind::Bool, false),
+    ("yields", Kind::Int, false),
+    ("yield_s", Kind::Float, false),
+    ("yielding_at_end", Kind::Bool, false),
     ("replans", Kind::Int, false),
     ("replans_adopted", Kind::Int, false),
     ("replan_failures", Kind::Int, false),
     ("replan_failure_reasons", Kind::Text, false),
     ("last_plan_cost_m", Kind::Float, false),
+    ("spacetime_conflicts", Kind::Int, false),
+    ("waits", Kind::Int, false),
+    ("wait_s", Kind::Float, false),
     ("plan_ms_median", Kind::Float, true),
     ("plan_ms_max", Kind::Float, true),
     ("filter_steps", Kind::Int, false),
@@ -223,6 +229,9 @@ fn drone_row(mut row: Row, d: &DroneSummary) -> Row {
     put("stalled_s", json!(d.stalled_s));
     put("stall_episodes", json!(d.stall_episodes));
     put("stalled_at_end", json!(d.stalled_at_end));
+    put("yields", json!(d.yields));
+    put("yield_s", json!(d.yield_s));
+    put("yielding_at_end", json!(d.yielding_at_end));
     if let Some(p) = &d.planner {
         put("replans", json!(p.replans));
         put("replans_adopted", json!(p.adopted));
@@ -230,6 +239,9 @@ fn drone_row(mut row: Row, d: &DroneSummary) -> Row {
         let reasons: Vec<String> = p.failure_reasons.iter().map(|(k, v)| format!("{k}={v}")).collect();
         put("replan_failure_reasons", json!(reasons.join("; ")));
         put("last_plan_cost_m", finite(p.last_cost_m));
+        put("spacetime_conflicts", json!(p.spacetime_conflicts));
+        put("waits", json!(p.waits));
+        put("wait_s", json!(p.wait_s));
         put("plan_ms_median", json!(p.plan_ms.median));
         put("plan_ms_max", json!(p.plan_ms.max));
     }
