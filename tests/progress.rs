@@ -40,3 +40,16 @@ fn the_two_drones_flying_their_routes_never_stall() {
     }
     assert!(!text.contains("stalled"), "{text}");
 }
+
+/// In the paper's maze the way to the goal leads round walls, away from the goal as the crow
+/// flies for seconds at a time: measured through the free space, that is progress, not a stall
+/// (measured as a straight line, seed 1 read as 1.6 s stalled at a turn).
+#[test]
+fn flying_round_the_maze_walls_is_progress() {
+    let summary =
+        common::run(common::builtin("paper_maze"), &RunOptions { seed: Some(1), ..RunOptions::default() });
+    let text = summary.to_text();
+    let d = &summary.drones[0];
+    assert!(d.reached_goal, "{text}");
+    assert_eq!(d.stall_episodes, 0, "{text}");
+}

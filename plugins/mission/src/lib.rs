@@ -4,12 +4,14 @@
 //! ([`progress`]).
 #![warn(missing_docs)]
 
+pub mod geodesic;
 mod monitor;
 mod plugin;
 pub mod progress;
 pub mod proximity;
 mod route;
 
+pub use geodesic::GoalDistance;
 pub use monitor::{AngleBounds, CollisionPolicy, FlightStats};
 pub use plugin::{
     Goal, Mission, MissionPlugin, ProximityScratch, finish_runs, follow_missions, monitor_flights,

@@ -1,5 +1,6 @@
 //! Mission systems: references from routes, monitoring, the end of the run.
 
+use crate::geodesic::GoalDistance;
 use crate::progress::{ProgressEvent, ProgressSettings, ProgressStats};
 use crate::proximity::{CollisionKind, Nearest, Obstruction, ProximitySettings, ProximityStats, Sphere};
 use crate::{AngleBounds, CollisionPolicy, FlightStats, RouteFollower, nearest_drones, nearest_obstacle};
@@ -233,7 +234,8 @@ pub fn monitor_proximity(
     }
 }
 
-/// Accounts each drone's distance to go to its goal region at the step's measured state in its
+/// Accounts each drone's distance to go to its goal region (through the free space, see
+/// [`crate::geodesic`]) at the step's measured state in its
 /// [`ProgressStats`] (see [`crate::progress`]; only flying missions stall), writes a journal
 /// warning when a stall begins and a note when it ends, and writes the telemetry record
 /// `progress` (`goal_distance_m` \[m\], `stalled`).
@@ -242,6 +244,7 @@ pub fn monitor_progress(
     clock: Res<SimClock>,
     settings: Res<ProgressSettings>,
     mut journal: ResMut<Journal>,
+    space: Option<Res<SceneFreeSpace>>,
     mut drones: Query<(
         &Drone,
         &MeasuredState,
@@ -253,8 +256,15 @@ pub fn monitor_progress(
 ) {
     let t = clock.time_s();
     for (drone, x, goal, status, mut stats, telemetry) in &mut drones {
-        let p = x.0.fixed_rows::<3>(0).into_owned();
-        let to_go_m = ((p - goal.center).norm() - goal.radius_m).max(0.0);
+        let stats = &mut *stats;
+        let field = match &mut stats.field {
+            Some(f) if f.is_for(&goal.center, goal.radius_m) => f,
+            slot => slot.insert(match space.as_deref() {
+                Some(space) => GoalDistance::new(&space.0, goal.center, goal.radius_m),
+                None => GoalDistance::straight(goal.center, goal.radius_m),
+            }),
+        };
+        let to_go_m = field.to_go(&x.0.fixed_rows::<3>(0).into_owned());
         let flying = status.phase == MissionPhase::Flying;
         let event = stats.tracker.update(t, to_go_m, flying, &settings);
         if let Some(event) = event {

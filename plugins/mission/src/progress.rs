@@ -2,9 +2,11 @@
 //! and reported, not resolved.
 //!
 //! # What is measured
-//! At each control step `t_k` a drone's **distance to go** is the gap between its position `p`
-//! \[m\] (world frame, the step's measured state) and its goal ball (centre `c`, radius `r`):
-//! `d_k = max(0, |p - c| - r)` \[m\], 0 inside the goal region.
+//! At each control step `t_k` a drone's **distance to go** `d_k` \[m\] is the length of the way
+//! from its position `p` (world frame, the step's measured state) to its goal ball (centre `c`,
+//! radius `r`) through the static free space, around the walls rather than through them
+//! ([`crate::geodesic`]); in a room without obstacles it is the straight-line gap
+//! `max(0, |p - c| - r)`. It is 0 inside the goal region.
 //!
 //! Let `b_k = min_{j <= k} d_j` be the best distance so far. The step makes **progress** when
 //! the best distance improved by at least `min_progress_m` over the last `window_s`,
@@ -20,7 +22,8 @@
 //! is stalled the same way, since only the best distance counts.
 //!
 //! A route whose waypoints lead away from the goal for longer than the window reads as a stall:
-//! the measure is the distance to the goal, not to the route's next waypoint.
+//! the measure is the distance to the goal, not to the route's next waypoint. So does a drone
+//! waiting for a moving box to pass: the free space of the measure is the static one.
 //!
 //! A non-finite distance (a drone lost to a non-finite state) never counts as progress.
 //!
@@ -199,6 +202,8 @@ impl ProgressTracker {
 pub struct ProgressStats {
     /// The drone's tracker.
     pub tracker: ProgressTracker,
+    /// The distance field of its goal, built at its first step (and again if the goal moves).
+    pub field: Option<crate::GoalDistance>,
 }
 
 #[cfg(test)]
