@@ -19,31 +19,36 @@
 //! gap, and continuous up to the cell's size. Where no cell of that block is reachable (a
 //! closed gap, or `p` inside an obstacle's clearance band), it is the straight-line gap.
 //!
-//! A room without obstacles is convex: the straight-line gap is the geodesic distance, and no
-//! grid is built.
+//! Where the straight segment from `p` to the goal's centre touches no obstacle, it is the
+//! shortest way, and the distance to go is the straight-line gap; the grid is built (once, at
+//! the first step that needs it) only when an obstacle stands in the way. A room without
+//! obstacles never builds one.
 //!
 //! ## Performance note
-//! At most [`MAX_CELLS`] cells of 4 bytes; one Dijkstra per drone at its first step (about
-//! 10-30 ms for the paper's maze), one look-up of 27 cells per step.
+//! At most [`MAX_CELLS`] cells of 4 bytes and one Dijkstra per drone, about 20 ms for a
+//! 4 m x 2 m x 1 m room and 70 ms for a 10 m x 10 m x 3 m one with 100 posts (quiet host);
+//! then one segment test per obstacle and, behind one, a look-up of 27 cells per step.
 
 use nalgebra::Vector3;
-use safeflight_free_space::FreeSpace;
+use safeflight_free_space::{FreeSpace, segment_box_closer_than};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
+use std::sync::Arc;
 
 /// The finest cell edge \[m\].
 pub const MIN_CELL_M: f64 = 0.05;
 
 /// The most cells a grid may have.
-pub const MAX_CELLS: usize = 250_000;
+pub const MAX_CELLS: usize = 200_000;
 
-/// A goal's distance field over a scene's free space (see the module docs).
+/// A goal's distance through a scene's free space (see the module docs).
 #[derive(Clone, Debug, PartialEq)]
 pub struct GoalDistance {
     center: Vector3<f64>,
     radius_m: f64,
-    /// `None` when the straight line is the geodesic (no obstacles).
-    grid: Option<Grid>,
+    space: Option<Arc<FreeSpace>>,
+    /// Built at the first look-up behind an obstacle; `None` inside until then.
+    grid: Option<Option<Grid>>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -104,33 +109,46 @@ impl Grid {
 }
 
 impl GoalDistance {
-    /// The distance field to the goal ball (`center`, `radius_m`) through `space`.
-    pub fn new(space: &FreeSpace, center: Vector3<f64>, radius_m: f64) -> Self {
-        let grid = (!space.boxes().is_empty()).then(|| build(space, &center, radius_m)).flatten();
-        Self { center, radius_m, grid }
+    /// The distance to the goal ball (`center`, `radius_m`) through `space`.
+    pub fn new(space: Arc<FreeSpace>, center: Vector3<f64>, radius_m: f64) -> Self {
+        let space = (!space.boxes().is_empty()).then_some(space);
+        Self { center, radius_m, space, grid: None }
     }
 
-    /// The straight-line gap to the goal ball (a scene without obstacles, or none known).
+    /// The straight-line gap to the goal ball (no scene known).
     pub fn straight(center: Vector3<f64>, radius_m: f64) -> Self {
-        Self { center, radius_m, grid: None }
+        Self { center, radius_m, space: None, grid: None }
     }
 
-    /// Whether the field is for this goal ball.
+    /// Whether this is the distance to this goal ball.
     pub fn is_for(&self, center: &Vector3<f64>, radius_m: f64) -> bool {
         self.center == *center && self.radius_m == radius_m
     }
 
+    /// Whether the grid has been built (an obstacle stood between the drone and its goal).
+    pub fn has_grid(&self) -> bool {
+        matches!(self.grid, Some(Some(_)))
+    }
+
     /// The distance to go from `p` \[m\] (see the module docs): 0 inside the goal ball, NaN
     /// for a non-finite `p`.
-    pub fn to_go(&self, p: &Vector3<f64>) -> f64 {
+    pub fn to_go(&mut self, p: &Vector3<f64>) -> f64 {
         if !p.iter().all(|v| v.is_finite()) {
             return f64::NAN;
         }
         let straight = ((p - self.center).norm() - self.radius_m).max(0.0);
-        let Some(g) = &self.grid else { return straight };
-        if straight <= 0.0 {
+        let Some(space) = &self.space else { return straight };
+        let (a, b) = ([p.x, p.y, p.z], [self.center.x, self.center.y, self.center.z]);
+        let blocked = space.boxes().iter().any(|o| {
+            segment_box_closer_than(a, b, [o.min.x, o.min.y, o.min.z], [o.max.x, o.max.y, o.max.z], TOUCH_M2)
+        });
+        if straight <= 0.0 || !blocked {
             return straight;
         }
+        let (center, radius_m) = (self.center, self.radius_m);
+        let Some(g) = self.grid.get_or_insert_with(|| build(space, &center, radius_m)) else {
+            return straight;
+        };
         let through = g
             .block(g.cell_of(p))
             .map(|c| f64::from(g.to_go[g.index(c)]) + (p - g.centre(c)).norm())
@@ -138,6 +156,9 @@ impl GoalDistance {
         if through.is_finite() { straight.max(through) } else { straight }
     }
 }
+
+/// A segment closer than this to a box touches it \[m^2\].
+const TOUCH_M2: f64 = 1e-18;
 
 /// The grid and its Dijkstra, or `None` for a degenerate room.
 fn build(space: &FreeSpace, goal: &Vector3<f64>, radius_m: f64) -> Option<Grid> {
@@ -193,19 +214,28 @@ fn build(space: &FreeSpace, goal: &Vector3<f64>, radius_m: f64) -> Option<Grid> 
     for e in &queue {
         best[e.1] = e.0;
     }
+    let steps: Vec<([isize; 3], f64)> = (-1isize..=1)
+        .flat_map(|z| (-1isize..=1).flat_map(move |y| (-1isize..=1).map(move |x| [x, y, z])))
+        .filter(|o| *o != [0, 0, 0])
+        .map(|o| (o, h * f64::from(o.iter().map(|v| v.unsigned_abs() as u32).sum::<u32>()).sqrt()))
+        .collect();
+    let stride = [1isize, dims[0] as isize, (dims[0] * dims[1]) as isize];
     while let Some(Entry(d, i)) = queue.pop() {
         if d > best[i] {
             continue;
         }
         let c = grid.coords(i);
-        for n in grid.block(c) {
-            let j = grid.index(n);
-            if j == i || !open[j] {
+        for &(o, cost) in &steps {
+            let inside = (0..3).all(|a| {
+                let n = c[a] as isize + o[a];
+                n >= 0 && n < dims[a] as isize
+            });
+            if !inside {
                 continue;
             }
-            let steps = (0..3).filter(|&a| n[a] != c[a]).count();
-            let next = d + h * [0.0, 1.0, std::f64::consts::SQRT_2, 3f64.sqrt()][steps];
-            if next < best[j] {
+            let j = (i as isize + o[0] * stride[0] + o[1] * stride[1] + o[2] * stride[2]) as usize;
+            let next = d + cost;
+            if open[j] && next < best[j] {
                 best[j] = next;
                 queue.push(Entry(next, j));
             }
@@ -228,9 +258,9 @@ mod test {
 
     #[test]
     fn an_empty_room_is_the_straight_line() {
-        let space = FreeSpace::new(room(), vec![]).unwrap();
-        let field = GoalDistance::new(&space, Vector3::new(3.5, 1.0, 0.5), 0.1);
-        assert!(field.grid.is_none());
+        let space = Arc::new(FreeSpace::new(room(), vec![]).unwrap());
+        let mut field = GoalDistance::new(space, Vector3::new(3.5, 1.0, 0.5), 0.1);
+        assert!(!field.has_grid());
         let d = field.to_go(&Vector3::new(0.5, 1.0, 0.5));
         assert!((d - 2.9).abs() < 1e-12, "{d}");
         assert_eq!(field.to_go(&Vector3::new(3.5, 1.05, 0.5)), 0.0);
@@ -241,8 +271,8 @@ mod test {
     #[test]
     fn a_wall_is_gone_around_not_through() {
         let wall = BoxObstacle::new("wall", [2.0, 0.8, 0.5], [0.005, 0.8, 0.6]);
-        let space = FreeSpace::new(room(), vec![wall]).unwrap();
-        let field = GoalDistance::new(&space, Vector3::new(3.0, 0.3, 0.5), 0.05);
+        let space = Arc::new(FreeSpace::new(room(), vec![wall]).unwrap());
+        let mut field = GoalDistance::new(space, Vector3::new(3.0, 0.3, 0.5), 0.05);
         let start = Vector3::new(1.0, 0.3, 0.5);
         let d = field.to_go(&start);
         let shortest = 2.0 * (1.0f64 + 1.5 * 1.5).sqrt() - 0.05;
@@ -251,13 +281,14 @@ mod test {
         let towards_gap = Vector3::new(1.0, 1.2, 0.5);
         assert!(field.to_go(&towards_gap) < d - 0.4, "{}", field.to_go(&towards_gap));
         assert!((towards_gap - field.center).norm() > (start - field.center).norm());
+        assert!(field.has_grid());
     }
 
     #[test]
     fn a_closed_wall_leaves_the_straight_line() {
         let wall = BoxObstacle::new("wall", [2.0, 1.0, 0.5], [0.005, 1.2, 0.6]);
-        let space = FreeSpace::new(room(), vec![wall]).unwrap();
-        let field = GoalDistance::new(&space, Vector3::new(3.0, 0.3, 0.5), 0.05);
+        let space = Arc::new(FreeSpace::new(room(), vec![wall]).unwrap());
+        let mut field = GoalDistance::new(space, Vector3::new(3.0, 0.3, 0.5), 0.05);
         let p = Vector3::new(1.0, 0.3, 0.5);
         assert!((field.to_go(&p) - 1.95).abs() < 1e-12);
         assert!(field.to_go(&Vector3::new(f64::NAN, 0.0, 0.0)).is_nan());
@@ -266,8 +297,8 @@ mod test {
     #[test]
     fn the_distance_falls_steadily_along_a_straight_flight() {
         let post = BoxObstacle::new("post", [2.0, 1.6, 0.5], [0.1, 0.4, 0.6]);
-        let space = FreeSpace::new(room(), vec![post]).unwrap();
-        let field = GoalDistance::new(&space, Vector3::new(3.6, 0.5, 0.5), 0.1);
+        let space = Arc::new(FreeSpace::new(room(), vec![post]).unwrap());
+        let mut field = GoalDistance::new(space, Vector3::new(3.6, 0.5, 0.5), 0.1);
         let mut last = f64::INFINITY;
         for k in 0..=60 {
             let p = Vector3::new(0.4 + 0.05 * f64::from(k), 0.5, 0.5);
@@ -275,5 +306,7 @@ mod test {
             assert!(d < last || d == 0.0, "{k}: {d} after {last}");
             last = d;
         }
+        // The post never stands between the drone and its goal: no grid.
+        assert!(!field.has_grid());
     }
 }

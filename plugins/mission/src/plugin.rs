@@ -260,7 +260,7 @@ pub fn monitor_progress(
         let field = match &mut stats.field {
             Some(f) if f.is_for(&goal.center, goal.radius_m) => f,
             slot => slot.insert(match space.as_deref() {
-                Some(space) => GoalDistance::new(&space.0, goal.center, goal.radius_m),
+                Some(space) => GoalDistance::new(space.0.clone(), goal.center, goal.radius_m),
                 None => GoalDistance::straight(goal.center, goal.radius_m),
             }),
         };
