@@ -20,6 +20,8 @@
 //!   equalities (linearly dependent rows skipped); rows with negative multipliers leave one at
 //!   a time. What is left is a valid starting point of the dual method, usually only a few
 //!   steps from the optimum.
+//! - **Re-solve.** When only `q` changes (the proximal iterations of the exact eq. 7), the
+//!   active set and its factor are kept and only the multipliers recomputed for the new `v_0`.
 //! - **Linear algebra.** `M = N'N = LL'` is kept factored: a row joins with one forward
 //!   substitution (its new row of `L` is a by-product of the step direction), a row leaves
 //!   with Givens rotations. One step costs `O(|W| n)` for `N'a_p` and `N r`, plus `O(|W|^2)` for
@@ -404,6 +406,12 @@ impl DualActiveSet {
 
     /// Loads `guess` as equalities and drops rows with negative multipliers until `λ >= 0`.
     fn warm_start(&mut self, layout: &QpLayout, guess: &[usize]) {
+        self.load_guess(layout, guess);
+        self.drop_negative(layout);
+    }
+
+    /// Loads `guess` as equalities (linearly dependent rows skipped).
+    fn load_guess(&mut self, layout: &QpLayout, guess: &[usize]) {
         for &k in guess {
             if k >= layout.rows.len() || self.is_active[k] {
                 continue;
@@ -420,6 +428,11 @@ impl DualActiveSet {
                 self.push(k, len, 0.0, diag2);
             }
         }
+    }
+
+    /// Sets the multipliers of the rows in `W` held as equalities for the current `v_0`, dropping
+    /// the most negative one at a time until `λ >= 0` (a start of the dual method).
+    fn drop_negative(&mut self, layout: &QpLayout) {
         let n_eq = layout.n_eq;
         // `N'v_0 - b_W`, row by row: it only loses the entries of the rows that leave.
         self.rhs.clear();
@@ -487,8 +500,44 @@ impl DualActiveSet {
             self.closed = std::array::from_fn(|n| self.closed[n] && closed[n]);
         }
         self.warm_start(layout, guess);
-        let mut z = vec![0.0; layout.n_var];
         self.steps = 0;
+        self.iterate(layout, jac, max_steps, tol)
+    }
+
+    /// Solves the QP of the last successful [`Self::solve`] (or `resolve`) again after only its
+    /// linear cost term `q` changed (same rows, same Jacobians, same `H`): the active set and
+    /// its factor are kept, their multipliers recomputed for the new `v_0` and the dual method
+    /// continues from there. The same answer as [`Self::solve`] warm-started from the last
+    /// active set, without rebuilding the rows and the factor.
+    pub(crate) fn resolve(
+        &mut self,
+        layout: &QpLayout,
+        jac: &[(StateMatrix, InputMatrix)],
+        max_steps: usize,
+        tol: f64,
+    ) -> Result<ActiveSetSolution, GiveUp> {
+        let n = self.n;
+        if !layout.q.iter().all(|x| x.is_finite()) {
+            return Err(GiveUp::NotFinite);
+        }
+        for j in 0..n {
+            self.v0[j] = -layout.q[j] * self.h_isqrt[j];
+        }
+        self.drop_negative(layout);
+        self.steps = 0;
+        self.iterate(layout, jac, max_steps, tol)
+    }
+
+    /// The dual method's steps from the current `W` and `λ` to the optimum.
+    fn iterate(
+        &mut self,
+        layout: &QpLayout,
+        jac: &[(StateMatrix, InputMatrix)],
+        max_steps: usize,
+        tol: f64,
+    ) -> Result<ActiveSetSolution, GiveUp> {
+        let n = self.n;
+        let mut z = vec![0.0; layout.n_var];
         loop {
             self.update_point();
             self.fill_z(layout, jac, &mut z);

@@ -255,8 +255,11 @@ impl PredictiveFilter {
     /// certified plans, the tail left free), the active-set method runs proximal-point
     /// iterations on the tail: each QP adds `PROX_WEIGHT/2 ||ũ_tail - c||^2` with `c` the last
     /// iterate's tail, which converges to a minimiser of the exact problem (the tail term
-    /// vanishes at the fixed point); it stops when `u(0)` moves less than `PROX_TOL_N`, and hands
-    /// over to Clarabel (which solves the exact problem directly) after `PROX_ITERATIONS`.
+    /// vanishes at the fixed point); it stops when `u(0)` moves less than `PROX_TOL_N` or lies
+    /// within `PROX_TOL_N` of `u_des` (a zero cost: nothing is lower), and hands over to
+    /// Clarabel (which solves the exact problem directly) after `PROX_ITERATIONS`. Only the
+    /// linear term changes between two iterations, so the active-set method keeps its active
+    /// set and factor ([`crate::active_set::DualActiveSet::resolve`]).
     ///
     /// With [`Effort::Provisional`] (a plan that will only be checked and, if it fails, serve
     /// as the next linearisation point) the proximal iterations stop after
@@ -268,7 +271,6 @@ impl PredictiveFilter {
             let exact = self.layout.exact_tail;
             let n_tail = 4 * (self.settings.horizon - 1);
             let mut center = vec![0.0; n_tail];
-            let mut guess = guess.to_vec();
             let mut last_u0: Option<[f64; 4]> = None;
             let iterations = match (exact, effort) {
                 (false, _) => 1,
@@ -279,7 +281,13 @@ impl PredictiveFilter {
                 if exact {
                     self.layout.set_prox_center(Some(&center));
                 }
-                let sol = self.active_set.solve(&self.layout, &self.jac, &guess, budget, ACTIVE_SET_TOL);
+                // Only the proximal centre (the linear term) changed since the last iteration:
+                // the active-set method keeps its factor.
+                let sol = if it == 0 {
+                    self.active_set.solve(&self.layout, &self.jac, guess, budget, ACTIVE_SET_TOL)
+                } else {
+                    self.active_set.resolve(&self.layout, &self.jac, budget, ACTIVE_SET_TOL)
+                };
                 self.active_set_steps += self.active_set.steps_taken();
                 let sol = match sol {
                     Ok(sol) => sol,
@@ -296,7 +304,11 @@ impl PredictiveFilter {
                     (0..4).map(|m| (u0[m] - l[m]).abs()).fold(0.0, f64::max) * self.layout.sigma
                 });
                 let active: Vec<usize> = sol.active.iter().map(|(k, _)| *k).collect();
-                let converged = !exact || moved <= PROX_TOL_N;
+                // `u(0) = u_des` (the first-input cost's target, `-q`) is the minimiser whatever
+                // the tail: no proximal iteration can lower a zero cost.
+                let at_target =
+                    (0..4).all(|m| (u0[m] + self.layout.q[m]).abs() * self.layout.sigma <= PROX_TOL_N);
+                let converged = !exact || moved <= PROX_TOL_N || at_target;
                 if converged || (effort == Effort::Provisional && it + 1 == iterations) {
                     self.layout.set_prox_center(None);
                     return Ok(QpAnswer {
@@ -310,7 +322,6 @@ impl PredictiveFilter {
                 }
                 last_u0 = Some(u0);
                 center.copy_from_slice(&sol.z[4..4 + n_tail]);
-                guess = active;
             }
             if exact {
                 self.layout.set_prox_center(None);
