@@ -294,3 +294,32 @@ fn random_problems_never_panic_and_the_active_set_agrees_with_clarabel() {
     );
     assert!(agreed > 100 && infeasible_both > 20, "{agreed} {infeasible_both}");
 }
+
+/// Re-solving after only the linear term changed (what the proximal iterations of the exact
+/// eq. 7 do) gives the answer of a fresh solve warm-started from the last active set.
+#[test]
+fn resolve_after_a_new_linear_term_matches_a_fresh_solve() {
+    let mut f = filter(20);
+    let mut seed = 7u64;
+    for (x, u_des) in recorded() {
+        f.step(&FilterRequest::new(&x, &u_des, &x, &space()));
+        // The centre enters `q` times `PROX_WEIGHT` (1e-3): a shift of up to 0.3 in `q`.
+        let mut solver = DualActiveSet::new(&f.layout);
+        let first = solver.solve(&f.layout, &f.jac, &[], 1000, 1e-10).expect("solved");
+        let center: Vec<f64> = (0..4 * 19).map(|_| uniform(&mut seed, -300.0, 300.0)).collect();
+        f.layout.set_prox_center(Some(&center));
+        let again = solver.resolve(&f.layout, &f.jac, 1000, 1e-10).expect("re-solved");
+        let guess: Vec<usize> = first.active.iter().map(|(k, _)| *k).collect();
+        let fresh = DualActiveSet::new(&f.layout).solve(&f.layout, &f.jac, &guess, 1000, 1e-10);
+        f.layout.set_prox_center(None);
+        let fresh = fresh.expect("solved");
+        let diff = again.z.iter().zip(&fresh.z).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        println!(
+            "{} active before, {} after, |z_resolve - z_fresh| {diff:.1e}",
+            first.active.len(),
+            again.active.len()
+        );
+        assert!(diff < 1e-9, "{diff}");
+        assert!(again.active.iter().all(|(_, l)| *l >= 0.0));
+    }
+}
