@@ -551,3 +551,26 @@ fn a_start_within_the_vehicle_radius_is_refused_with_that_radius() {
         other => panic!("{other}"),
     }
 }
+
+/// A long straight flight from rest in an empty room (a grid_64 corner's diagonal): the edge
+/// cruises near `v_max` between two ramps, instead of failing the limits (5.87 m) or crawling
+/// up and down one slow ramp (5.80 m: 23 s).
+#[test]
+fn a_long_straight_edge_cruises_at_the_speed_limit() {
+    let w = PlanningWorld::new(Room { min: [-2.6, -2.6, 0.0], max: [2.6, 2.6, 2.0] }, vec![], 0.07, 0.02)
+        .unwrap();
+    let s = TrajectorySettings::new(0.5, 1.0);
+    for goal in [[2.05, 2.05, 1.0], [2.0, 2.0, 1.0], [2.1, -2.0, 1.5]] {
+        let (a, b) = (Vector3::new(-2.1, -2.1, 1.0), Vector3::from(goal));
+        let start = StartState::at_rest(a);
+        let traj = Trajectory::new(&w, &[a, b], &start, &s).unwrap();
+        check_trajectory(&w, &traj, &start, b, &s);
+        let d = (b - a).norm();
+        // The cruise at 0.99 v_max plus one ramp's worth of time (v / a at most each way).
+        assert!(
+            traj.duration() < d / (0.99 * s.v_max) + s.v_max / s.a_max * 2.0,
+            "{} s for {d} m",
+            traj.duration()
+        );
+    }
+}

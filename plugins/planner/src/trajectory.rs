@@ -13,7 +13,7 @@
 //! 3. *Speed profile*: a backward then forward pass over the edges bounds
 //!    `|v_{i+1}^2 - v_i^2| <= d_i a_i / 0.75` with `a_i = 0.9 a_max / max_j |u_ij|` (per-axis
 //!    limit along the edge direction); that is what a smooth ramp can do (below).
-//! 4. *Pieces*: each edge is a ramp up to the cruise speed `v_c = min(v_max, ..)`, a cruise
+//! 4. *Pieces*: each edge is a ramp up to the cruise speed `v_c = min(0.99 v_max, ..)`, a cruise
 //!    and a ramp down (ramps shorter than 10 % of the edge are merged). A piece between
 //!    positions `s_a`, `s_b` with speeds `v_a`, `v_b` lasts `T = 2 (s_b - s_a) / (v_a + v_b)`
 //!    and is the quintic Hermite interpolant of the two end states (position, velocity,
@@ -198,6 +198,12 @@ fn deriv_row(tau: f64, order: usize) -> [f64; 6] {
 
 const MIN_PIECE_TIME: f64 = 0.02;
 const LIMIT_ITERATIONS: usize = 60;
+/// Fraction of `v_max` an edge cruises at: below the limit loop's acceptance (0.995), so that a
+/// long straight edge is accepted at its cruise speed. At `v_max` itself every cruise was over
+/// the limit, and the loop could only shrink the edge's ramps until the whole edge was one slow
+/// ramp up and down below `v_max` (a 5.8 m edge at 0.06 m/s^2: twice the cruise time; 5.87 m
+/// not at all).
+const CRUISE_SHARE: f64 = 0.99;
 /// Fraction of `a_max` used by the centripetal acceleration at a waypoint.
 const LATERAL_SHARE: f64 = 0.8;
 /// Fraction of the per-axis `a_max` used by the ramps along an edge.
@@ -611,7 +617,9 @@ impl Trajectory {
             let u = if d > 0.0 { (b - a) / d } else { Vector3::zeros() };
             let (v0, v1) = (v[e], v[e + 1]);
             let acc = ramp[e] * edge_acc(b - a, s);
-            let vc = s.v_max.min(((d * acc / 0.75 + v0 * v0 + v1 * v1) * 0.5).sqrt()).max(v0.max(v1));
+            let vc = (CRUISE_SHARE * s.v_max)
+                .min(((d * acc / 0.75 + v0 * v0 + v1 * v1) * 0.5).sqrt())
+                .max(v0.max(v1));
             let up = 0.75 * (vc * vc - v0 * v0) / acc;
             let down = 0.75 * (vc * vc - v1 * v1) / acc;
             let along_edge = |st: &[Vector3<f64>; 3]| {
