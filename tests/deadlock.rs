@@ -40,11 +40,9 @@ fn head_on_in_a_corridor_the_drones_block_each_other_for_good_without_the_resolu
     let text = summary.to_text();
     for d in &summary.drones {
         assert!(!d.reached_goal, "{text}");
+        assert!(d.stalled_at_end, "{text}");
         assert_eq!(d.yields, 0, "{text}");
     }
-    // Both stay short of their goals; the one pressing on (here cf1) is stalled at the end, the
-    // other may still be edging back and forth in front of it.
-    assert!(summary.drones.iter().any(|d| d.stalled_at_end), "{text}");
     assert!(!text.contains("yielded"), "{text}");
 }
 
