@@ -380,8 +380,6 @@ pub fn filter_settings(s: &crate::scenario::Scenario, dt_s: f64) -> FilterSettin
         },
         clearance_m: f.clearance_m,
         angle_margin_rad: f.angle_margin_rad,
-        plant_lead_half_step_s: 0.5
-            * PlantSettings { substeps: s.physics_substeps, ..Default::default() }.attitude_step_s(dt_s),
         terminal: f.terminal.clone(),
         tail_proximal_weight: f.tail_weight,
         moving_lookahead_s: f.moving_lookahead_s,
