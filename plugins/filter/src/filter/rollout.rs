@@ -118,14 +118,7 @@ impl PredictiveFilter {
                     && (0..N_STATES).all(|c| x[c] >= self.x_lo[i + 1][c] && x[c] <= self.x_hi[i + 1][c])
             });
         }
-        safe && self.keeps_plant_lead() && self.position.rollout_clear(space, &self.nom_x, true)
-    }
-
-    /// Whether the current rollout keeps the plant's integrator lead inside the angle bounds
-    /// (see `crate::plant_lead`; always with no lead).
-    fn keeps_plant_lead(&self) -> bool {
-        let h = self.settings.plant_lead_half_step_s;
-        crate::plant_lead::keeps_plant_lead(&self.nom_x, &self.x_lo, &self.x_hi, &self.margins, h)
+        safe && self.position.rollout_clear(space, &self.nom_x, true)
     }
 
     /// Whether the current rollout satisfies every tightened constraint and S_T, the state bounds
@@ -150,9 +143,7 @@ impl PredictiveFilter {
     /// Whether the current rollout is certified: [`Self::rollout_is_safe_with_margins`] and the
     /// exact clearance of every obstacle.
     pub(super) fn rollout_is_certified(&mut self, space: &FreeSpace) -> bool {
-        self.rollout_is_safe_with_margins()
-            && self.keeps_plant_lead()
-            && self.position.rollout_clear(space, &self.nom_x, false)
+        self.rollout_is_safe_with_margins() && self.position.rollout_clear(space, &self.nom_x, false)
     }
 
     /// After a plan failed its re-check: moves each violated state bound of the next QP inwards
