@@ -58,7 +58,6 @@ mod active_set;
 mod backup;
 pub mod filter;
 mod outcome;
-mod plant_lead;
 mod position;
 mod predictor;
 mod qp_layout;

@@ -150,12 +150,6 @@ pub struct FilterSettings {
     /// Extra tightening of the angle bounds \[rad\], absorbing the linearisation error of the LTV
     /// prediction and the solver tolerance so that the nonlinear trajectory stays inside C.
     pub angle_margin_rad: f64,
-    /// Half the step of the plant's first-order attitude integrator \[s\], when it is known (0:
-    /// none, the default). A plant that integrates with semi-implicit Euler at step `h` leads
-    /// the filter's RK4 model by `h / 2` times each step's change of the yaw rate; the
-    /// certificate keeps that lead, summed along the plan, inside the yaw bound (see
-    /// `plant_lead`). The simulator sets it from its rapier plant.
-    pub plant_lead_half_step_s: f64,
     /// Extra tightening of the position bounds \[m\] (same purpose as `angle_margin_rad`).
     pub position_margin_m: f64,
     /// Extra tightening of the velocity bounds (terminal set, optional bounds) [m/s].
@@ -241,7 +235,6 @@ impl Default for FilterSettings {
             certify_desired_first: true,
             intervention_tol_n: 1e-6,
             angle_margin_rad: 1e-4,
-            plant_lead_half_step_s: 0.0,
             position_margin_m: 5e-4,
             velocity_margin_mps: 2e-3,
             rate_margin_radps: 1e-2,
@@ -382,7 +375,6 @@ impl FilterSettings {
         }
         nonneg("intervention_tol_n", self.intervention_tol_n)?;
         nonneg("angle_margin_rad", self.angle_margin_rad)?;
-        nonneg("plant_lead_half_step_s", self.plant_lead_half_step_s)?;
         nonneg("clearance_m", self.clearance_m)?;
         nonneg("position_margin_m", self.position_margin_m)?;
         let planes = self.corridor.max_planes;
