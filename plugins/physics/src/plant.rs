@@ -20,18 +20,6 @@ pub struct PlantSettings {
     pub wall_thickness_m: f64,
 }
 
-impl PlantSettings {
-    /// The step of the plant's attitude integrator for a control step of `dt_s` \[s\]: rapier
-    /// integrates with semi-implicit Euler over each of the `substeps`, itself split into its
-    /// solver's internal substeps (`num_solver_iterations`, 4 by default). The attitude then
-    /// leads the exact motion by half of it times each control step's change of the body rates
-    /// (measured: 2.7e-4 rad per rad/s at 20 ms and 10 substeps, against 2.5e-4 from this step).
-    pub fn attitude_step_s(&self, dt_s: f64) -> f64 {
-        let internal = IntegrationParameters::default().num_solver_iterations.max(1);
-        dt_s / (f64::from(self.substeps.max(1)) * internal as f64)
-    }
-}
-
 impl Default for PlantSettings {
     fn default() -> Self {
         Self { gravity_mps2: 9.81, substeps: 10, wall_thickness_m: 0.1 }
