@@ -245,11 +245,14 @@ pub fn to_text(r: &BenchReport) -> String {
     );
     for m in &r.missions {
         out += &format!(
-            "  {:<52} {:>8.2} s simulated in {:.3} s wall: {:.0}x real time",
-            m.name, m.sim_time_s, m.wall_time_s, m.real_time_factor
+            "  {:<52} {:>8.2} s simulated in {:.3} s wall: {} real time",
+            m.name,
+            m.sim_time_s,
+            m.wall_time_s,
+            crate::summary::real_time(m.real_time_factor)
         );
         if let (Some(c), Some(f)) = (m.cpu_time_s, m.cpu_real_time_factor) {
-            out += &format!(" ({c:.3} s CPU: {f:.0}x)");
+            out += &format!(" ({c:.3} s CPU: {})", crate::summary::real_time(f));
         }
         out += &format!("; host yardstick {:.1} ms\n", m.yardstick_ms);
     }

@@ -164,19 +164,19 @@ fn print_progress(p: &Progress, tty: bool) {
         let filled = ((frac * width as f64).round() as usize).min(width);
         let _ = write!(
             err,
-            "\r[{}{}] {:6.2} s simulated, {:6.0}x real time ",
+            "\r[{}{}] {:6.2} s simulated, {:>7} real time ",
             "#".repeat(filled),
             ".".repeat(width - filled),
             p.sim_time_s,
-            rtf
+            crate::summary::real_time(rtf)
         );
     } else {
         let _ = writeln!(
             err,
-            "progress: {:5.1} % ({:.2} s simulated, {:.0}x real time)",
+            "progress: {:5.1} % ({:.2} s simulated, {} real time)",
             frac * 100.0,
             p.sim_time_s,
-            rtf
+            crate::summary::real_time(rtf)
         );
     }
     let _ = err.flush();

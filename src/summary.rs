@@ -429,8 +429,12 @@ impl Summary {
         );
         let _ = writeln!(
             out,
-            "  {} steps, {:.2} s simulated in {:.3} s wall ({:.0}x real time); ended: {}",
-            self.steps, self.sim_time_s, self.wall_time_s, self.real_time_factor, self.end
+            "  {} steps, {:.2} s simulated in {:.3} s wall ({} real time); ended: {}",
+            self.steps,
+            self.sim_time_s,
+            self.wall_time_s,
+            real_time(self.real_time_factor),
+            self.end
         );
         match (&self.log_path, &self.log_error) {
             (Some(p), None) => {
@@ -457,7 +461,10 @@ impl Summary {
             let yielders = self.drones.iter().filter(|d| d.yields > 0).count();
             let _ = writeln!(
                 out,
-                "  deadlocks: {yields} yields by {yielders} drones; {stalled} drones still stalled at the end"
+                "  deadlocks: {} by {}; {} still stalled at the end",
+                counted(yields, "yield", "yields"),
+                counted(yielders as u64, "drone", "drones"),
+                counted(stalled as u64, "drone", "drones"),
             );
         }
         for d in &self.drones {
@@ -569,6 +576,17 @@ impl Summary {
 }
 
 /// `n` and the noun in its number: `1 fallback`, `0 fallbacks`, `2 fallbacks`.
+/// A real-time factor with the digits that matter: `23x`, `4.2x`, `0.49x`.
+pub(crate) fn real_time(factor: f64) -> String {
+    if factor >= 10.0 {
+        format!("{factor:.0}x")
+    } else if factor >= 1.0 {
+        format!("{factor:.1}x")
+    } else {
+        format!("{factor:.2}x")
+    }
+}
+
 pub(crate) fn counted<N: Into<u64> + Copy>(n: N, one: &str, many: &str) -> String {
     let n: u64 = n.into();
     format!("{n} {}", if n == 1 { one } else { many })
