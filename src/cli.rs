@@ -113,6 +113,28 @@ pub enum Command {
         #[arg(long, value_name = "ANSWERS.csv")]
         out: Option<PathBuf>,
     },
+    /// Record safety-filter problems (the CSV `replay-filter` reads) from a closed loop like the
+    /// fixture's: its LQR tracks a manoeuvre, the filter of the replay settings rewrites each
+    /// command, the RK4 model with a bounded random disturbance is the plant.
+    #[command(name = "record-problems")]
+    RecordProblems {
+        /// The reference the LQR tracks.
+        #[arg(long, value_enum, default_value_t = crate::problem_set::Manoeuvre::DiagonalClimb)]
+        manoeuvre: crate::problem_set::Manoeuvre,
+        /// Seed of the disturbance (the same seed gives the same file).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Control steps of 0.02 s.
+        #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+        steps: u64,
+        /// Vehicle and filter settings (RON; default: the fixture's problem,
+        /// assets/filter/psf_replay.ron).
+        #[arg(long, value_name = "FILE.ron")]
+        settings: Option<PathBuf>,
+        /// Write the problems here (CSV: k, x0..x11, udes0_N..udes3_N).
+        #[arg(long, value_name = "PROBLEMS.csv")]
+        out: PathBuf,
+    },
     /// Write a seeded, solvable world of a family as a scenario file (stdout, or --out).
     Generate {
         /// The family.
@@ -241,6 +263,9 @@ fn dispatch(command: Command) -> ExitCode {
         Command::Check { files } => check(&files),
         Command::ReplayFilter { problems, settings, out } => {
             replay_filter(&problems, settings.as_deref(), out.as_deref())
+        }
+        Command::RecordProblems { manoeuvre, seed, steps, settings, out } => {
+            record_problems(manoeuvre, seed, steps as usize, settings.as_deref(), &out)
         }
         Command::Generate { family, seed, count, min_gap, out } => {
             let options = crate::generate::GenerateOptions { family, seed, count, min_gap_m: min_gap };
@@ -489,18 +514,56 @@ fn compare(scenario: Option<&str>, out: &std::path::Path, seed: Option<u64>) -> 
     }
 }
 
+/// The replay settings in `path`, or the fixture's.
+fn replay_settings(
+    path: Option<&std::path::Path>,
+) -> Result<crate::replay::ReplaySettings, crate::replay::ReplayError> {
+    use crate::replay;
+    match path {
+        Some(path) => std::fs::read_to_string(path)
+            .map_err(|source| replay::ReplayError::Io { path: path.display().to_string(), source })
+            .and_then(|text| replay::parse_settings(&text, &path.display().to_string())),
+        None => replay::parse_settings(replay::FIXTURE_SETTINGS, "assets/filter/psf_replay.ron"),
+    }
+}
+
+fn record_problems(
+    manoeuvre: crate::problem_set::Manoeuvre,
+    seed: u64,
+    steps: usize,
+    settings: Option<&std::path::Path>,
+    out: &std::path::Path,
+) -> ExitCode {
+    use crate::problem_set;
+    let recorded = replay_settings(settings).and_then(|s| problem_set::record(&s, manoeuvre, seed, steps));
+    let (problems, summary) = match recorded {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    if let Err(e) = std::fs::write(out, problem_set::problems_csv(&problems)) {
+        eprintln!("error: cannot write {}: {e}", out.display());
+        return ExitCode::from(EXIT_FAILURE);
+    }
+    let [roll, pitch, yaw] = summary.max_angles;
+    emit(&format!(
+        "recorded {} problems to {}: the filter in the loop left {} steps uncertified; max |roll| {roll:.4}, |pitch| {pitch:.4}, |yaw| {yaw:.4} rad\n",
+        problems.len(),
+        out.display(),
+        summary.uncertified,
+    ));
+    ExitCode::SUCCESS
+}
+
 fn replay_filter(
     problems: &std::path::Path,
     settings: Option<&std::path::Path>,
     out: Option<&std::path::Path>,
 ) -> ExitCode {
     use crate::replay;
-    let settings = match settings {
-        Some(path) => std::fs::read_to_string(path)
-            .map_err(|source| replay::ReplayError::Io { path: path.display().to_string(), source })
-            .and_then(|text| replay::parse_settings(&text, &path.display().to_string())),
-        None => replay::parse_settings(replay::FIXTURE_SETTINGS, "assets/filter/psf_replay.ron"),
-    };
+    let settings = replay_settings(settings);
     let run = settings.and_then(|s| {
         let problems = replay::read_problems(problems)?;
         let answers = replay::replay(&problems, &s)?;

@@ -14,6 +14,7 @@ pub mod generate;
 pub mod plan_cmd;
 pub mod plot;
 pub mod plot_cli;
+pub mod problem_set;
 pub mod replay;
 mod run_cmd;
 pub mod scenario;

@@ -207,3 +207,37 @@ fn small_outputs_say_what_they_mean() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.trim_end().ends_with("ended: every drone finished"), "{stderr}");
 }
+
+#[test]
+fn recorded_problems_replay_and_a_bad_manoeuvre_is_refused() {
+    let dir = common::TempDir::new("cli-record-problems");
+    let out = safeflight()
+        .current_dir(&dir.0)
+        .args(["record-problems", "--manoeuvre", "zig-zag", "--steps", "60", "--seed", "3", "--out", "p.csv"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.starts_with("recorded 60 problems to p.csv"), "{text}");
+    let again = safeflight()
+        .current_dir(&dir.0)
+        .args(["record-problems", "--manoeuvre", "zig-zag", "--steps", "60", "--seed", "3", "--out", "q.csv"])
+        .output()
+        .unwrap();
+    assert!(again.status.success());
+    let (p, q) = (std::fs::read(dir.path("p.csv")).unwrap(), std::fs::read(dir.path("q.csv")).unwrap());
+    assert_eq!(p, q, "the same seed gives the same file");
+    let replayed = safeflight().current_dir(&dir.0).args(["replay-filter", "p.csv"]).output().unwrap();
+    assert!(replayed.status.success(), "{}", String::from_utf8_lossy(&replayed.stderr));
+    assert!(String::from_utf8(replayed.stdout).unwrap().starts_with("replayed 60 problems"));
+    let bad = safeflight()
+        .current_dir(&dir.0)
+        .args(["record-problems", "--manoeuvre", "loop", "--out", "r.csv"])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&bad.stderr)
+            .contains("possible values: steps, diagonal-climb, zig-zag, circle")
+    );
+}

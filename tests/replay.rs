@@ -3,6 +3,7 @@
 //! shipped settings of that problem. Nothing in the filter is fitted to these rows; this test
 //! checks how close it comes.
 
+use safeflight::problem_set::{Manoeuvre, problems_csv, record};
 use safeflight::replay::{FIXTURE_SETTINGS, parse_problems, parse_settings, replay, summary};
 
 const PROBLEMS: &str = include_str!("data/psf_replay_problems.csv");
@@ -36,6 +37,51 @@ fn the_filter_answers_the_recorded_problems_as_ipopt_does() {
         assert_eq!(a.outcome.planned_inputs[0], a.outcome.u_safe, "k = {}", p.k);
         let worst = fixture_violation(&p.state, &a.outcome.planned_inputs);
         assert!(worst <= 1e-7, "k = {}: the certified plan misses a bound by {worst:e}", p.k);
+    }
+}
+
+/// The same problem on manoeuvres the fixture does not hold (`record-problems`: the fixture's
+/// LQR, the filter in the loop, a disturbed RK4 plant), fed in order and, every tenth, to a
+/// fresh filter: every answer has a status, nothing panics, and every certified plan meets
+/// the fixture's constraints on a model written here.
+#[test]
+fn problems_of_other_manoeuvres_get_certified_plans_or_a_status() {
+    let settings = parse_settings(FIXTURE_SETTINGS, "assets/filter/psf_replay.ron").unwrap();
+    for manoeuvre in [Manoeuvre::DiagonalClimb, Manoeuvre::ZigZag, Manoeuvre::Circle] {
+        let (problems, _) = record(&settings, manoeuvre, 1, 500).unwrap();
+        let csv = problems_csv(&problems);
+        assert_eq!(
+            parse_problems(&csv, "recorded.csv").unwrap(),
+            problems,
+            "{manoeuvre:?}: the CSV round-trips"
+        );
+        let in_order = replay(&problems, &settings).unwrap();
+        let fresh: Vec<_> = problems
+            .iter()
+            .step_by(10)
+            .flat_map(|p| replay(std::slice::from_ref(p), &settings).unwrap())
+            .collect();
+        let certified = in_order.iter().filter(|a| a.outcome.status.is_certified()).count();
+        println!("{manoeuvre:?}: {certified} of 500 certified in order");
+        assert!(certified >= 450, "{manoeuvre:?}: only {certified} of 500 certified");
+        for a in in_order.iter().chain(&fresh) {
+            if a.outcome.status.is_certified() {
+                let p = &problems[a.k as usize];
+                assert_eq!(a.outcome.planned_inputs[0], a.outcome.u_safe, "{manoeuvre:?}, k = {}", a.k);
+                let worst = fixture_violation(&p.state, &a.outcome.planned_inputs);
+                assert!(
+                    worst <= 1e-7,
+                    "{manoeuvre:?}, k = {}: the certified plan misses a bound by {worst:e}",
+                    a.k
+                );
+            } else {
+                assert!(
+                    a.outcome.fallback.is_some(),
+                    "{manoeuvre:?}, k = {}: uncertified without a fallback",
+                    a.k
+                );
+            }
+        }
     }
 }
 
