@@ -468,6 +468,17 @@ impl DualActiveSet {
         }
     }
 
+    /// The point the QP projects, `v_0 = -H^{-1/2} q`, from `layout`'s `q` (which must be finite).
+    fn set_target(&mut self, layout: &QpLayout) -> Result<(), GiveUp> {
+        if !layout.q.iter().all(|x| x.is_finite()) {
+            return Err(GiveUp::NotFinite);
+        }
+        for j in 0..self.n {
+            self.v0[j] = -layout.q[j] * self.h_isqrt[j];
+        }
+        Ok(())
+    }
+
     /// Solves the QP held in `layout` (Jacobians `jac`), warm-started from the rows `guess`.
     pub(crate) fn solve(
         &mut self,
@@ -482,15 +493,10 @@ impl DualActiveSet {
             return Err(GiveUp::NotApplicable);
         }
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        if !(finite(&layout.q)
-            && finite(&layout.b)
-            && jac.iter().all(|(a, b)| finite(a.as_slice()) && finite(b.as_slice())))
-        {
+        if !(finite(&layout.b) && jac.iter().all(|(a, b)| finite(a.as_slice()) && finite(b.as_slice()))) {
             return Err(GiveUp::NotFinite);
         }
-        for j in 0..n {
-            self.v0[j] = -layout.q[j] * self.h_isqrt[j];
-        }
+        self.set_target(layout)?;
         self.clear();
         self.step_rows.clear();
         self.step_rows.extend(jac.iter().take(layout.t).map(StepRows::of));
@@ -516,13 +522,7 @@ impl DualActiveSet {
         max_steps: usize,
         tol: f64,
     ) -> Result<ActiveSetSolution, GiveUp> {
-        let n = self.n;
-        if !layout.q.iter().all(|x| x.is_finite()) {
-            return Err(GiveUp::NotFinite);
-        }
-        for j in 0..n {
-            self.v0[j] = -layout.q[j] * self.h_isqrt[j];
-        }
+        self.set_target(layout)?;
         self.drop_negative(layout);
         self.steps = 0;
         self.iterate(layout, jac, max_steps, tol)
