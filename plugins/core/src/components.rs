@@ -138,6 +138,16 @@ pub struct MovingObstacle {
     pub prediction: ObstaclePrediction,
 }
 
+impl MovingObstacle {
+    /// What a drone observes of it at `now_s`: its centre \[m\] and the velocity of the last
+    /// control step of `dt_s` (its displacement over `dt_s`) \[m/s\]. The one observation every
+    /// constant-velocity forecast (the filters', the replanner's) starts from.
+    pub fn observed(&self, now_s: f64, dt_s: f64) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
+        let p = self.script.center_at(now_s);
+        (p, (p - self.script.center_at(now_s - dt_s)) / dt_s)
+    }
+}
+
 /// How the safety filter predicts a moving obstacle over its horizon.
 #[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -116,13 +116,13 @@ pub fn predict_boxes(moving: &Query<&MovingObstacle>, now_s: f64, dt_s: f64, out
     out.extend(moving.iter().map(|m| match m.prediction {
         ObstaclePrediction::Script => BoxPrediction::Script(m.script.clone()),
         ObstaclePrediction::ConstantVelocity { accel_bound_mps2 } => {
-            let p = m.script.center_at(now_s);
+            let (center, velocity) = m.observed(now_s, dt_s);
             BoxPrediction::ConstantVelocity {
                 name: m.script.name.clone(),
                 half_extents: Vector3::from(m.script.half_extents),
                 observed_at_s: now_s,
-                center: p,
-                velocity: (p - m.script.center_at(now_s - dt_s)) / dt_s,
+                center,
+                velocity,
                 accel_bound_mps2,
             }
         }

@@ -119,10 +119,7 @@ pub struct SceneParams<'w, 's> {
 /// them now, with the velocity of the last step. The scripts are copied only when a box was
 /// added, changed or removed; otherwise only the observations are updated.
 fn forecast_boxes(moving: &Query<Ref<MovingObstacle>>, now_s: f64, dt_s: f64, out: &mut Vec<BoxForecast>) {
-    let observe = |m: &MovingObstacle| {
-        let p = m.script.center_at(now_s);
-        (p, (p - m.script.center_at(now_s - dt_s)) / dt_s)
-    };
+    let observe = |m: &MovingObstacle| m.observed(now_s, dt_s);
     let same = moving.iter().len() == out.len()
         && !moving.iter().any(|m| m.is_changed())
         && out.windows(2).all(|w| w[0].script.name < w[1].script.name);
