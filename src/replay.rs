@@ -251,6 +251,16 @@ pub fn summary(problems: &[Problem], answers: &[Answer], hover_n: f64) -> String
         .map(|(_, a, r)| (a.outcome.u_safe - r).amax())
         .collect();
     let within = du.iter().filter(|d| **d <= 1e-3).count();
+    // Beyond 1e-3 N with a certified u(0) closer to u_des than the recorded one: that one is
+    // then not eq. 7's minimiser (a local optimum of its solver).
+    let closer = pairs
+        .iter()
+        .filter(|(p, a, r)| {
+            a.outcome.status.is_certified()
+                && (a.outcome.u_safe - r).amax() > 1e-3
+                && (a.outcome.u_safe - p.u_des).norm() < (r - p.u_des).norm()
+        })
+        .count();
     // Where ours certified: the same decision, or ours passes u_des where theirs intervenes
     // (a certified plan with u(0) = u_des, cost zero: theirs is not eq. 7's minimiser there).
     let certified_pairs: Vec<_> = pairs.iter().filter(|(_, a, _)| a.outcome.status.is_certified()).collect();
@@ -263,7 +273,8 @@ pub fn summary(problems: &[Problem], answers: &[Answer], hover_n: f64) -> String
         out,
         "against the recorded answers: the same intervene / pass decision on {:.1} % ({same_decision} of {}; ours intervene on {ours}, theirs on {theirs}; \
          on the {} ours certify: {same_certified} the same, {ours_pass} where ours passes u_des and theirs intervenes); \
-         |u0 - u_ref| on the {} certified: median {:.1e} N, p99 {:.1e} N, max {:.1e} N ({:.1} % within 1e-3 N)",
+         |u0 - u_ref| on the {} certified: median {:.1e} N, p99 {:.1e} N, max {:.1e} N ({:.1} % within 1e-3 N; \
+         of the {} further away, {closer} closer to u_des than the recorded answer)",
         100.0 * same_decision as f64 / pairs.len() as f64,
         pairs.len(),
         certified_pairs.len(),
@@ -272,6 +283,7 @@ pub fn summary(problems: &[Problem], answers: &[Answer], hover_n: f64) -> String
         quantile(du.clone(), 0.99),
         quantile(du.clone(), 1.0),
         100.0 * within as f64 / du.len().max(1) as f64,
+        du.len() - within,
     );
     out
 }

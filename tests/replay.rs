@@ -18,7 +18,7 @@ fn the_filter_answers_the_recorded_problems_as_ipopt_does() {
     println!("{}", summary(&problems, &answers, hover));
     let certified: Vec<_> =
         answers.iter().zip(&problems).filter(|(a, _)| a.outcome.status.is_certified()).collect();
-    assert!(certified.len() >= 470, "only {} of 500 certified", certified.len());
+    assert!(certified.len() >= 495, "only {} of 500 certified", certified.len());
     let intervenes =
         |u: &safeflight_vehicle::Input, p: &safeflight::replay::Problem| (u - p.u_des).amax() / hover > 1e-6;
     let same = answers
@@ -27,9 +27,21 @@ fn the_filter_answers_the_recorded_problems_as_ipopt_does() {
         .filter(|(a, p)| intervenes(&a.outcome.u_safe, p) == intervenes(&p.reference_u.unwrap(), p))
         .count();
     assert!(same >= 480, "the same decision as IPOPT on only {same} of 500");
-    let close =
-        certified.iter().filter(|(a, p)| (a.outcome.u_safe - p.reference_u.unwrap()).amax() <= 1e-3).count();
-    assert!(close * 100 >= certified.len() * 99, "{close} of {} within 1e-3 N", certified.len());
+    // IPOPT's u(0) within 1e-3 N, or a certified u(0) closer to u_des than IPOPT's (its answer
+    // is then a local optimum, not eq. 7's minimiser; the plan is checked below).
+    let du = |a: &safeflight::replay::Answer, p: &safeflight::replay::Problem| {
+        (a.outcome.u_safe - p.reference_u.unwrap()).amax()
+    };
+    let close = certified.iter().filter(|(a, p)| du(a, p) <= 1e-3).count();
+    let closer = certified
+        .iter()
+        .filter(|(a, p)| {
+            du(a, p) > 1e-3 && (a.outcome.u_safe - p.u_des).norm() < (p.reference_u.unwrap() - p.u_des).norm()
+        })
+        .count();
+    let n = certified.len();
+    assert!((close + closer) * 100 >= n * 99, "{close} of {n} within 1e-3 N, {closer} closer to u_des");
+    assert!(close * 100 >= n * 98, "{close} of {n} within 1e-3 N");
     // Every certified plan, rolled out by a model written here from `shared/MODEL.md` alone,
     // meets the fixture's constraints: a plan whose u(0) is u_des where IPOPT intervenes is a
     // plan IPOPT did not find (a local optimum of its non-convex problem), not a bug of ours.

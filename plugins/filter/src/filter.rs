@@ -159,6 +159,9 @@ pub struct PredictiveFilter {
     certified_once: bool,
     nom_x: Vec<State>,
     nom_u: Vec<Input>,
+    /// Where the horizon was last linearised, `(x(i), u(i))` for `i = 0..T` (see `shooting`).
+    lin_x: Vec<State>,
+    lin_u: Vec<Input>,
     /// The step Jacobians of the current nominal: the active-set method and the violation check
     /// read them here; `A` in `layout` (for Clarabel) is written from them on demand.
     jac: Vec<(StateMatrix, InputMatrix)>,
@@ -364,6 +367,8 @@ impl PredictiveFilter {
             plan: None,
             certified_once: false,
             nom_x,
+            lin_x: vec![State::zeros(); t],
+            lin_u: vec![u_hover; t],
             nom_u,
             jac: vec![(a_h, b_h); t],
             qp_dynamics_stale: false,
@@ -634,6 +639,7 @@ impl PredictiveFilter {
 mod bounds;
 mod clarabel_backend;
 mod rollout;
+mod shooting;
 mod solve;
 mod tail;
 #[cfg(test)]

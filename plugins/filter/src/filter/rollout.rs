@@ -50,6 +50,8 @@ impl PredictiveFilter {
             };
             self.nom_u[i] = u;
             self.nom_x[i + 1] = if jacobians {
+                self.lin_x[i] = xi;
+                self.lin_u[i] = u;
                 let (next, a, b) = self.predictor.step_with_jacobians(&xi, &u);
                 dropped = dropped.max(self.layout.dropped(i, &a, &b));
                 self.jac[i] = (a, b);
@@ -64,7 +66,7 @@ impl PredictiveFilter {
     }
 
     /// The braking tail's rollout from `nom_x[T]` into the rest of `nom_x`/`nom_u`.
-    fn roll_tail(&mut self) {
+    pub(super) fn roll_tail(&mut self) {
         if let Some(tail) = &self.tail {
             let t = self.settings.horizon;
             let limits = (&self.u_lo[..], &self.u_hi[..]);

@@ -2,6 +2,7 @@
 //! nominal, each QP through one seam ([`PredictiveFilter::solve_qp`]) that tries the dual
 //! active-set method and hands over to Clarabel.
 
+use super::shooting::{Relinearise, SqpProgress};
 use super::{FilterRequest, PredictiveFilter, QpAnswer};
 use crate::active_set::GiveUp;
 use crate::backup::Plan;
@@ -125,6 +126,7 @@ impl PredictiveFilter {
         // Whether the next QP must be solved exactly (a plan that is not the QP's minimiser
         // passed its check: the minimiser, linearised there, comes next).
         let mut need_exact = false;
+        let mut progress = SqpProgress::default();
         let max_solves = self.settings.max_qp_solves;
         for solve in 1..=max_solves {
             tally.solves += 1;
@@ -163,7 +165,10 @@ impl PredictiveFilter {
                 if self.settings.sqp_back_off {
                     self.back_off(&qp_plan);
                 }
-                dropped = self.rollout(Some(&qp_plan), x, None, true);
+                dropped = match progress.next(self.rollout_violation(), certified) {
+                    Relinearise::Rollout => self.rollout(Some(&qp_plan), x, None, true),
+                    Relinearise::Shooting { step } => self.linearise_at(&qp_plan, x, step),
+                };
                 self.set_corridors(space);
                 guess = answer.active;
             }
