@@ -173,9 +173,7 @@ fn a_collision_and_a_filter_fallback_reach_events_in_words() {
         "{events:?}"
     );
     let fallback = by_topic["/cf2/filter"].iter().find(|(_, f)| f["fallback"] != "None").unwrap();
-    // Why no plan: the QP proved infeasible, or no plan passed its check within the budget.
-    let why = fallback.1["status"].as_str().unwrap();
-    assert!(["Infeasible", "NotVerified"].contains(&why) && fallback.1["certified"] == false, "{}", fallback.1);
+    assert!(fallback.1["status"] == "Infeasible" && fallback.1["certified"] == false, "{}", fallback.1);
 }
 
 #[test]

@@ -37,7 +37,9 @@
 //!    satisfies the QP's constraints to `accept_tol` (checked here, independently of the solver).
 //! 3. Roll the plan (inputs with feedback towards its states) out on the prediction model and
 //!    check C, U and S_T with the linearisation margins as the only slack. If that fails,
-//!    re-linearise around that rollout and solve again (sequential QP, `max_qp_solves`; with
+//!    re-linearise around that rollout and solve again (sequential QP, `max_qp_solves`; once
+//!    the rollouts stop converging, around the QP's own plan instead, multiple-shooting style
+//!    with a damped step, see `shooting`; with
 //!    `sqp_back_off`, every violated state bound of the next QP is first moved inwards by the
 //!    linearisation error seen there, see `back_off`; the check keeps the true bounds). Then
 //!    the next nominal: a hover hold, then a homotopy of wider terminal sets.

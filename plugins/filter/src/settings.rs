@@ -182,6 +182,17 @@ pub struct FilterSettings {
     /// 665 steps (off: 553), the step-tracking benchmark needs 1.36 QPs per QP step at T = 20
     /// (off: 1.48); a backed-off QP near the edge of the feasible set turns infeasible.
     pub sqp_back_off: bool,
+    /// Once the sequential QP's re-linearisations about each failed plan's closed-loop rollout
+    /// stop converging, re-linearise about the QP's own plan instead (the multiple-shooting
+    /// Gauss-Newton step, damped; see the filter's `shooting` module). On in the replay
+    /// settings of the paper's nominal problem (`assets/filter/psf_replay.ron`), where plans
+    /// brake with every angle on its bound: with 30 QPs the fixture certifies 498 of 500
+    /// (off: 494), eight recorded problem sets of other manoeuvres 3968 of 4000 (off: 3967).
+    /// Off by default: in the closed-loop scenarios (tube, braking tail, corridors, 6 QPs) it
+    /// made the flights worse where it matters (`bench --worlds 20`: the paper maze's 60 seeds
+    /// fell back 22 times against 6, the 100 generated worlds 17 against 21, and three times
+    /// as many replans failed in the forest, 241 against 77).
+    pub sqp_shooting: bool,
     /// When the sequential QP around the last plan finds nothing, try again from a hover hold,
     /// then from the plan of a QP with a wider terminal set (a homotopy towards the true one)
     /// before falling back. Off: one sequential QP a step.
@@ -243,6 +254,7 @@ impl Default for FilterSettings {
             moving_lookahead_s: 1.0,
             max_qp_solves: 6,
             sqp_back_off: false,
+            sqp_shooting: false,
             retry_nominals: true,
             active_set_shortcut: true,
             active_set_max_iter: 300,

@@ -42,17 +42,18 @@ pub(super) enum Relinearise {
 #[derive(Clone, Copy, Debug)]
 pub(super) struct SqpProgress {
     best_violation: f64,
+    /// Whether a stall switches to multiple shooting at all (`FilterSettings::sqp_shooting`).
+    switch: bool,
     shooting: bool,
     step: f64,
 }
 
-impl Default for SqpProgress {
-    fn default() -> Self {
-        Self { best_violation: f64::INFINITY, shooting: false, step: 1.0 }
-    }
-}
-
 impl SqpProgress {
+    /// The rule, or (`switch` false) the closed-loop rollouts throughout.
+    pub(super) fn new(switch: bool) -> Self {
+        Self { best_violation: f64::INFINITY, switch, shooting: false, step: 1.0 }
+    }
+
     /// The next linearisation after a plan whose rollout leaves its bounds by `violation`
     /// (a certified rollout, violation 0, is always the next point: it is feasible).
     pub(super) fn next(&mut self, violation: f64, certified: bool) -> Relinearise {
@@ -61,7 +62,7 @@ impl SqpProgress {
             if violation < SHOOTING_PROGRESS * best { 1.0 } else { (0.5 * self.step).max(MIN_SHOOTING_STEP) };
         // A NaN violation contracts nothing.
         let contracted = violation <= ROLLOUT_CONTRACTION * best;
-        if !contracted && best.is_finite() {
+        if self.switch && !contracted && best.is_finite() {
             self.shooting = true;
         }
         self.best_violation = best.min(violation);
@@ -121,7 +122,7 @@ mod tests {
 
     #[test]
     fn rollouts_are_kept_while_the_violation_contracts() {
-        let mut p = SqpProgress::default();
+        let mut p = SqpProgress::new(true);
         assert_eq!(p.next(1e-2, false), Relinearise::Rollout);
         assert_eq!(p.next(1e-3, false), Relinearise::Rollout);
         assert_eq!(p.next(2e-4, false), Relinearise::Rollout);
@@ -129,7 +130,7 @@ mod tests {
 
     #[test]
     fn a_stall_switches_to_damped_shooting_steps() {
-        let mut p = SqpProgress::default();
+        let mut p = SqpProgress::new(true);
         assert_eq!(p.next(1e-2, false), Relinearise::Rollout);
         // Not below 0.3 of the best: the rollouts cycle. Below 0.9 of it: a full step.
         assert_eq!(p.next(5e-3, false), Relinearise::Shooting { step: 1.0 });
@@ -145,8 +146,16 @@ mod tests {
     }
 
     #[test]
+    fn without_the_switch_the_rollouts_are_kept() {
+        let mut p = SqpProgress::new(false);
+        for v in [1e-2, 5e-3, 6e-3, f64::NAN, 1e-3] {
+            assert_eq!(p.next(v, false), Relinearise::Rollout);
+        }
+    }
+
+    #[test]
     fn a_non_finite_violation_counts_as_no_progress() {
-        let mut p = SqpProgress::default();
+        let mut p = SqpProgress::new(true);
         assert_eq!(p.next(1e-2, false), Relinearise::Rollout);
         assert_eq!(p.next(f64::NAN, false), Relinearise::Shooting { step: 0.5 });
         assert_eq!(p.next(f64::NAN, false), Relinearise::Shooting { step: 0.25 });

@@ -126,7 +126,7 @@ impl PredictiveFilter {
         // Whether the next QP must be solved exactly (a plan that is not the QP's minimiser
         // passed its check: the minimiser, linearised there, comes next).
         let mut need_exact = false;
-        let mut progress = SqpProgress::default();
+        let mut progress = SqpProgress::new(self.settings.sqp_shooting);
         let max_solves = self.settings.max_qp_solves;
         for solve in 1..=max_solves {
             tally.solves += 1;
