@@ -75,7 +75,7 @@ fn problems_of_other_manoeuvres_get_certified_plans_or_a_status() {
             .collect();
         let certified = in_order.iter().filter(|a| a.outcome.status.is_certified()).count();
         println!("{manoeuvre:?}: {certified} of 500 certified in order");
-        assert!(certified >= 450, "{manoeuvre:?}: only {certified} of 500 certified");
+        assert!(certified >= 480, "{manoeuvre:?}: only {certified} of 500 certified");
         for a in in_order.iter().chain(&fresh) {
             if a.outcome.status.is_certified() {
                 let p = &problems[a.k as usize];
