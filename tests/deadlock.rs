@@ -40,13 +40,9 @@ fn head_on_in_a_corridor_the_drones_block_each_other_for_good_without_the_resolu
     let text = summary.to_text();
     for d in &summary.drones {
         assert!(!d.reached_goal, "{text}");
-        // Blocked for most of the run (they meet after about 3 s; a stall needs 3 s more).
-        assert!(d.stalled_s > 5.0, "{text}");
+        assert!(d.stalled_at_end, "{text}");
         assert_eq!(d.yields, 0, "{text}");
     }
-    // Pressed against each other, one may slide 5 cm in the last window and so be no longer
-    // stalled at the end; which one depends on the last bits of the filters' answers.
-    assert!(summary.drones.iter().any(|d| d.stalled_at_end), "{text}");
     assert!(!text.contains("yielded"), "{text}");
 }
 

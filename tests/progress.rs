@@ -1,6 +1,5 @@
 //! Stalled drones: two drones head on in a corridor too tight to pass stop in front of each other
-//! and are both reported stalled (at least one still at the end); drones that fly their routes
-//! are not.
+//! for good and are both reported stalled at the end; drones that fly their routes are not.
 
 mod common;
 
@@ -17,21 +16,15 @@ fn head_on_in_a_tight_corridor_both_drones_are_stalled_at_the_end() {
     let text = summary.to_text();
     for d in &summary.drones {
         assert!(!d.reached_goal, "{text}");
+        assert!(d.stalled_at_end, "{text}");
         assert!(d.stall_episodes >= 1, "{text}");
-        // Stalled about a second at least (the stall needs 3 s without progress).
-        assert!(d.stalled_s > 0.9 && d.stalled_s < summary.sim_time_s - 3.0 + 1e-9, "{text}");
+        // Stalled at least the run's last second (the stall needs 3 s without progress).
+        assert!(d.stalled_s > 1.0 && d.stalled_s < summary.sim_time_s - 3.0 + 1e-9, "{text}");
     }
-    // Pressed against each other, the pair may slide: which one gains 5 cm in the last window
-    // (and so is no longer stalled) depends on the last bits of the filters' answers; at
-    // least one is stalled at the end, and the text and the JSON say which.
-    let at_end = summary.drones.iter().filter(|d| d.stalled_at_end).count();
-    assert!(at_end >= 1, "{text}");
-    assert_eq!(text.matches("still stalled at the end (deadlock?)").count(), at_end, "{text}");
+    assert_eq!(text.matches("still stalled at the end (deadlock?)").count(), 2, "{text}");
     let json: serde_json::Value = serde_json::from_str(&summary.to_json()).unwrap();
-    for (j, d) in summary.drones.iter().enumerate() {
-        assert_eq!(json["drones"][j]["stalled_at_end"], serde_json::json!(d.stalled_at_end));
-        assert!(json["drones"][j]["stalled_s"].as_f64().unwrap() > 0.9);
-    }
+    assert_eq!(json["drones"][0]["stalled_at_end"], serde_json::json!(true));
+    assert!(json["drones"][1]["stalled_s"].as_f64().unwrap() > 1.0);
     assert_eq!(json["stall_window_s"].as_f64(), Some(3.0));
 }
 
