@@ -171,8 +171,6 @@ pub struct PredictiveFilter {
     qp_dynamics_stale: bool,
     /// The last accepted active set, with the obstacle behind each plane row.
     active_rows: Vec<(Row, Option<u32>)>,
-    /// The active set of the last step's first QP (about its shifted plan).
-    first_rows: Vec<(Row, Option<u32>)>,
     active_set: DualActiveSet,
     /// Active-set steps of the current filter step.
     active_set_steps: u32,
@@ -377,7 +375,6 @@ impl PredictiveFilter {
             jac: vec![(a_h, b_h); t],
             qp_dynamics_stale: false,
             active_rows: Vec::new(),
-            first_rows: Vec::new(),
             tail,
         })
     }

@@ -27,18 +27,12 @@ const PROX_TOL_N: f64 = 1e-8;
 const DROPPED_TOL: f64 = 1e-9;
 
 impl PredictiveFilter {
-    /// The warm start of a step's first QP: the active set of the last step's first QP (before
-    /// any, the last accepted one), one step later: each row moved one step earlier, plus the
+    /// The last accepted active set, one step later: each row moved one step earlier, plus the
     /// terminal rows as they were.
     pub(super) fn shifted_active_rows(&self) -> Vec<usize> {
-        // The first QP of a step is linearised about the shifted plan, as the last step's first
-        // QP was about its own: its active set is the better guess (in the replay's braking
-        // stretch that QP holds 60-78 rows where the accepted one held 3-50; 17 % fewer
-        // active-set steps over the fixture, the same answers to 4e-9 N).
-        let rows = if self.first_rows.is_empty() { &self.active_rows } else { &self.first_rows };
         let t = self.settings.horizon;
         let mut out = Vec::new();
-        for &(row, obstacle) in rows {
+        for &(row, obstacle) in &self.active_rows {
             if let (Row::Plane { i, .. }, Some(o)) = (row, obstacle) {
                 // The plane against the same obstacle one step earlier (and at T, at T).
                 if i >= 2 {
@@ -139,13 +133,6 @@ impl PredictiveFilter {
             self.set_qp_vectors(req);
             let effort = if need_exact || solve == max_solves { Effort::Exact } else { Effort::Provisional };
             let answer = self.solve_qp(&guess, effort)?;
-            if solve == 1 && nominal == Nominal::ShiftedPlan {
-                self.first_rows = answer
-                    .active
-                    .iter()
-                    .map(|&k| (self.layout.rows[k], self.position.row_obstacle(&self.layout, k)))
-                    .collect();
-            }
             tally.iterations += answer.iterations;
             tally.clarabel |= answer.clarabel;
             let z = &answer.z;
