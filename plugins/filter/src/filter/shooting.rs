@@ -54,15 +54,20 @@ impl SqpProgress {
         Self { best_violation: f64::INFINITY, switch, shooting: false, step: 1.0 }
     }
 
-    /// The next linearisation after a plan whose rollout leaves its bounds by `violation`
-    /// (a certified rollout, violation 0, is always the next point: it is feasible).
-    pub(super) fn next(&mut self, violation: f64, certified: bool) -> Relinearise {
+    /// The next linearisation after a plan whose rollout leaves its bounds by `violation()`
+    /// (a certified rollout, violation 0, is always the next point: it is feasible). Without
+    /// the switch the violation is not computed.
+    pub(super) fn next(&mut self, violation: impl FnOnce() -> f64, certified: bool) -> Relinearise {
+        if !self.switch {
+            return Relinearise::Rollout;
+        }
+        let violation = violation();
         let best = self.best_violation;
         self.step =
             if violation < SHOOTING_PROGRESS * best { 1.0 } else { (0.5 * self.step).max(MIN_SHOOTING_STEP) };
         // A NaN violation contracts nothing.
         let contracted = violation <= ROLLOUT_CONTRACTION * best;
-        if self.switch && !contracted && best.is_finite() {
+        if !contracted && best.is_finite() {
             self.shooting = true;
         }
         self.best_violation = best.min(violation);
@@ -123,41 +128,41 @@ mod tests {
     #[test]
     fn rollouts_are_kept_while_the_violation_contracts() {
         let mut p = SqpProgress::new(true);
-        assert_eq!(p.next(1e-2, false), Relinearise::Rollout);
-        assert_eq!(p.next(1e-3, false), Relinearise::Rollout);
-        assert_eq!(p.next(2e-4, false), Relinearise::Rollout);
+        assert_eq!(p.next(|| 1e-2, false), Relinearise::Rollout);
+        assert_eq!(p.next(|| 1e-3, false), Relinearise::Rollout);
+        assert_eq!(p.next(|| 2e-4, false), Relinearise::Rollout);
     }
 
     #[test]
     fn a_stall_switches_to_damped_shooting_steps() {
         let mut p = SqpProgress::new(true);
-        assert_eq!(p.next(1e-2, false), Relinearise::Rollout);
+        assert_eq!(p.next(|| 1e-2, false), Relinearise::Rollout);
         // Not below 0.3 of the best: the rollouts cycle. Below 0.9 of it: a full step.
-        assert_eq!(p.next(5e-3, false), Relinearise::Shooting { step: 1.0 });
+        assert_eq!(p.next(|| 5e-3, false), Relinearise::Shooting { step: 1.0 });
         // No progress: halve, down to the floor.
-        assert_eq!(p.next(6e-3, false), Relinearise::Shooting { step: 0.5 });
-        assert_eq!(p.next(6e-3, false), Relinearise::Shooting { step: 0.25 });
-        assert_eq!(p.next(6e-3, false), Relinearise::Shooting { step: 0.125 });
-        assert_eq!(p.next(6e-3, false), Relinearise::Shooting { step: 0.125 });
+        assert_eq!(p.next(|| 6e-3, false), Relinearise::Shooting { step: 0.5 });
+        assert_eq!(p.next(|| 6e-3, false), Relinearise::Shooting { step: 0.25 });
+        assert_eq!(p.next(|| 6e-3, false), Relinearise::Shooting { step: 0.125 });
+        assert_eq!(p.next(|| 6e-3, false), Relinearise::Shooting { step: 0.125 });
         // Progress: a full step again.
-        assert_eq!(p.next(1e-3, false), Relinearise::Shooting { step: 1.0 });
+        assert_eq!(p.next(|| 1e-3, false), Relinearise::Shooting { step: 1.0 });
         // A certified rollout is the next point whatever the mode.
-        assert_eq!(p.next(0.0, true), Relinearise::Rollout);
+        assert_eq!(p.next(|| 0.0, true), Relinearise::Rollout);
     }
 
     #[test]
     fn without_the_switch_the_rollouts_are_kept() {
         let mut p = SqpProgress::new(false);
         for v in [1e-2, 5e-3, 6e-3, f64::NAN, 1e-3] {
-            assert_eq!(p.next(v, false), Relinearise::Rollout);
+            assert_eq!(p.next(|| v, false), Relinearise::Rollout);
         }
     }
 
     #[test]
     fn a_non_finite_violation_counts_as_no_progress() {
         let mut p = SqpProgress::new(true);
-        assert_eq!(p.next(1e-2, false), Relinearise::Rollout);
-        assert_eq!(p.next(f64::NAN, false), Relinearise::Shooting { step: 0.5 });
-        assert_eq!(p.next(f64::NAN, false), Relinearise::Shooting { step: 0.25 });
+        assert_eq!(p.next(|| 1e-2, false), Relinearise::Rollout);
+        assert_eq!(p.next(|| f64::NAN, false), Relinearise::Shooting { step: 0.5 });
+        assert_eq!(p.next(|| f64::NAN, false), Relinearise::Shooting { step: 0.25 });
     }
 }

@@ -165,7 +165,7 @@ impl PredictiveFilter {
                 if self.settings.sqp_back_off {
                     self.back_off(&qp_plan);
                 }
-                dropped = match progress.next(self.rollout_violation(), certified) {
+                dropped = match progress.next(|| self.rollout_violation(), certified) {
                     Relinearise::Rollout => self.rollout(Some(&qp_plan), x, None, true),
                     Relinearise::Shooting { step } => self.linearise_at(&qp_plan, x, step),
                 };
