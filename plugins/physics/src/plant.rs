@@ -26,6 +26,17 @@ impl Default for PlantSettings {
     }
 }
 
+impl PlantSettings {
+    /// The step \[s\] with which the plant integrates the attitude over a control step of
+    /// `dt` \[s\]: rapier moves each body with its velocity at the end of every solver
+    /// iteration of every substep (semi-implicit Euler), so the attitude leads the exact flow
+    /// by half this step times the change of body rate (see `safeflight_filter::IntegratorLead`).
+    pub fn attitude_integration_step_s(&self, dt: f64) -> f64 {
+        let iterations = IntegrationParameters::default().num_solver_iterations;
+        dt / (self.substeps.max(1) as usize * iterations.max(1)) as f64
+    }
+}
+
 /// Index of a drone in the plant.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct DroneId(pub usize);
@@ -350,7 +361,12 @@ impl Plant {
                 }
                 let (force_dist, torque_dist) = &d.sample;
                 let body = &mut self.world.bodies[d.body];
-                let rotation = quat_from_glam(*body.rotation());
+                // The body-fixed wrench is held in the world frame over the substep, while the
+                // body turns: take it at the substep's mid-point attitude (predicted with the
+                // current rates), not at its start, or the torque's direction lags by half the
+                // substep's turn (a rate error of up to 1.4e-2 rad/s per control step).
+                let half_turn = from_glam(body.angvel()) * (0.5 * dt / n as f64);
+                let rotation = UnitQuaternion::from_scaled_axis(half_turn) * quat_from_glam(*body.rotation());
                 let (thrust, torque) = d.model.mixer.wrench(&d.command);
                 let force = rotation * Vector3::new(0.0, 0.0, thrust) + force_dist;
                 let torque = rotation * (torque + torque_dist);
