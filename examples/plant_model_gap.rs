@@ -4,12 +4,15 @@
 //!
 //! `cargo run --release --example plant_model_gap [RATE_SPAN_RADPS]` prints the median, p99 and
 //! max of the largest angle and body-rate error over 2000 draws (body rates uniform in
-//! `±RATE_SPAN/2`, default 4). Compare with the scenarios' `angle_margin_rad` (1e-3 rad): the
-//! plant integrates the attitude with each 0.5 ms substep's final body rates, so it leads the
-//! model by about half a substep times the step's change of rate, up to 2.4e-3 rad at full
-//! differential thrust (2026-12-18).
+//! `±RATE_SPAN/2`, default 4), and the angle error left once the plant's integration lead is
+//! added to the model's prediction (`safeflight_filter::IntegratorLead`, what the filter
+//! checks). Compare with the scenarios' `angle_margin_rad` (1e-3 rad): the plant integrates the
+//! attitude with each 0.5 ms substep's final body rates, so it leads the model by half a
+//! substep times the step's change of rate, up to 2.4e-3 rad at full differential thrust; with
+//! the lead the gap is at most 1.5e-4 rad (2026-12-18).
 
 use nalgebra::Vector3;
+use safeflight_filter::IntegratorLead;
 use safeflight_physics::{Plant, PlantSettings};
 use safeflight_vehicle::{Input, QuadrotorModel, State, VehicleParams};
 use std::sync::Arc;
@@ -25,6 +28,8 @@ fn main() {
         (seed >> 11) as f64 / (1u64 << 53) as f64
     };
     let mut angle_err = Vec::new();
+    let mut led_err = Vec::new();
+    let h = PlantSettings::default().attitude_integration_step_s(0.02);
     let mut rate_err = Vec::new();
     for _ in 0..2000 {
         let mut x = State::zeros();
@@ -51,13 +56,20 @@ fn main() {
         let (xp, xm) = (plant.state(id), model.rk4_step(&x, &u, 0.02));
         let worst = |r: std::ops::Range<usize>| r.map(|c| (xp[c] - xm[c]).abs()).fold(0.0, f64::max);
         angle_err.push(worst(6..9));
+        let predicted = IntegratorLead::new(h, &x).plant_state(&xm);
+        led_err.push((6..9).map(|c| (xp[c] - predicted[c]).abs()).fold(0.0, f64::max));
         rate_err.push(worst(9..12));
     }
-    for (name, unit, mut e) in [("angle", "rad", angle_err), ("body rate", "rad/s", rate_err)] {
+    let rows = [
+        ("angle", "rad", "the RK4 model", angle_err),
+        ("angle", "rad", "the model with the plant's integration lead", led_err),
+        ("body rate", "rad/s", "the RK4 model", rate_err),
+    ];
+    for (name, unit, against, mut e) in rows {
         e.sort_by(f64::total_cmp);
         let n = e.len();
         println!(
-            "{name} error of one 20 ms step, plant against the RK4 model: median {:.2e}, p99 {:.2e}, max {:.2e} {unit}",
+            "{name} error of one 20 ms step, plant against {against}: median {:.2e}, p99 {:.2e}, max {:.2e} {unit}",
             e[n / 2],
             e[n * 99 / 100],
             e[n - 1]

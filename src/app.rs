@@ -383,6 +383,8 @@ pub fn filter_settings(s: &crate::scenario::Scenario, dt_s: f64) -> FilterSettin
         terminal: f.terminal.clone(),
         tail_proximal_weight: f.tail_weight,
         moving_lookahead_s: f.moving_lookahead_s,
+        plant_integration_step_s: PlantSettings { substeps: s.physics_substeps, ..Default::default() }
+            .attitude_integration_step_s(dt_s),
         ..FilterSettings::default()
     }
 }
@@ -468,6 +470,14 @@ pub fn check_report(loaded: &LoadedScenario, app: &App) -> String {
                         out,
                         " (planner margin {} m >= filter clearance {} m + tube)",
                         c.planner_margin_m, c.filter_clearance_m
+                    );
+                }
+                let h = f.0.settings().plant_integration_step_s;
+                if h > 0.0 {
+                    let _ = write!(
+                        out,
+                        "; angles bounded as the plant reports them ({:.2} ms integration lead)",
+                        h * 1e3
                     );
                 }
                 let _ = writeln!(out);

@@ -70,6 +70,7 @@
 
 use crate::active_set::DualActiveSet;
 use crate::backup::Plan;
+use crate::integrator_lead::IntegratorLead;
 use crate::lqr::{Gain, discrete_lqr_gain};
 use crate::outcome::{FallbackKind, FilterOutcome, FilterStatus};
 use crate::position::{MovingObstacles, PositionConstraints};
@@ -153,6 +154,13 @@ pub struct PredictiveFilter {
     /// this step's earlier re-checks (see [`PredictiveFilter::back_off`]).
     qp_lo: Vec<State>,
     qp_hi: Vec<State>,
+    /// The plant's attitude lead over the model from this step's measured state (`None`: the
+    /// plant reports the model's angles; see [`IntegratorLead`]).
+    lead: Option<IntegratorLead>,
+    /// The QP's bounds on the model's state as written: `qp_lo`/`qp_hi` with the angles moved
+    /// by the nominal's lead (used only with a lead).
+    model_lo: Vec<State>,
+    model_hi: Vec<State>,
     layout: QpLayout,
     /// The room and the corridors along the horizon.
     position: PositionConstraints,
@@ -357,6 +365,9 @@ impl PredictiveFilter {
             base_hi,
             u_lo,
             u_hi,
+            lead: None,
+            model_lo: qp_lo.clone(),
+            model_hi: qp_hi.clone(),
             qp_lo,
             qp_hi,
             x_lo: filter_lo,
@@ -553,6 +564,8 @@ impl PredictiveFilter {
         let region = self.moving_region(x);
         self.position.set_moving(req.moving, &region);
         let finite = finite && self.position.moving_finite();
+        let h = self.settings.plant_integration_step_s;
+        self.lead = (finite && h > 0.0).then(|| IntegratorLead::new(h, x));
         let mut outcome = if !finite {
             self.fallback(x, u_des, FilterStatus::NonFiniteInput, 0, 0, started)
         } else {

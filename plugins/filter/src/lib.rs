@@ -57,6 +57,7 @@
 mod active_set;
 mod backup;
 pub mod filter;
+mod integrator_lead;
 mod outcome;
 mod position;
 mod predictor;
@@ -65,6 +66,7 @@ mod settings;
 pub mod tube;
 
 pub use filter::{FilterError, FilterRequest, PredictiveFilter};
+pub use integrator_lead::IntegratorLead;
 pub use safeflight_lqr::{DareError as LqrError, Gain, discrete_lqr_gain};
 
 /// The LQR maths the filter uses (re-exported from `safeflight_lqr`, the workspace's one DARE).

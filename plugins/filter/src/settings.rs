@@ -150,6 +150,14 @@ pub struct FilterSettings {
     /// Extra tightening of the angle bounds \[rad\], absorbing the linearisation error of the LTV
     /// prediction and the solver tolerance so that the nonlinear trajectory stays inside C.
     pub angle_margin_rad: f64,
+    /// The integration step \[s\] of a plant that moves the attitude with each of its steps'
+    /// final body rates (semi-implicit Euler; rapier: control period / substeps / solver
+    /// iterations, 0.5 ms in the scenarios). The filter then bounds the angles that plant will
+    /// report, which lead its exact model's by `h/2` times the change of rate since the
+    /// measured state (see [`crate::IntegratorLead`]; up to 2.4e-3 rad in a step at full
+    /// differential thrust). 0 (default): the model's own angles, for a vehicle the model
+    /// describes exactly (the replay of the paper's problems). At most `dt_s`.
+    pub plant_integration_step_s: f64,
     /// Extra tightening of the position bounds \[m\] (same purpose as `angle_margin_rad`).
     pub position_margin_m: f64,
     /// Extra tightening of the velocity bounds (terminal set, optional bounds) [m/s].
@@ -246,6 +254,7 @@ impl Default for FilterSettings {
             certify_desired_first: true,
             intervention_tol_n: 1e-6,
             angle_margin_rad: 1e-4,
+            plant_integration_step_s: 0.0,
             position_margin_m: 5e-4,
             velocity_margin_mps: 2e-3,
             rate_margin_radps: 1e-2,
@@ -387,6 +396,8 @@ impl FilterSettings {
         }
         nonneg("intervention_tol_n", self.intervention_tol_n)?;
         nonneg("angle_margin_rad", self.angle_margin_rad)?;
+        let h = self.plant_integration_step_s;
+        check("plant_integration_step_s", h, h >= 0.0 && h <= self.dt_s, "must be in 0..=dt_s")?;
         nonneg("clearance_m", self.clearance_m)?;
         nonneg("position_margin_m", self.position_margin_m)?;
         let planes = self.corridor.max_planes;

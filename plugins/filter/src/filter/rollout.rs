@@ -3,7 +3,7 @@
 use super::PredictiveFilter;
 use crate::backup::Plan;
 use safeflight_free_space::FreeSpace;
-use safeflight_vehicle::{Input, N_STATES, State};
+use safeflight_vehicle::{Input, N_STATES, State, StateIndex};
 
 /// Over-correction of [`PredictiveFilter::back_off`]: the next QP's linearisation error at a
 /// violated bound is about the last one (a little less, as the nominal moves closer).
@@ -46,7 +46,11 @@ impl PredictiveFilter {
             let xi = self.nom_x[i];
             let u = match (i, first) {
                 (0, Some(u)) => *u,
-                _ => plan.input(i, &xi, &self.k, &self.u_hover).sup(&self.u_lo[i]).inf(&self.u_hi[i]),
+                // The feedback acts on what the plant reports, as it will in the plant.
+                _ => plan
+                    .input(i, &self.plant_view(&xi), &self.k, &self.u_hover)
+                    .sup(&self.u_lo[i])
+                    .inf(&self.u_hi[i]),
             };
             self.nom_u[i] = u;
             self.nom_x[i + 1] = if jacobians {
@@ -97,14 +101,15 @@ impl PredictiveFilter {
             let u = if i == 0 {
                 *u_des
             } else {
-                plan.input(i, &xi, &self.k, &self.u_hover).sup(&self.u_lo[i]).inf(&self.u_hi[i])
+                plan.input(i, &self.plant_view(&xi), &self.k, &self.u_hover)
+                    .sup(&self.u_lo[i])
+                    .inf(&self.u_hi[i])
             };
             self.nom_u[i] = u;
             let next = self.predictor.step(&xi, &u);
             self.nom_x[i + 1] = next;
             let input_ok = (0..4).all(|m| u[m] >= self.u_lo[i][m] && u[m] <= self.u_hi[i][m]);
-            let state_ok =
-                (0..N_STATES).all(|c| next[c] >= self.x_lo[i + 1][c] && next[c] <= self.x_hi[i + 1][c]);
+            let state_ok = self.plant_state_within(&next, i + 1, None);
             if !(input_ok && state_ok) {
                 safe = false;
                 break;
@@ -115,9 +120,9 @@ impl PredictiveFilter {
             self.roll_tail();
             let t = self.settings.horizon;
             safe = (t..self.nom_u.len()).all(|i| {
-                let (u, x) = (&self.nom_u[i], &self.nom_x[i + 1]);
+                let u = &self.nom_u[i];
                 (0..4).all(|m| u[m] >= self.u_lo[i][m] && u[m] <= self.u_hi[i][m])
-                    && (0..N_STATES).all(|c| x[c] >= self.x_lo[i + 1][c] && x[c] <= self.x_hi[i + 1][c])
+                    && self.plant_state_within(&self.nom_x[i + 1], i + 1, None)
             });
         }
         safe && self.position.rollout_clear(space, &self.nom_x, true)
@@ -132,14 +137,7 @@ impl PredictiveFilter {
             let u = &self.nom_u[i];
             (0..4).all(|m| u[m] >= self.u_lo[i][m] && u[m] <= self.u_hi[i][m])
         });
-        inputs_ok
-            && (1..=n).all(|i| {
-                let x = &self.nom_x[i];
-                (0..N_STATES).all(|c| {
-                    let w = self.margins[c];
-                    x[c] >= self.x_lo[i][c] - w && x[c] <= self.x_hi[i][c] + w
-                })
-            })
+        inputs_ok && (1..=n).all(|i| self.plant_state_within(&self.nom_x[i], i, Some(&self.margins)))
     }
 
     /// Whether the current rollout is certified: [`Self::rollout_is_safe_with_margins`] and the
@@ -156,8 +154,10 @@ impl PredictiveFilter {
         // Positions are not backed off: the next QP's corridors are built around the rollout.
         // The plan's states run to the end of the braking tail.
         for i in 1..qp.states.len() {
+            // Both as the plant will report them (see `plan_of`).
+            let (r, q) = (self.plant_view(&self.nom_x[i]), qp.states[i]);
             for c in 3..N_STATES {
-                let (r, q, w) = (self.nom_x[i][c], qp.states[i][c], self.margins[c]);
+                let (r, q, w) = (r[c], q[c], self.margins[c]);
                 if r > self.x_hi[i][c] + w {
                     self.qp_hi[i][c] -= BACK_OFF_GAIN * (r - q - w).max(0.0);
                 }
@@ -168,8 +168,37 @@ impl PredictiveFilter {
         }
     }
 
+    /// Whether the state the plant will report where the model predicts `x` at step `i` lies in
+    /// the step's bounds `x_lo`/`x_hi`, widened by `widen`. The lead is only evaluated when an
+    /// angle is within its reach of a bound.
+    fn plant_state_within(&self, x: &State, i: usize, widen: Option<&State>) -> bool {
+        let (lo, hi) = (&self.x_lo[i], &self.x_hi[i]);
+        let inside = |x: &State| match widen {
+            None => (0..N_STATES).all(|c| x[c] >= lo[c] && x[c] <= hi[c]),
+            Some(w) => (0..N_STATES).all(|c| x[c] >= lo[c] - w[c] && x[c] <= hi[c] + w[c]),
+        };
+        let Some(lead) = &self.lead else { return inside(x) };
+        let reach = lead.reach(x);
+        let w = |c: usize| widen.map_or(0.0, |w| w[c]);
+        let clear = (StateIndex::ROLL..=StateIndex::YAW)
+            .all(|c| x[c] - reach >= lo[c] - w(c) && x[c] + reach <= hi[c] + w(c));
+        if clear { inside(x) } else { inside(&lead.plant_state(x)) }
+    }
+
+    /// The state the plant will report where the model predicts `x` (its angles moved by the
+    /// plant's integration lead; `x` itself without one). Every check compares this with C.
+    pub(super) fn plant_view(&self, x: &State) -> State {
+        self.lead.map_or(*x, |lead| lead.plant_state(x))
+    }
+
+    /// The current rollout becomes the plan, its states as the plant will report them: the
+    /// backup's feedback compares them with the plant's measurements.
     pub(super) fn accept_nominal_as_plan(&mut self) {
-        self.plan = Some(Plan { inputs: self.nom_u.clone(), states: self.nom_x.clone(), cursor: 0 });
+        let states = match self.lead {
+            None => self.nom_x.clone(),
+            Some(_) => self.nom_x.iter().map(|x| self.plant_view(x)).collect(),
+        };
+        self.plan = Some(Plan { inputs: self.nom_u.clone(), states, cursor: 0 });
         self.certified_once = true;
     }
 }

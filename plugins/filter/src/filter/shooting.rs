@@ -14,7 +14,7 @@
 
 use super::PredictiveFilter;
 use crate::backup::Plan;
-use safeflight_vehicle::{N_STATES, State};
+use safeflight_vehicle::{N_STATES, State, StateIndex};
 
 /// The closed-loop rollouts are kept while each QP's rollout violation is at most this
 /// fraction of the best one so far (a Newton step converging); the first QP that falls short
@@ -90,7 +90,16 @@ impl PredictiveFilter {
         self.nom_x[0] = *x;
         let mut dropped: f64 = 0.0;
         for i in 0..self.settings.horizon {
-            let xq = self.lin_x[i] + step * (plan.states[i] - self.lin_x[i]);
+            // The plan's states are the plant's view (see `plan_of`): back to the model's (to
+            // within the lead's change over the lead itself, h/2 |dW/dx| per rad/s).
+            let mut planned = plan.states[i];
+            if let Some(lead) = &self.lead {
+                let d = lead.angles(&planned);
+                for a in 0..3 {
+                    planned[StateIndex::ROLL + a] -= d[a];
+                }
+            }
+            let xq = self.lin_x[i] + step * (planned - self.lin_x[i]);
             let uq = (self.lin_u[i] + step * (plan.inputs[i] - self.lin_u[i]))
                 .sup(&self.u_lo[i])
                 .inf(&self.u_hi[i]);
@@ -112,6 +121,7 @@ impl PredictiveFilter {
     pub(super) fn rollout_violation(&self) -> f64 {
         let mut worst: f64 = 0.0;
         for (i, x) in self.nom_x.iter().enumerate().skip(1) {
+            let x = self.plant_view(x);
             for c in 0..N_STATES {
                 let w = self.margins[c];
                 worst = worst.max(self.x_lo[i][c] - w - x[c]).max(x[c] - self.x_hi[i][c] - w);

@@ -8,6 +8,7 @@ use crate::active_set::GiveUp;
 use crate::backup::Plan;
 use crate::outcome::{FilterOutcome, FilterStatus};
 use crate::qp_layout::Row;
+use nalgebra::Vector3;
 use safeflight_vehicle::{Input, N_STATES, StateIndex};
 use std::time::Instant;
 
@@ -218,16 +219,34 @@ impl PredictiveFilter {
 
     /// Writes the QP's vectors for the current nominal and bounds.
     fn set_qp_vectors(&mut self, req: &FilterRequest<'_>) {
+        let (lo, hi) = match &self.lead {
+            None => (&self.qp_lo[..], &self.qp_hi[..]),
+            Some(lead) => {
+                // Bounds on the model's angles that keep the plant's inside `qp_lo`/`qp_hi`,
+                // with the lead taken at the nominal (it changes by h/2 per rad/s of rate the
+                // QP moves away from it, covered by the margins and the check).
+                for i in 0..self.nom_x.len() {
+                    let d = if i == 0 { Vector3::zeros() } else { lead.angles(&self.nom_x[i]) };
+                    self.model_lo[i] = self.qp_lo[i];
+                    self.model_hi[i] = self.qp_hi[i];
+                    for a in 0..3 {
+                        self.model_lo[i][StateIndex::ROLL + a] -= d[a];
+                        self.model_hi[i][StateIndex::ROLL + a] -= d[a];
+                    }
+                }
+                (&self.model_lo[..], &self.model_hi[..])
+            }
+        };
         if let Some(tail) = &self.tail {
-            let bounds = (&self.qp_lo[..], &self.qp_hi[..]);
+            let bounds = (lo, hi);
             let nominal = (&self.nom_x[..], &self.nom_u[..]);
             tail.write_rows(&mut self.layout, &self.position, bounds, (&self.u_lo, &self.u_hi), nominal);
         }
         self.layout.set_vectors(
             &self.nom_x,
             &self.nom_u,
-            &self.qp_lo,
-            &self.qp_hi,
+            lo,
+            hi,
             &self.u_lo,
             &self.u_hi,
             req.u_des,
@@ -238,7 +257,7 @@ impl PredictiveFilter {
 
     /// The plan of the QP solution `z` from the measured state `x`: its `T` inputs, and the states
     /// the QP predicts for the horizon and the braking tail (which [`Self::back_off`] compares
-    /// with the rollout).
+    /// with the rollout), as the plant will report them.
     fn plan_of(&self, z: &[f64], x: &safeflight_vehicle::State) -> Plan {
         let t = self.settings.horizon;
         let inputs: Vec<Input> = (0..t).map(|i| self.layout.input(z, &self.nom_u[i], i)).collect();
@@ -248,6 +267,13 @@ impl PredictiveFilter {
         if let Some(tail) = &self.tail {
             let x_t = states[t];
             states.extend(tail.predict(&self.nom_x, &x_t));
+        }
+        if let Some(lead) = &self.lead {
+            // As the plant will report them (the rollout's feedback compares them with the
+            // plant's view of its own states).
+            for x in states.iter_mut().skip(1) {
+                *x = lead.plant_state(x);
+            }
         }
         Plan { inputs, states, cursor: 0 }
     }

@@ -1,0 +1,83 @@
+//! The filter's prediction of the attitude the rapier plant reports: one control step of the
+//! real plant against the RK4 model, with and without the plant's integration lead
+//! (`safeflight_filter::IntegratorLead`), from random states near the paper's bounds and random
+//! motor commands, half of them at an end of the motor box (the plans a filter makes on a
+//! bound switch motors between their limits); and the plant's body rates against the model's.
+
+use nalgebra::Vector3;
+use safeflight_filter::IntegratorLead;
+use safeflight_physics::{Plant, PlantSettings};
+use safeflight_vehicle::{Input, QuadrotorModel, State, VehicleParams};
+use std::sync::Arc;
+
+/// The largest error of one 20 ms step over 400 draws: angles of the model alone and of the
+/// model with the lead \[rad\], body rates \[rad/s\].
+fn worst_errors(substeps: u32) -> (f64, f64, f64) {
+    let model = Arc::new(QuadrotorModel::new(VehicleParams::crazyflie2()));
+    let (lo, hi) = (model.params.motor_thrust_min_n, model.params.motor_thrust_max_n);
+    let settings = PlantSettings { substeps, ..Default::default() };
+    let h = settings.attitude_integration_step_s(0.02);
+    let mut seed: u64 = 987654321;
+    let mut uniform = move || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut raw, mut led, mut rate): (f64, f64, f64) = (0.0, 0.0, 0.0);
+    for _ in 0..400 {
+        let mut x = State::zeros();
+        x[2] = 1.0;
+        for c in 3..6 {
+            x[c] = uniform() - 0.5;
+        }
+        x[6] = (uniform() - 0.5) * 0.4;
+        x[7] = (uniform() - 0.5) * 0.1;
+        x[8] = (uniform() - 0.5) * 0.4;
+        for c in 9..12 {
+            x[c] = (uniform() - 0.5) * 4.0;
+        }
+        let u = Input::from_fn(|_, _| match uniform() {
+            r if r < 0.5 => lo + (hi - lo) * uniform(),
+            r if r < 0.75 => lo,
+            _ => hi,
+        });
+        let mut plant = Plant::new(settings.clone());
+        plant.add_room(Vector3::new(-3.0, -3.0, -0.1), Vector3::new(3.0, 3.0, 3.0));
+        let id = plant.add_drone("cf1", model.clone(), &x, None);
+        plant.set_command(id, &u);
+        plant.step(0.02);
+        let plant_x = plant.state(id);
+        let model_x = model.rk4_step(&x, &u, 0.02);
+        let predicted = IntegratorLead::new(h, &x).plant_state(&model_x);
+        for c in 6..9 {
+            raw = raw.max((plant_x[c] - model_x[c]).abs());
+            led = led.max((plant_x[c] - predicted[c]).abs());
+            rate = rate.max((plant_x[c + 3] - model_x[c + 3]).abs());
+        }
+    }
+    (raw, led, rate)
+}
+
+#[test]
+fn the_lead_predicts_the_plants_attitude_within_a_tenth_of_the_gap() {
+    // Measured 2026-12-18: 2.4e-3 rad without the lead, 8.5e-5 rad with it.
+    let (raw, led, _) = worst_errors(10);
+    assert!(raw > 1.5e-3, "the model alone should miss by more than the 1e-3 rad margin: {raw:e}");
+    assert!(led < 2e-4, "with the lead: {led:e} rad (model alone {raw:e})");
+}
+
+#[test]
+fn the_plants_body_rates_follow_the_model() {
+    // The body-fixed torque is applied at each substep's mid-point attitude: 8e-3 rad/s at most
+    // (measured; 1.4e-2 with the attitude at the substep's start).
+    let (_, _, rate) = worst_errors(10);
+    assert!(rate < 1e-2, "body-rate error of one step: {rate:e} rad/s");
+}
+
+#[test]
+fn the_lead_follows_the_plants_substeps() {
+    // Five times finer substeps, a fifth of the lead (measured 4.8e-4 and 2.9e-5 rad): the step
+    // must come from the settings.
+    let (raw, led, _) = worst_errors(50);
+    assert!(raw > 3e-4 && raw < 8e-4, "model alone: {raw:e}");
+    assert!(led < 6e-5, "with the lead: {led:e}");
+}
