@@ -2,7 +2,10 @@
 //! real plant against the RK4 model, with and without the plant's integration lead
 //! (`safeflight_filter::IntegratorLead`), from random states near the paper's bounds and random
 //! motor commands, half of them at an end of the motor box (the plans a filter makes on a
-//! bound switch motors between their limits); and the plant's body rates against the model's.
+//! bound switch motors between their limits); the plant's body rates against the model's; and
+//! the filter in the loop on a coarse plant.
+
+mod common;
 
 use nalgebra::Vector3;
 use safeflight_filter::IntegratorLead;
@@ -80,4 +83,22 @@ fn the_lead_follows_the_plants_substeps() {
     let (raw, led, _) = worst_errors(50);
     assert!(raw > 3e-4 && raw < 8e-4, "model alone: {raw:e}");
     assert!(led < 6e-5, "with the lead: {led:e}");
+}
+
+/// The filter in the loop on a coarse plant: one physics substep per control step (a 5 ms
+/// integration step, ten times the default's lead). Without the lead the filtered run left a
+/// bound on 13 steps by up to 4.8e-3 rad (measured 2026-12-18); with it, on none.
+#[test]
+fn the_filter_holds_the_bounds_on_a_coarse_plant() {
+    let text = include_str!("../scenarios/step_tracking.ron").replacen(
+        "filter: (",
+        "physics_substeps: 1,\n    filter: (",
+        1,
+    );
+    let summary = common::run(common::from_text(&text), &safeflight::RunOptions::default());
+    let d = &summary.drones[0];
+    assert_eq!(d.violation_steps, 0, "{}", summary.to_text());
+    let f = d.filter.as_ref().expect("filter ran");
+    assert_eq!(f.uncertified_steps, 0);
+    assert!(f.interventions > 100, "the steps need the filter");
 }

@@ -36,9 +36,12 @@
 //!    cost). Accept a solution only if it is `Solved`/`AlmostSolved`/KKT-verified **and**
 //!    satisfies the QP's constraints to `accept_tol` (checked here, independently of the solver).
 //! 3. Roll the plan (inputs with feedback towards its states) out on the prediction model and
-//!    check C, U and S_T with the linearisation margins as the only slack. If that fails,
-//!    re-linearise around that rollout and solve again (sequential QP, `max_qp_solves`; once
-//!    the rollouts stop converging, around the QP's own plan instead, multiple-shooting style
+//!    check C, U and S_T with the linearisation margins as the only slack. With
+//!    `plant_integration_step_s`, every check (and the feedback, and the plan's states) takes
+//!    the angles as the plant will report them, the model's plus the plant's integration lead
+//!    (see [`crate::IntegratorLead`]); the QP's angle bounds are moved by the nominal's lead.
+//!    If that fails, re-linearise around that rollout and solve again (sequential QP,
+//!    `max_qp_solves`; once the rollouts stop converging, around the QP's own plan instead, multiple-shooting style
 //!    with a damped step, see `shooting`; with
 //!    `sqp_back_off`, every violated state bound of the next QP is first moved inwards by the
 //!    linearisation error seen there, see `back_off`; the check keeps the true bounds). Then
