@@ -42,9 +42,10 @@
 //!    (see [`crate::IntegratorLead`]); the QP's angle bounds are moved by the nominal's lead.
 //!    If that fails, re-linearise around that rollout and solve again (sequential QP,
 //!    `max_qp_solves`; once the rollouts stop converging, around the QP's own plan instead,
-//!    multiple-shooting style with a damped step, see `shooting`; with `sqp_back_off`, every violated state bound of the next QP is first moved inwards by the
-//!    linearisation error seen there, see `back_off`; the check keeps the true bounds). Then
-//!    the next nominal: a hover hold, then a homotopy of wider terminal sets.
+//!    multiple-shooting style with a damped step, see `shooting`; with `sqp_back_off`, every
+//!    violated state bound of the next QP is first moved inwards by the linearisation error
+//!    seen there, see `back_off`; the check keeps the true bounds). Then the next nominal: a
+//!    hover hold, then a homotopy of wider terminal sets.
 //! 4. Otherwise fall back: the last certified plan's next input with feedback, then the hover
 //!    hold. `u_des` is never applied uncertified.
 //!
