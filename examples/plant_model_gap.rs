@@ -9,7 +9,7 @@
 //! checks). Compare with the scenarios' `angle_margin_rad` (1e-3 rad): the plant integrates the
 //! attitude with each 0.5 ms substep's final body rates, so it leads the model by half a
 //! substep times the step's change of rate, up to 2.4e-3 rad at full differential thrust; with
-//! the lead the gap is at most 1.5e-4 rad (2026-12-18).
+//! the lead the gap is at most 1e-4 rad (2026-12-18).
 
 use nalgebra::Vector3;
 use safeflight_filter::IntegratorLead;

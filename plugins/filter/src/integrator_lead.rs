@@ -11,9 +11,9 @@
 //! `h/2 W(x(t)) (ω(t) - R(t)ᵀ R(0) ω(0))` (`W`: body rates to Euler-angle rates). It does not
 //! grow along a plan, but it is as large as `h/2` times the change of rate: up to 2.4e-3 rad
 //! in one 20 ms step at full differential thrust for rapier's 0.5 ms steps, more than the
-//! filter's angle margin. With it the one-step gap falls to at most 1.5e-4 rad (the rest is the
-//! plant's gyroscopic term and the world-frame torque held over each of its steps; measured
-//! by `tests/plant_lead.rs`).
+//! filter's angle margin. With it the one-step gap falls to at most 1e-4 rad (the rest is the
+//! plant's body-rate error, its semi-implicit Euler on the gyroscopic coupling; measured by
+//! `tests/plant_lead.rs`).
 
 use nalgebra::{Rotation3, Vector3};
 use safeflight_vehicle::{State, StateIndex};
