@@ -12,7 +12,7 @@
 //! grow along a plan, but it is as large as `h/2` times the change of rate: up to 2.4e-3 rad
 //! in one 20 ms step at full differential thrust for rapier's 0.5 ms steps, more than the
 //! filter's angle margin. With it the one-step gap falls to at most 1e-4 rad (the rest is the
-//! plant's body-rate error, its semi-implicit Euler on the gyroscopic coupling; measured by
+//! plant's body-rate error, its first-order integration of the gyroscopic coupling; measured by
 //! `tests/plant_lead.rs`).
 
 use nalgebra::{Rotation3, Vector3};
