@@ -12,6 +12,7 @@ pub mod compare;
 pub mod disturbance_sweep;
 pub mod generate;
 pub mod plan_cmd;
+pub mod plant_gap;
 pub mod plot;
 pub mod plot_cli;
 pub mod problem_set;

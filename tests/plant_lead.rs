@@ -7,57 +7,14 @@
 
 mod common;
 
-use nalgebra::Vector3;
-use safeflight_filter::IntegratorLead;
-use safeflight_physics::{Plant, PlantSettings};
-use safeflight_vehicle::{Input, QuadrotorModel, State, VehicleParams};
-use std::sync::Arc;
+use safeflight::plant_gap::{StepGap, one_step_gaps};
 
 /// The largest error of one 20 ms step over 400 draws: angles of the model alone and of the
 /// model with the lead \[rad\], body rates \[rad/s\].
 fn worst_errors(substeps: u32) -> (f64, f64, f64) {
-    let model = Arc::new(QuadrotorModel::new(VehicleParams::crazyflie2()));
-    let (lo, hi) = (model.params.motor_thrust_min_n, model.params.motor_thrust_max_n);
-    let settings = PlantSettings { substeps, ..Default::default() };
-    let h = settings.attitude_integration_step_s(0.02);
-    let mut seed: u64 = 987654321;
-    let mut uniform = move || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let (mut raw, mut led, mut rate): (f64, f64, f64) = (0.0, 0.0, 0.0);
-    for _ in 0..400 {
-        let mut x = State::zeros();
-        x[2] = 1.0;
-        for c in 3..6 {
-            x[c] = uniform() - 0.5;
-        }
-        x[6] = (uniform() - 0.5) * 0.4;
-        x[7] = (uniform() - 0.5) * 0.1;
-        x[8] = (uniform() - 0.5) * 0.4;
-        for c in 9..12 {
-            x[c] = (uniform() - 0.5) * 4.0;
-        }
-        let u = Input::from_fn(|_, _| match uniform() {
-            r if r < 0.5 => lo + (hi - lo) * uniform(),
-            r if r < 0.75 => lo,
-            _ => hi,
-        });
-        let mut plant = Plant::new(settings.clone());
-        plant.add_room(Vector3::new(-3.0, -3.0, -0.1), Vector3::new(3.0, 3.0, 3.0));
-        let id = plant.add_drone("cf1", model.clone(), &x, None);
-        plant.set_command(id, &u);
-        plant.step(0.02);
-        let plant_x = plant.state(id);
-        let model_x = model.rk4_step(&x, &u, 0.02);
-        let predicted = IntegratorLead::new(h, &x).plant_state(&model_x);
-        for c in 6..9 {
-            raw = raw.max((plant_x[c] - model_x[c]).abs());
-            led = led.max((plant_x[c] - predicted[c]).abs());
-            rate = rate.max((plant_x[c + 3] - model_x[c + 3]).abs());
-        }
-    }
-    (raw, led, rate)
+    let gaps = one_step_gaps(substeps, 400, 4.0, 987654321);
+    let worst = |f: fn(&StepGap) -> f64| gaps.iter().map(f).fold(0.0, f64::max);
+    (worst(|g| g.angle_rad), worst(|g| g.angle_with_lead_rad), worst(|g| g.rate_radps))
 }
 
 #[test]
