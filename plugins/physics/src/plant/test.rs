@@ -359,3 +359,14 @@ fn skipping_idle_solver_passes_is_bit_identical_with_a_moving_box() {
         assert!(bits(&skipped) == bits(&again), "y = {y}");
     }
 }
+
+#[test]
+fn the_attitude_integration_step_is_the_worlds() {
+    // The filter predicts the lead from this step: it must be what the plant's world uses.
+    let settings = PlantSettings { substeps: 10, ..Default::default() };
+    let plant = Plant::new(settings.clone());
+    let ip = &plant.world.integration_parameters;
+    let h = settings.attitude_integration_step_s(0.02);
+    assert_eq!(h, 0.02 / (10 * ip.num_solver_iterations) as f64);
+    assert!((h - 5e-4).abs() < 1e-15);
+}
