@@ -459,9 +459,14 @@ pub fn check_report(loaded: &LoadedScenario, app: &App) -> String {
             Some(f) => {
                 let envelope = PredictiveFilter::largest_force_box_n(&v.0, f.0.settings())
                     .map_or("-".to_owned(), |b| format!("{:.2}", b * 1e3));
+                let fs = f.0.settings();
                 let _ = write!(
                     out,
-                    "; filter radius {:.4} m, tracking tube {:.5} m, certified force box up to {envelope} mN per axis",
+                    "; filter horizon {} steps ({:.2} s) + braking tail {} ({:.2} s), radius {:.4} m, tracking tube {:.5} m, certified force box up to {envelope} mN per axis",
+                    fs.horizon,
+                    fs.horizon as f64 * fs.dt_s,
+                    fs.tail_steps(),
+                    fs.tail_steps() as f64 * fs.dt_s,
                     f.0.clearance_radius(),
                     f.0.tracking_tube_m()
                 );
