@@ -435,6 +435,10 @@ pub fn step_count(duration_s: f64, rate_hz: f64) -> u64 {
     (duration_s * rate_hz - 1e-9).ceil().max(0.0) as u64
 }
 
+/// A filter horizon shorter than this \[s\] gets a note from `safeflight check`: at 250 Hz the
+/// default 20 steps (0.08 s) never reached `paper_maze`'s goal in 30 s, 100 steps did in 12 s.
+const SHORT_HORIZON_S: f64 = 0.2;
+
 /// What `safeflight check` prints about a scenario whose run was built: its size, and per
 /// drone the clearances the plant, the filter and the planner keep and how they relate.
 pub fn check_report(loaded: &LoadedScenario, app: &App) -> String {
@@ -477,7 +481,14 @@ pub fn check_report(loaded: &LoadedScenario, app: &App) -> String {
                         c.planner_margin_m, c.filter_clearance_m
                     );
                 }
-                let h = f.0.settings().plant_integration_step_s;
+                if (fs.horizon as f64) * fs.dt_s < SHORT_HORIZON_S {
+                    let _ = write!(
+                        out,
+                        "; note: a horizon under {SHORT_HORIZON_S} s gives short plans and a slow drone (the paper's is 0.4 s: raise `filter.horizon_steps` to about {})",
+                        (0.4 / fs.dt_s).round()
+                    );
+                }
+                let h = fs.plant_integration_step_s;
                 if h > 0.0 {
                     let _ = write!(
                         out,

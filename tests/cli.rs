@@ -50,6 +50,23 @@ fn check_reports_bad_files_with_exit_status_two() {
 }
 
 #[test]
+fn check_prints_the_filters_horizon_and_notes_a_short_one() {
+    let dir = common::TempDir::new("cli-check-horizon");
+    let fast = include_str!("../scenarios/paper_maze.ron")
+        .replace("control_rate_hz: 50.0", "control_rate_hz: 250.0");
+    std::fs::write(dir.path("fast.ron"), fast).unwrap();
+    let out = safeflight().current_dir(&dir.0).args(["check", "fast.ron", "paper_maze"]).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let (fast, usual) = text.split_once("paper_maze: ok").expect("both reports");
+    assert!(fast.contains("filter horizon 20 steps (0.08 s)"), "{text}");
+    assert!(fast.contains("raise `filter.horizon_steps` to about 100"), "{text}");
+    assert!(fast.contains("(0.10 ms integration lead)"), "{text}");
+    assert!(usual.contains("filter horizon 20 steps (0.40 s)") && !usual.contains("note:"), "{text}");
+    assert!(usual.contains("(0.50 ms integration lead)"), "{text}");
+}
+
+#[test]
 fn bad_options_are_errors_not_panics() {
     let out = safeflight().args(["run", "hover", "--no-log", "--duration", "-3"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
