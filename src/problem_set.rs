@@ -106,7 +106,7 @@ pub fn record(
         let mut e = x - manoeuvre.reference(k as f64 * DT_S);
         e[StateIndex::YAW] = wrap_angle(e[StateIndex::YAW]);
         let u_des = model.clamp_input(&(hover - gain * e));
-        problems.push(Problem { k: k as i64, state: x, u_des, reference_u: None });
+        problems.push(Problem { k: k as i64, state: x, u_des, reference_u: None, reference_excess: None });
         let outcome = filter.step(&FilterRequest::new(&x, &u_des, &x, &space));
         summary.uncertified += usize::from(!outcome.status.is_certified());
         x = model.rk4_step(&x, &outcome.u_safe, DT_S);

@@ -4,7 +4,10 @@
 //!
 //! Input columns (by name, in any order, extra columns ignored): `k`, the state `x0..x11`
 //! (position, velocity, ZYX angles, body rates) and the desired input `udes0_N..udes3_N`;
-//! optionally another solver's answer `ipopt_u0_N..ipopt_u3_N`. Each row's state is also its
+//! optionally another solver's answer `ipopt_u0_N..ipopt_u3_N` and how far its whole plan
+//! leaves the bounds, `ipopt_excess` (both written by `tools/ipopt_reference.py`; the summary
+//! then says on how many of the problems ours misses the reference itself only holds the
+//! bounds within its solver's tolerance). Each row's state is also its
 //! reference. Output columns: `k, certified, status, u0_N, u1_N, u2_N, u3_N, solve_us`
 //! (`certified` is 1 when `u(0)` came with a certified plan).
 //!
@@ -89,6 +92,9 @@ pub struct Problem {
     pub u_des: Input,
     /// Another solver's `u(0)` \[N\], if recorded.
     pub reference_u: Option<Input>,
+    /// How far that solver's whole plan leaves the problem's bounds (`ipopt_excess`, written by
+    /// `tools/ipopt_reference.py`; 0 when it keeps them), if recorded.
+    pub reference_excess: Option<f64>,
 }
 
 /// The filter's answer to one problem.
@@ -132,6 +138,7 @@ pub fn parse_problems(text: &str, file: &str) -> Result<Vec<Problem>, ReplayErro
     let x_cols = (0..12).map(|i| need(&format!("x{i}"))).collect::<Result<Vec<_>, _>>()?;
     let u_cols = (0..4).map(|i| need(&format!("udes{i}_N"))).collect::<Result<Vec<_>, _>>()?;
     let ref_cols: Option<Vec<usize>> = (0..4).map(|i| column(&format!("ipopt_u{i}_N"))).collect();
+    let excess_col = column("ipopt_excess");
     let mut out = Vec::new();
     for (i, line) in lines {
         let line_no = i + 1;
@@ -164,7 +171,8 @@ pub fn parse_problems(text: &str, file: &str) -> Result<Vec<Problem>, ReplayErro
             )),
             None => None,
         };
-        out.push(Problem { k: k as i64, state, u_des, reference_u });
+        let reference_excess = excess_col.map(|c| cell(c, "ipopt_excess")).transpose()?;
+        out.push(Problem { k: k as i64, state, u_des, reference_u, reference_excess });
     }
     Ok(out)
 }
@@ -274,7 +282,7 @@ pub fn summary(problems: &[Problem], answers: &[Answer], hover_n: f64) -> String
         "against the recorded answers: the same intervene / pass decision on {:.1} % ({same_decision} of {}; ours intervene on {ours}, theirs on {theirs}; \
          on the {} ours certify: {same_certified} the same, {ours_pass} where ours passes u_des and theirs intervenes); \
          |u0 - u_ref| on the {} certified: median {:.1e} N, p99 {:.1e} N, max {:.1e} N ({:.1} % within 1e-3 N; \
-         of the {} further away, {closer} closer to u_des than the recorded answer)",
+         of the {} further away, {closer} closer to u_des than the recorded answer){}",
         100.0 * same_decision as f64 / pairs.len() as f64,
         pairs.len(),
         certified_pairs.len(),
@@ -284,6 +292,29 @@ pub fn summary(problems: &[Problem], answers: &[Answer], hover_n: f64) -> String
         quantile(du.clone(), 1.0),
         100.0 * within as f64 / du.len().max(1) as f64,
         du.len() - within,
+        excess_note(problems, answers),
     );
     out
+}
+
+/// With the reference plans' excess recorded: on how many problems the reference plan itself
+/// leaves a bound (within its solver's tolerance), by how much at most, and how many of them
+/// are among the problems ours does not certify.
+fn excess_note(problems: &[Problem], answers: &[Answer]) -> String {
+    let recorded: Vec<(f64, bool)> = problems
+        .iter()
+        .zip(answers)
+        .filter_map(|(p, a)| Some((p.reference_excess?, a.outcome.status.is_certified())))
+        .collect();
+    if recorded.is_empty() {
+        return String::new();
+    }
+    let over = recorded.iter().filter(|(e, _)| *e > 0.0).count();
+    let worst = recorded.iter().map(|(e, _)| *e).fold(0.0, f64::max);
+    let missed = recorded.iter().filter(|(_, certified)| !certified).count();
+    let missed_over = recorded.iter().filter(|(e, certified)| !certified && *e > 0.0).count();
+    format!(
+        "; the recorded plan leaves a bound (by up to {worst:.1e}) on {over} of {} problems, and on {missed_over} of the {missed} ours does not certify",
+        recorded.len()
+    )
 }

@@ -166,3 +166,35 @@ fn malformed_problem_files_name_the_line_and_the_column() {
     let e = parse_settings("FilterReplay(vehicle: \"nope\")", "s.ron").unwrap_err().to_string();
     assert!(e.starts_with("s.ron:1:"), "{e}");
 }
+
+#[test]
+fn the_summary_says_where_the_reference_plan_itself_leaves_a_bound() {
+    // Two of the fixture's rows with `ipopt_excess` added: one certified, one that no filter
+    // can certify (a non-finite state), whose reference plan leaves a bound by 9e-9.
+    let settings = parse_settings(FIXTURE_SETTINGS, "assets/filter/psf_replay.ron").unwrap();
+    let mut lines = PROBLEMS.lines();
+    let header = format!("{},ipopt_excess", lines.next().unwrap());
+    let first = format!("{},0", lines.next().unwrap());
+    let second = lines.next().unwrap();
+    let (k, rest) = second.split_once(',').unwrap();
+    let (_, tail) = rest.split_once(',').unwrap();
+    let broken = format!("{k},NaN,{tail},9e-9");
+    let problems = parse_problems(&format!("{header}\n{first}\n{broken}\n"), "p.csv").unwrap();
+    assert_eq!(problems[1].reference_excess, Some(9e-9));
+    let answers = replay(&problems, &settings).unwrap();
+    let text = summary(&problems, &answers, settings.vehicle.hover_thrust_per_motor_n());
+    assert!(
+        text.contains(
+            "the recorded plan leaves a bound (by up to 9.0e-9) on 1 of 2 problems, and on 1 of the 1 ours does not certify"
+        ),
+        "{text}"
+    );
+    // Without the column, no such clause.
+    let plain = parse_problems(&PROBLEMS.lines().take(3).collect::<Vec<_>>().join("\n"), "p.csv").unwrap();
+    assert!(plain.iter().all(|p| p.reference_excess.is_none()));
+    let answers = replay(&plain, &settings).unwrap();
+    assert!(
+        !summary(&plain, &answers, settings.vehicle.hover_thrust_per_motor_n())
+            .contains("recorded plan leaves")
+    );
+}

@@ -6,7 +6,9 @@ Solves, for every row of a problems CSV (`k, x0..x11, udes0_N..udes3_N`, as writ
 `shared/fixtures/psf_replay/README.md` states (the paper's eq. 7 in CasADi + IPOPT, multiple
 shooting, exact Hessian, tol 1e-8, warm-started from the previous solution shifted by one
 stage), and writes the rows again with `ipopt_u0_N..ipopt_u3_N` (replaced if present), so that
-`safeflight replay-filter OUT.csv` prints how the filter agrees with IPOPT on them.
+`safeflight replay-filter OUT.csv` prints how the filter agrees with IPOPT on them, and with
+`ipopt_excess`: how far IPOPT's plan, its inputs rolled out from the problem's state, leaves
+the problem's bounds (0 when it keeps them; IPOPT accepts up to its tolerance).
 
     pip install casadi numpy
     python3 tools/ipopt_reference.py problems.csv --out problems_ipopt.csv
@@ -59,6 +61,17 @@ def rk4_step():
     return ca.Function("F", [x, u], [x + DT / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
 
 
+def plan_excess(f, x, inputs_n):
+    """The largest amount by which the rollout of `inputs_n` (4 x T, [N]) from `x` leaves the
+    angle bounds (stages 1..T) or the terminal speed and rate bounds (0 if it leaves none)."""
+    worst = 0.0
+    for i in range(T):
+        x = np.array(f(x, inputs_n[:, i])).flatten()
+        worst = max(worst, float(np.max(np.abs(x[6:9]) - ANGLES)))
+    worst = max(worst, float(np.max(np.abs(x[3:6]) - TERMINAL_SPEED)), float(np.max(np.abs(x[9:12]) - TERMINAL_RATE)))
+    return worst
+
+
 def build():
     f = rk4_step()
     opti = ca.Opti()
@@ -88,8 +101,10 @@ def main():
     for col in ["k"] + [f"x{i}" for i in range(12)] + [f"udes{m}_N" for m in range(4)]:
         if col not in fields:
             sys.exit(f"{args.problems}:1: no column `{col}`")
-    out_fields = fields + [f"ipopt_u{m}_N" for m in range(4) if f"ipopt_u{m}_N" not in fields]
+    added = [f"ipopt_u{m}_N" for m in range(4)] + ["ipopt_excess"]
+    out_fields = fields + [c for c in added if c not in fields]
     opti, xs, ws, x0, w_des = build()
+    f = rk4_step()
     prev, failed, times = None, 0, []
     for line, row in enumerate(rows, start=2):
         try:
@@ -115,6 +130,7 @@ def main():
         prev = (np.array(sol.value(xs)), np.array(sol.value(ws)).reshape(4, T))
         for m in range(4):
             row[f"ipopt_u{m}_N"] = repr(float(prev[1][m, 0] * U_HOVER))
+        row["ipopt_excess"] = repr(plan_excess(f, x, prev[1] * U_HOVER))
     with open(args.out, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=out_fields)
         w.writeheader()
