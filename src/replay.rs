@@ -148,6 +148,10 @@ pub fn parse_problems(text: &str, file: &str) -> Result<Vec<Problem>, ReplayErro
             s.parse::<f64>().map_err(|_| err(line_no, format!("`{name}` = `{s}` is not a number")))
         };
         let k = cell(k_col, "k")?;
+        // `k` counts steps: an integer (`3` or `3.0`), not a rounded or saturated float.
+        if !(k.fract() == 0.0 && k.abs() < 2f64.powi(53)) {
+            return Err(err(line_no, format!("`k` = `{}` is not a step number (an integer)", cells[k_col])));
+        }
         let state = State::from_iterator(
             x_cols
                 .iter()
@@ -173,6 +177,9 @@ pub fn parse_problems(text: &str, file: &str) -> Result<Vec<Problem>, ReplayErro
         };
         let reference_excess = excess_col.map(|c| cell(c, "ipopt_excess")).transpose()?;
         out.push(Problem { k: k as i64, state, u_des, reference_u, reference_excess });
+    }
+    if out.is_empty() {
+        return Err(err(1, "no problems: the file holds only its header".into()));
     }
     Ok(out)
 }

@@ -163,6 +163,15 @@ fn malformed_problem_files_name_the_line_and_the_column() {
     let row = PROBLEMS.lines().nth(1).unwrap().replacen(',', ",oops,", 1);
     let e = parse_problems(&format!("{header}\n{row}\n"), "p.csv").unwrap_err().to_string();
     assert!(e.starts_with("p.csv:2: `x0` = `oops` is not a number"), "{e}");
+    let e = parse_problems(&format!("{header}\n"), "p.csv").unwrap_err().to_string();
+    assert!(e.starts_with("p.csv:1: no problems"), "{e}");
+    for k in ["1.5", "NaN", "1e300"] {
+        let row = PROBLEMS.lines().nth(1).unwrap().replacen("0,", &format!("{k},"), 1);
+        let e = parse_problems(&format!("{header}\n{row}\n"), "p.csv").unwrap_err().to_string();
+        assert!(e.starts_with(&format!("p.csv:2: `k` = `{k}` is not a step number")), "{e}");
+    }
+    let row = PROBLEMS.lines().nth(1).unwrap().replacen("0,", "7.0,", 1);
+    assert_eq!(parse_problems(&format!("{header}\n{row}\n"), "p.csv").unwrap()[0].k, 7);
     let e = parse_settings("FilterReplay(vehicle: \"nope\")", "s.ron").unwrap_err().to_string();
     assert!(e.starts_with("s.ron:1:"), "{e}");
 }
