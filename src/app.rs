@@ -147,25 +147,6 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
         app.add_plugins(ReplanPlugin { settings: replan_settings(s) });
         app.insert_resource(yield_settings(s));
     }
-    if let Some(path) = &options.log_path {
-        let run = RunInfo {
-            scenario_name: s.name.clone(),
-            seed,
-            program_version: concat!("safeflight ", env!("CARGO_PKG_VERSION")).to_owned(),
-            scenario_file_name: match loaded.origin.strip_prefix("builtin:") {
-                Some(name) => format!("{name}.ron"),
-                None => loaded.origin.rsplit('/').next().unwrap_or(&loaded.origin).to_owned(),
-            },
-            scenario_text: loaded.text.clone(),
-            safety_filter: filtered,
-        };
-        let settings = LogSettings {
-            scene_period_s: s.log.scene_period_s,
-            wall_clock_fields: s.log.wall_clock_fields,
-            ..Default::default()
-        };
-        app.add_plugins(McapLogPlugin::create(path, &run, settings)?);
-    }
 
     for o in &s.obstacles {
         app.world_mut().spawn(Obstacle {
@@ -242,6 +223,26 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
             }
             entity.insert((SafetyFilter::new(filter), FilterStats::new(s.control_rate_hz)));
         }
+    }
+    // The log last: a scenario that cannot be set up leaves no log (nor replaces an earlier one).
+    if let Some(path) = &options.log_path {
+        let run = RunInfo {
+            scenario_name: s.name.clone(),
+            seed,
+            program_version: concat!("safeflight ", env!("CARGO_PKG_VERSION")).to_owned(),
+            scenario_file_name: match loaded.origin.strip_prefix("builtin:") {
+                Some(name) => format!("{name}.ron"),
+                None => loaded.origin.rsplit('/').next().unwrap_or(&loaded.origin).to_owned(),
+            },
+            scenario_text: loaded.text.clone(),
+            safety_filter: filtered,
+        };
+        let settings = LogSettings {
+            scene_period_s: s.log.scene_period_s,
+            wall_clock_fields: s.log.wall_clock_fields,
+            ..Default::default()
+        };
+        app.add_plugins(McapLogPlugin::create(path, &run, settings)?);
     }
     app.finish();
     app.cleanup();

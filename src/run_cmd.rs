@@ -57,10 +57,16 @@ pub(crate) fn run(args: RunArgs) -> ExitCode {
         no_filter: args.no_filter,
         threads: args.threads,
     };
+    let origin = loaded.origin.clone();
     let mut sim = match Simulation::new(loaded, &options) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("error: {e}");
+            match &e {
+                // An output's error names the output.
+                SetupError::Log(_) => eprintln!("error: {e}"),
+                // The scenario's, as `check` reports it.
+                _ => eprintln!("error: {origin}: {e}"),
+            }
             if let (Some(path), Some(_)) = (&args.summary_json, summary_file.take()) {
                 // Created empty a moment ago: do not leave it behind.
                 let _ = std::fs::remove_file(path);

@@ -50,6 +50,22 @@ fn check_reports_bad_files_with_exit_status_two() {
 }
 
 #[test]
+fn run_and_check_name_the_file_when_a_scenario_cannot_be_set_up() {
+    let dir = common::TempDir::new("cli-setup-error");
+    // Valid field by field, but the planner's margin is below what the filter needs.
+    let tight = include_str!("../scenarios/paper_maze.ron").replace("safety_margin_m: 0.04", "safety_margin_m: 0.01");
+    std::fs::write(dir.path("tight.ron"), tight).unwrap();
+    for command in ["run", "check"] {
+        let out = safeflight().current_dir(&dir.0).args([command, "tight.ron"]).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{command}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert!(err.starts_with("error: tight.ron: drone `cf1`:"), "{command}: {err}");
+        assert!(err.contains("raise `planner.safety_margin_m` to at least"), "{command}: {err}");
+    }
+    assert!(!dir.path("out").exists() || std::fs::read_dir(dir.path("out")).unwrap().next().is_none());
+}
+
+#[test]
 fn check_prints_the_filters_horizon_and_notes_a_short_one() {
     let dir = common::TempDir::new("cli-check-horizon");
     let fast = include_str!("../scenarios/paper_maze.ron")
