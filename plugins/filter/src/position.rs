@@ -80,8 +80,9 @@ pub const REGION_MARGIN_M: f64 = 0.6;
 /// Marks a plane slot without a plane.
 const NO_OBSTACLE: u32 = u32::MAX;
 
-/// How far beyond the upper x bound an empty plane slot lies \[m\].
-const EMPTY_SLOT_SLACK_M: f64 = 1.0;
+/// How far beyond the upper x bound an empty plane slot lies \[m\] (of the horizon and of the
+/// braking tail).
+pub(crate) const EMPTY_SLOT_SLACK_M: f64 = 1.0;
 
 /// The position side of one filter (see the module docs).
 pub(crate) struct PositionConstraints {

@@ -32,7 +32,7 @@
 //! against 81 fallbacks on `paper_maze` seeds 1-16).
 
 use crate::lqr::Gain;
-use crate::position::PositionConstraints;
+use crate::position::{EMPTY_SLOT_SLACK_M, PositionConstraints};
 use crate::predictor::{InputMatrix, Predictor, StateMatrix};
 use crate::qp_layout::{QpLayout, TailRow};
 use nalgebra::SMatrix;
@@ -42,9 +42,6 @@ use safeflight_vehicle::{Input, N_INPUTS, N_STATES, State, StateIndex, wrap_angl
 const DENSE_STEPS: usize = 6;
 /// Row spacing after [`DENSE_STEPS`].
 const STRIDE: usize = 3;
-
-/// How far beyond the upper x bound an empty plane slot of the tail lies \[m\].
-const EMPTY_SLOT_SLACK_M: f64 = 1.0;
 
 /// What one tail row bounds.
 #[derive(Clone, Copy, Debug)]
