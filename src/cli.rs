@@ -112,6 +112,10 @@ pub enum Command {
         /// Write the answers here (CSV: k, certified, status, u0_N..u3_N, solve_us).
         #[arg(long, value_name = "ANSWERS.csv")]
         out: Option<PathBuf>,
+        /// Write each answer's whole plan here (CSV, a row per stage: k, certified, stage,
+        /// u0_N..u3_N, x0..x11).
+        #[arg(long, value_name = "PLANS.csv")]
+        plans: Option<PathBuf>,
     },
     /// Record safety-filter problems (the CSV `replay-filter` reads) from a closed loop like the
     /// fixture's: its LQR tracks a manoeuvre, the filter of the replay settings rewrites each
@@ -261,8 +265,8 @@ fn dispatch(command: Command) -> ExitCode {
         Command::Run(args) => crate::run_cmd::run(args),
         Command::Sweep(args) => crate::sweep_cmd::sweep_command(args),
         Command::Check { files } => check(&files),
-        Command::ReplayFilter { problems, settings, out } => {
-            replay_filter(&problems, settings.as_deref(), out.as_deref())
+        Command::ReplayFilter { problems, settings, out, plans } => {
+            replay_filter(&problems, settings.as_deref(), out.as_deref(), plans.as_deref())
         }
         Command::RecordProblems { manoeuvre, seed, steps, settings, out } => {
             record_problems(manoeuvre, seed, steps as usize, settings.as_deref(), &out)
@@ -561,6 +565,7 @@ fn replay_filter(
     problems: &std::path::Path,
     settings: Option<&std::path::Path>,
     out: Option<&std::path::Path>,
+    plans: Option<&std::path::Path>,
 ) -> ExitCode {
     use crate::replay;
     let settings = replay_settings(settings);
@@ -576,11 +581,14 @@ fn replay_filter(
             return ExitCode::from(EXIT_BAD_INPUT);
         }
     };
-    if let Some(path) = out
-        && let Err(e) = std::fs::write(path, replay::answers_csv(&answers))
-    {
-        eprintln!("error: cannot write {}: {e}", path.display());
-        return ExitCode::from(EXIT_FAILURE);
+    let outputs = [(out, replay::answers_csv as fn(&[replay::Answer]) -> String), (plans, replay::plans_csv)];
+    for (path, csv) in outputs {
+        if let Some(path) = path
+            && let Err(e) = std::fs::write(path, csv(&answers))
+        {
+            eprintln!("error: cannot write {}: {e}", path.display());
+            return ExitCode::from(EXIT_FAILURE);
+        }
     }
     emit(&replay::summary(&problems, &answers, s.vehicle.hover_thrust_per_motor_n()));
     ExitCode::SUCCESS

@@ -9,7 +9,8 @@
 //! then says on how many of the problems ours misses the reference itself only holds the
 //! bounds within its solver's tolerance). Each row's state is also its
 //! reference. Output columns: `k, certified, status, u0_N, u1_N, u2_N, u3_N, solve_us`
-//! (`certified` is 1 when `u(0)` came with a certified plan).
+//! (`certified` is 1 when `u(0)` came with a certified plan). With `--plans`, each answer's
+//! whole plan, stage by stage ([`plans_csv`]).
 //!
 //! The settings (`FilterReplay(vehicle: (...), filter: (...))`, RON) default to
 //! `assets/filter/psf_replay.ron`, the problem of `shared/fixtures/psf_replay`. The filter runs
@@ -222,6 +223,37 @@ pub fn answers_csv(answers: &[Answer]) -> String {
             u[3],
             o.solve_time_us
         );
+    }
+    out
+}
+
+/// Each answer's whole plan as CSV, one row per stage: `k, certified, stage, u0_N..u3_N,
+/// x0..x11`, stages `0..=T` (and the braking tail's, when the settings have one); the state is
+/// the plan's prediction (`x(0)` the problem's state), the inputs those applied from that stage
+/// on (empty where the plan has none: at `T` and in the tail). On a fallback (`certified` 0),
+/// the backup's rollout.
+pub fn plans_csv(answers: &[Answer]) -> String {
+    let mut out = String::from("k,certified,stage,u0_N,u1_N,u2_N,u3_N");
+    for c in 0..12 {
+        let _ = write!(out, ",x{c}");
+    }
+    out.push('\n');
+    for a in answers {
+        let o = &a.outcome;
+        let certified = u8::from(o.status.is_certified());
+        for (i, x) in o.predicted.iter().enumerate() {
+            let _ = write!(out, "{},{certified},{i}", a.k);
+            match o.planned_inputs.get(i) {
+                Some(u) => u.iter().for_each(|v| {
+                    let _ = write!(out, ",{v:e}");
+                }),
+                None => out.push_str(",,,,"),
+            }
+            x.iter().for_each(|v| {
+                let _ = write!(out, ",{v:e}");
+            });
+            out.push('\n');
+        }
     }
     out
 }

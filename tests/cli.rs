@@ -260,9 +260,26 @@ fn recorded_problems_replay_and_a_bad_manoeuvre_is_refused() {
     assert!(again.status.success());
     let (p, q) = (std::fs::read(dir.path("p.csv")).unwrap(), std::fs::read(dir.path("q.csv")).unwrap());
     assert_eq!(p, q, "the same seed gives the same file");
-    let replayed = safeflight().current_dir(&dir.0).args(["replay-filter", "p.csv"]).output().unwrap();
+    let replayed = safeflight()
+        .current_dir(&dir.0)
+        .args(["replay-filter", "p.csv", "--out", "a.csv", "--plans", "plans.csv"])
+        .output()
+        .unwrap();
     assert!(replayed.status.success(), "{}", String::from_utf8_lossy(&replayed.stderr));
     assert!(String::from_utf8(replayed.stdout).unwrap().starts_with("replayed 60 problems"));
+    let answers = std::fs::read_to_string(dir.path("a.csv")).unwrap();
+    assert_eq!(answers.lines().count(), 61);
+    // A row per stage 0..=20 of each of the 60 plans.
+    let plans = std::fs::read_to_string(dir.path("plans.csv")).unwrap();
+    assert!(plans.starts_with("k,certified,stage,u0_N"), "{plans:.80}");
+    assert_eq!(plans.lines().count(), 1 + 60 * 21);
+    let unwritable = safeflight()
+        .current_dir(&dir.0)
+        .args(["replay-filter", "p.csv", "--plans", "no/such/folder/plans.csv"])
+        .output()
+        .unwrap();
+    assert_eq!(unwritable.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&unwritable.stderr).contains("cannot write no/such/folder/plans.csv"));
     let bad = safeflight()
         .current_dir(&dir.0)
         .args(["record-problems", "--manoeuvre", "loop", "--out", "r.csv"])

@@ -4,7 +4,7 @@
 //! checks how close it comes.
 
 use safeflight::problem_set::{Manoeuvre, problems_csv, record};
-use safeflight::replay::{FIXTURE_SETTINGS, parse_problems, parse_settings, replay, summary};
+use safeflight::replay::{FIXTURE_SETTINGS, parse_problems, parse_settings, plans_csv, replay, summary};
 
 const PROBLEMS: &str = include_str!("data/psf_replay_problems.csv");
 
@@ -101,6 +101,25 @@ fn problems_of_other_manoeuvres_get_certified_plans_or_a_status() {
 /// largest violation of the motor box, the angle bounds at steps 1..=20 and the terminal set
 /// at step 20 by the plan `inputs` from `x`.
 fn fixture_violation(x: &safeflight_vehicle::State, inputs: &[safeflight_vehicle::Input]) -> f64 {
+    assert_eq!(inputs.len(), 20);
+    let states = fixture_rollout(x, inputs);
+    let mut worst = f64::NEG_INFINITY;
+    for (input, s) in inputs.iter().zip(&states[1..]) {
+        worst = input.iter().fold(worst, |w, f| w.max(-f).max(f - 0.148829));
+        for (c, bound) in [(6, 0.2), (7, 0.05), (8, 0.2)] {
+            worst = worst.max(s[c].abs() - bound);
+        }
+    }
+    let s = states.last().expect("20 steps");
+    for c in [3, 4, 5, 9, 10, 11] {
+        worst = worst.max(s[c].abs() - 0.1);
+    }
+    worst
+}
+
+/// The states `x(0..=N)` of the fixture's model (`shared/MODEL.md`: the cf2x, one RK4 step of
+/// 0.02 s per input) from `x` under `inputs`, written here independently of the filter's.
+fn fixture_rollout(x: &safeflight_vehicle::State, inputs: &[safeflight_vehicle::Input]) -> Vec<[f64; 12]> {
     let (m, j, g, dt) = (0.027, [1.4e-5, 1.4e-5, 2.17e-5], 9.81, 0.02);
     let (arm, yaw_arm) = (0.0397 / 2f64.sqrt(), 7.94e-12 / 3.16e-10);
     let f = |x: &[f64; 12], u: &[f64; 4]| -> [f64; 12] {
@@ -135,24 +154,58 @@ fn fixture_violation(x: &safeflight_vehicle::State, inputs: &[safeflight_vehicle
     let axpy =
         |x: &[f64; 12], a: f64, k: &[f64; 12]| -> [f64; 12] { std::array::from_fn(|i| x[i] + a * k[i]) };
     let mut s: [f64; 12] = std::array::from_fn(|i| x[i]);
-    let mut worst = f64::NEG_INFINITY;
-    assert_eq!(inputs.len(), 20);
+    let mut states = vec![s];
     for input in inputs {
         let u: [f64; 4] = std::array::from_fn(|i| input[i]);
-        worst = u.iter().fold(worst, |w, f| w.max(-f).max(f - 0.148829));
         let k1 = f(&s, &u);
         let k2 = f(&axpy(&s, dt / 2.0, &k1), &u);
         let k3 = f(&axpy(&s, dt / 2.0, &k2), &u);
         let k4 = f(&axpy(&s, dt, &k3), &u);
         s = std::array::from_fn(|i| s[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-        for (c, bound) in [(6, 0.2), (7, 0.05), (8, 0.2)] {
-            worst = worst.max(s[c].abs() - bound);
+        states.push(s);
+    }
+    states
+}
+
+#[test]
+fn the_plans_file_holds_each_answers_whole_plan_stage_by_stage() {
+    // The first 40 problems: passes of `u_des` and QP plans.
+    let settings = parse_settings(FIXTURE_SETTINGS, "assets/filter/psf_replay.ron").unwrap();
+    let text: Vec<&str> = PROBLEMS.lines().take(41).collect();
+    let problems = parse_problems(&text.join("\n"), "p.csv").unwrap();
+    let answers = replay(&problems, &settings).unwrap();
+    let csv = plans_csv(&answers);
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[..7], ["k", "certified", "stage", "u0_N", "u1_N", "u2_N", "u3_N"]);
+    assert_eq!(header.len(), 19);
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let number = |s: &str| s.parse::<f64>().unwrap();
+    let mut checked = 0;
+    for (p, a) in problems.iter().zip(&answers) {
+        let plan: Vec<&Vec<&str>> = rows.iter().filter(|r| r[0] == p.k.to_string()).collect();
+        assert_eq!(plan.len(), 21, "k = {}: stages 0..=20", p.k);
+        let certified = a.outcome.status.is_certified();
+        assert!(plan.iter().enumerate().all(|(i, r)| r[2] == i.to_string() && r[1] == (certified as u8).to_string()));
+        assert!(plan[20][3..7].iter().all(|v| v.is_empty()), "no input at T");
+        let inputs: Vec<safeflight_vehicle::Input> =
+            plan[..20].iter().map(|r| safeflight_vehicle::Input::from_fn(|m, _| number(r[3 + m]))).collect();
+        assert_eq!(inputs[0], a.outcome.u_safe, "k = {}: stage 0 is the answer", p.k);
+        let states: Vec<[f64; 12]> = plan.iter().map(|r| std::array::from_fn(|c| number(r[7 + c]))).collect();
+        assert!((0..12).all(|c| states[0][c] == p.state[c]), "k = {}: x(0) is the problem's state", p.k);
+        if certified {
+            // The plan as written: its inputs meet the fixture's constraints on a model written
+            // here, and its states are that model's rollout of them.
+            assert!(fixture_violation(&p.state, &inputs) <= 1e-7, "k = {}", p.k);
+            let rolled = fixture_rollout(&p.state, &inputs);
+            let gap = (0..=20).flat_map(|i| (0..12).map(move |c| (i, c))).fold(0.0f64, |g, (i, c)| {
+                g.max((rolled[i][c] - states[i][c]).abs())
+            });
+            assert!(gap <= 1e-9, "k = {}: the written states are {gap:e} off the rollout", p.k);
+            checked += 1;
         }
     }
-    for c in [3, 4, 5, 9, 10, 11] {
-        worst = worst.max(s[c].abs() - 0.1);
-    }
-    worst
+    assert!(checked >= 35, "{checked} certified plans checked");
 }
 
 #[test]
