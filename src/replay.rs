@@ -227,6 +227,23 @@ pub fn answers_csv(answers: &[Answer]) -> String {
     out
 }
 
+/// How much solving the answers took: QPs a step, the active-set method's steps, Clarabel.
+fn effort_line(answers: &[Answer]) -> String {
+    let qps: Vec<f64> = answers.iter().map(|a| a.outcome.qp_solves as f64).collect();
+    let steps: Vec<f64> = answers.iter().map(|a| f64::from(a.outcome.active_set_steps)).collect();
+    let no_qp = answers.iter().filter(|a| a.outcome.qp_solves == 0).count();
+    let clarabel = answers.iter().filter(|a| a.outcome.iterations > 0).count();
+    format!(
+        "solver effort: {no_qp} answered without a QP; QPs a step median {:.0}, p99 {:.0}, max {:.0}; \
+         active-set steps a step median {:.0}, max {:.0}; Clarabel on {clarabel} steps\n",
+        quantile(qps.clone(), 0.5),
+        quantile(qps.clone(), 0.99),
+        quantile(qps, 1.0),
+        quantile(steps.clone(), 0.5),
+        quantile(steps, 1.0),
+    )
+}
+
 /// Each answer's whole plan as CSV, one row per stage: `k, certified, stage, u0_N..u3_N,
 /// x0..x11`, stages `0..=T` (and the braking tail's, when the settings have one); the state is
 /// the plan's prediction (`x(0)` the problem's state), the inputs those applied from that stage
@@ -280,6 +297,7 @@ pub fn summary(problems: &[Problem], answers: &[Answer], hover_n: f64) -> String
         quantile(times.clone(), 0.99),
         quantile(times, 1.0),
     );
+    out.push_str(&effort_line(answers));
     let intervenes = |u: &Input, u_des: &Input| (u - u_des).amax() / hover_n > 1e-6;
     let pairs: Vec<(&Problem, &Answer, Input)> =
         problems.iter().zip(answers).filter_map(|(p, a)| Some((p, a, p.reference_u?))).collect();

@@ -53,7 +53,8 @@ fn check_reports_bad_files_with_exit_status_two() {
 fn run_and_check_name_the_file_when_a_scenario_cannot_be_set_up() {
     let dir = common::TempDir::new("cli-setup-error");
     // Valid field by field, but the planner's margin is below what the filter needs.
-    let tight = include_str!("../scenarios/paper_maze.ron").replace("safety_margin_m: 0.04", "safety_margin_m: 0.01");
+    let tight =
+        include_str!("../scenarios/paper_maze.ron").replace("safety_margin_m: 0.04", "safety_margin_m: 0.01");
     std::fs::write(dir.path("tight.ron"), tight).unwrap();
     for command in ["run", "check"] {
         let out = safeflight().current_dir(&dir.0).args([command, "tight.ron"]).output().unwrap();

@@ -186,7 +186,11 @@ fn the_plans_file_holds_each_answers_whole_plan_stage_by_stage() {
         let plan: Vec<&Vec<&str>> = rows.iter().filter(|r| r[0] == p.k.to_string()).collect();
         assert_eq!(plan.len(), 21, "k = {}: stages 0..=20", p.k);
         let certified = a.outcome.status.is_certified();
-        assert!(plan.iter().enumerate().all(|(i, r)| r[2] == i.to_string() && r[1] == (certified as u8).to_string()));
+        assert!(
+            plan.iter()
+                .enumerate()
+                .all(|(i, r)| r[2] == i.to_string() && r[1] == (certified as u8).to_string())
+        );
         assert!(plan[20][3..7].iter().all(|v| v.is_empty()), "no input at T");
         let inputs: Vec<safeflight_vehicle::Input> =
             plan[..20].iter().map(|r| safeflight_vehicle::Input::from_fn(|m, _| number(r[3 + m]))).collect();
@@ -198,9 +202,9 @@ fn the_plans_file_holds_each_answers_whole_plan_stage_by_stage() {
             // here, and its states are that model's rollout of them.
             assert!(fixture_violation(&p.state, &inputs) <= 1e-7, "k = {}", p.k);
             let rolled = fixture_rollout(&p.state, &inputs);
-            let gap = (0..=20).flat_map(|i| (0..12).map(move |c| (i, c))).fold(0.0f64, |g, (i, c)| {
-                g.max((rolled[i][c] - states[i][c]).abs())
-            });
+            let gap = (0..=20)
+                .flat_map(|i| (0..12).map(move |c| (i, c)))
+                .fold(0.0f64, |g, (i, c)| g.max((rolled[i][c] - states[i][c]).abs()));
             assert!(gap <= 1e-9, "k = {}: the written states are {gap:e} off the rollout", p.k);
             checked += 1;
         }
@@ -249,6 +253,13 @@ fn the_summary_says_where_the_reference_plan_itself_leaves_a_bound() {
         text.contains(
             "the recorded plan leaves a bound (by up to 9.0e-9) on 1 of 2 problems, and on 1 of the 1 ours does not certify"
         ),
+        "{text}"
+    );
+    assert!(
+        text.lines()
+            .nth(1)
+            .unwrap()
+            .starts_with("solver effort: 2 answered without a QP; QPs a step median 0"),
         "{text}"
     );
     // Without the column, no such clause.
