@@ -248,7 +248,7 @@ fn effort_line(answers: &[Answer]) -> String {
 /// x0..x11`, stages `0..=T` (and the braking tail's, when the settings have one); the state is
 /// the plan's prediction (`x(0)` the problem's state), the inputs those applied from that stage
 /// on (empty where the plan has none: at `T` and in the tail). On a fallback (`certified` 0),
-/// the backup's rollout.
+/// the backup's rollout; no rows for a problem whose state is not finite (nothing is predicted).
 pub fn plans_csv(answers: &[Answer]) -> String {
     let mut out = String::from("k,certified,stage,u0_N,u1_N,u2_N,u3_N");
     for c in 0..12 {
