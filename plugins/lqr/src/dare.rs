@@ -30,6 +30,16 @@ pub enum DareError {
     },
 }
 
+/// Relative residual the workspace's DAREs are solved to.
+pub(crate) const DARE_TOLERANCE: f64 = 1e-10;
+
+/// The doubling iteration has converged to rounding when an iteration changes `H_k` by less
+/// than this (relative, Frobenius).
+const STAGNANT_CHANGE: f64 = 1e-15;
+
+/// The largest relative residual accepted from an iteration converged to rounding.
+const ROUNDING_RESIDUAL: f64 = 1e-7;
+
 /// Right-hand side of the DARE at `p`.
 fn riccati_map<const N: usize, const M: usize>(
     a: &SMatrix<f64, N, N>,
@@ -49,7 +59,10 @@ fn riccati_map<const N: usize, const M: usize>(
 /// `G_{k+1} = G_k + A_k (I + G_k H_k)^-1 G_k A_k'`, `H_{k+1} = H_k + A_k' H_k (I + G_k H_k)^-1 A_k`,
 /// from `A_0 = A`, `G_0 = B R^-1 B'`, `H_0 = Q`; `H_k -> P` quadratically.
 ///
-/// Stops when the relative residual is below `tolerance` (e.g. `1e-9`).
+/// Stops when the relative residual is below `tolerance` (e.g. `1e-9`), or when the iteration
+/// has converged to rounding (`H_k` no longer changes) with a residual that `tolerance` cannot
+/// reach in f64 (an ill-conditioned `P`, a slow control rate): then the solution is returned if
+/// its residual is below 1e-7, and refused otherwise.
 pub fn solve_dare<const N: usize, const M: usize>(
     a: &SMatrix<f64, N, N>,
     b: &SMatrix<f64, N, M>,
@@ -70,11 +83,20 @@ pub fn solve_dare<const N: usize, const M: usize>(
         let h_next = hk + ak.transpose() * hk * w * ak;
         ak = a_next;
         gk = (g_next + g_next.transpose()) * 0.5;
-        hk = (h_next + h_next.transpose()) * 0.5;
+        let h_sym = (h_next + h_next.transpose()) * 0.5;
+        let change = (h_sym - hk).norm() / h_sym.norm().max(f64::MIN_POSITIVE);
+        hk = h_sym;
         let map = riccati_map(a, b, q, r, &hk).ok_or(DareError::Singular)?;
         residual = (map - hk).norm() / hk.norm().max(f64::MIN_POSITIVE);
         if residual < tolerance {
             return Ok(DareSolution { p: hk, iterations, residual });
+        }
+        if change <= STAGNANT_CHANGE {
+            return if residual <= ROUNDING_RESIDUAL {
+                Ok(DareSolution { p: hk, iterations, residual })
+            } else {
+                Err(DareError::NoConvergence { iterations, residual })
+            };
         }
     }
     Err(DareError::NoConvergence { iterations: 100, residual })
@@ -100,6 +122,18 @@ mod test {
         let (c1, c0) = (r * (1.0 - a * a) - q * b * b, -q * r);
         let p = (-c1 + (c1 * c1 - 4.0 * b * b * c0).sqrt()) / (2.0 * b * b);
         assert!((sol.p[(0, 0)] - p).abs() < 1e-10, "{} vs {p}", sol.p[(0, 0)]);
+    }
+
+    #[test]
+    fn an_unreachable_tolerance_ends_at_the_rounding_floor_not_in_an_error() {
+        let dt = 0.1;
+        let a = Matrix2::new(1.0, dt, 0.0, 1.0);
+        let b = nalgebra::Matrix2x1::new(dt * dt / 2.0, dt);
+        let (q, r) = (diagonal(Vector2::new(1.0, 0.1)), Matrix1::new(0.01));
+        let sol = solve_dare(&a, &b, &q, &r, 0.0).unwrap();
+        assert!(sol.iterations < 100 && sol.residual < 1e-12, "{sol:?}");
+        let reached = solve_dare(&a, &b, &q, &r, 1e-9).unwrap();
+        assert!((sol.p - reached.p).norm() < 1e-8 * sol.p.norm());
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The LQR gain of diagonal weights on the 12-state model.
 
-use crate::dare::{DareError, solve_dare};
+use crate::dare::{DARE_TOLERANCE, DareError, solve_dare};
 use nalgebra::{SMatrix, SVector};
 use safeflight_vehicle::{N_INPUTS, N_STATES};
 
@@ -8,9 +8,6 @@ use safeflight_vehicle::{N_INPUTS, N_STATES};
 pub type Gain = SMatrix<f64, N_INPUTS, N_STATES>;
 type StateMatrix = SMatrix<f64, N_STATES, N_STATES>;
 type InputMatrix = SMatrix<f64, N_STATES, N_INPUTS>;
-
-/// Relative residual the DARE is solved to.
-const DARE_TOLERANCE: f64 = 1e-10;
 
 /// The discrete LQR gain for `x+ = A x + B u` with weights `Q = diag(q)`, `R = r I`, so that
 /// `u = u_hover - K (x - x_ref)` minimises `sum x'Qx + u'Ru` on the linear model.

@@ -1,6 +1,6 @@
 //! The LQR tracking law and its design on the hover linearisation.
 
-use crate::dare::{DareError, diagonal, solve_dare};
+use crate::dare::{DARE_TOLERANCE, DareError, diagonal, solve_dare};
 use nalgebra::{SMatrix, SVector};
 use safeflight_vehicle::{Input, N_INPUTS, N_STATES, QuadrotorModel, State, wrap_angle};
 use serde::{Deserialize, Serialize};
@@ -90,7 +90,7 @@ impl Lqr {
         let (a, b) = model.hover_discrete_jacobians(dt_s);
         let q = diagonal(weights.q_diagonal());
         let r = SMatrix::<f64, N_INPUTS, N_INPUTS>::identity() * weights.motor;
-        let sol = solve_dare(&a, &b, &q, &r, 1e-10)?;
+        let sol = solve_dare(&a, &b, &q, &r, DARE_TOLERANCE)?;
         let p = sol.p;
         let bt_p = b.transpose() * p;
         let k = (r + bt_p * b).try_inverse().ok_or(DareError::Singular)? * bt_p * a;
@@ -135,6 +135,18 @@ mod test {
         let rhs = a.transpose() * p * a - a.transpose() * p * b * lqr.k + q;
         assert!((rhs - p).norm() / p.norm() < 1e-9);
         let _ = r;
+    }
+
+    #[test]
+    fn the_lqr_is_designed_and_stabilises_across_the_scenarios_control_rates() {
+        // 1-10000 Hz (a scenario's `control_rate_hz`): at the slow end P is so ill-conditioned
+        // that the doubling iteration settles at a rounding floor above 1e-10.
+        let m = QuadrotorModel::new(VehicleParams::crazyflie2());
+        for rate in [1.0, 2.0, 3.0, 5.0, 50.0, 1000.0, 10_000.0] {
+            let lqr = Lqr::design(&m, &LqrWeights::default(), 1.0 / rate).unwrap();
+            assert!(lqr.dare_residual <= 1e-7, "{rate} Hz: residual {}", lqr.dare_residual);
+            assert!(lqr.spectral_radius < 1.0, "{rate} Hz: spectral radius {}", lqr.spectral_radius);
+        }
     }
 
     #[test]
