@@ -26,6 +26,9 @@ fn with(from: &str, to: &str) -> String {
 #[test]
 fn the_fixture_itself_is_valid() {
     LoadedScenario::from_text(GOOD, "good.ron", None).unwrap();
+    // Without the filter, a start outside the angle bounds is only counted as a violation.
+    let unfiltered = with("start: (0.0, 0.0, 1.0)", "start: (0.0, 0.0, 1.0), start_yaw_rad: 1.0");
+    LoadedScenario::from_text(&unfiltered, "good.ron", None).unwrap();
 }
 
 #[test]
@@ -184,6 +187,13 @@ fn numbers_outside_their_physical_range_name_the_field_and_the_range() {
             with("start: (0.0, 0.0, 1.0)", "start: (0.0, 0.0, 1.0), start_yaw_rad: 1e300"),
             "drones[0].start_yaw_rad",
             "[-3.14",
+        ),
+        (
+            // A filtered drone must start inside the constraint set (the default yaw bound 0.2).
+            with("start: (0.0, 0.0, 1.0)", "start: (0.0, 0.0, 1.0), start_yaw_rad: 1.0")
+                .replacen("duration_s: 2.0,", "duration_s: 2.0, filter: (enabled: true),", 1),
+            "drones[0].start_yaw_rad",
+            "outside the filter's yaw bound, |yaw| <= 0.199 rad",
         ),
         (with("name: \"t\"", "name: \"../../escaped\""), "name", "safe in file names"),
         (with("name: \"cf1\"", "name: \"cf\\n1\""), "drones[0].name", "safe in file names"),

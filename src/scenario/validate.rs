@@ -140,7 +140,30 @@ pub fn validate(s: &Scenario, vehicles: &[VehicleParams]) -> Result<(), Invalid>
     within("angle_bounds_rad.roll", s.angle_bounds_rad.roll, (1e-6, 1.2), "rad")?;
     within("angle_bounds_rad.pitch", s.angle_bounds_rad.pitch, (1e-6, 1.2), "rad")?;
     within("angle_bounds_rad.yaw", s.angle_bounds_rad.yaw, (1e-6, PI), "rad")?;
+    if s.filter.enabled {
+        start_yaw_within_bounds(s)?;
+    }
     within("log.scene_period_s", s.log.scene_period_s, ranges::SCENE_PERIOD_S, "s")
+}
+
+/// A filtered drone must start inside the filter's constraint set: from a yaw outside the
+/// bound (less the filter's angle margin) no plan is certified, and the backup alone flies.
+fn start_yaw_within_bounds(s: &Scenario) -> Result<(), Invalid> {
+    let (bound, margin) = (s.angle_bounds_rad.yaw, s.filter.angle_margin_rad);
+    let limit = bound - margin.max(0.0);
+    for (k, d) in s.drones.iter().enumerate() {
+        if d.start_yaw_rad.abs() > limit {
+            return Err((
+                format!("drones[{k}].start_yaw_rad"),
+                format!(
+                    "= {}: outside the filter's yaw bound, |yaw| <= {limit} rad (`angle_bounds_rad.yaw` {bound} less `filter.angle_margin_rad` {margin}): \
+                     the filter cannot certify a start outside its constraint set; start within it, or widen the bound",
+                    d.start_yaw_rad
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The largest extent of the room \[m\] (validated finite).
