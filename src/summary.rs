@@ -552,15 +552,19 @@ impl Summary {
                         p.failure_reasons.iter().map(|(k, v)| format!("{v} {k}")).collect();
                     format!(": {}", list.join(", "))
                 };
+                let last = if p.replans == 0 {
+                    "no plan found".to_owned()
+                } else {
+                    format!("last plan {:.3} m to go", p.last_cost_m)
+                };
                 let _ = writeln!(
                     out,
-                    "  planner: {} ({} adopted), {} failed{reasons}; {:.1} ms median, {:.1} ms max; last plan {:.3} m to go",
+                    "  planner: {} ({} adopted), {} failed{reasons}; {:.1} ms median, {:.1} ms max; {last}",
                     counted(p.replans, "plan", "plans"),
                     p.adopted,
                     p.failures,
                     p.plan_ms.median,
                     p.plan_ms.max,
-                    p.last_cost_m
                 );
                 if p.spacetime_conflicts > 0 || p.waits > 0 {
                     let _ = writeln!(

@@ -67,6 +67,27 @@ fn run_and_check_name_the_file_when_a_scenario_cannot_be_set_up() {
 }
 
 #[test]
+fn a_goal_walled_off_is_reported_as_no_plan_found() {
+    let dir = common::TempDir::new("cli-walled-off");
+    // A wall across the whole room between the start and the goal.
+    let blocked = include_str!("../scenarios/paper_maze.ron").replace(
+        "        (name: \"wall_b\"",
+        "        (name: \"wall_c\", center: (0.5, 1.0, 0.45), half_extents: (0.8, 0.025, 0.6)),\n        (name: \"wall_b\"",
+    );
+    std::fs::write(dir.path("blocked.ron"), blocked).unwrap();
+    let out = safeflight()
+        .current_dir(&dir.0)
+        .args(["run", "blocked.ron", "--duration", "1", "--no-log", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("did NOT reach its goal"), "{text}");
+    assert!(text.contains("planner: 0 plans (0 adopted), 50 failed: 50 no path within budget"), "{text}");
+    assert!(text.contains("; no plan found") && !text.contains("to go"), "{text}");
+}
+
+#[test]
 fn check_prints_the_filters_horizon_and_notes_a_short_one() {
     let dir = common::TempDir::new("cli-check-horizon");
     let fast = include_str!("../scenarios/paper_maze.ron")

@@ -190,8 +190,11 @@ fn numbers_outside_their_physical_range_name_the_field_and_the_range() {
         ),
         (
             // A filtered drone must start inside the constraint set (the default yaw bound 0.2).
-            with("start: (0.0, 0.0, 1.0)", "start: (0.0, 0.0, 1.0), start_yaw_rad: 1.0")
-                .replacen("duration_s: 2.0,", "duration_s: 2.0, filter: (enabled: true),", 1),
+            with("start: (0.0, 0.0, 1.0)", "start: (0.0, 0.0, 1.0), start_yaw_rad: 1.0").replacen(
+                "duration_s: 2.0,",
+                "duration_s: 2.0, filter: (enabled: true),",
+                1,
+            ),
             "drones[0].start_yaw_rad",
             "outside the filter's yaw bound, |yaw| <= 0.199 rad",
         ),
