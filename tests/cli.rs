@@ -8,6 +8,11 @@ fn safeflight() -> Command {
     Command::new(env!("CARGO_BIN_EXE_safeflight"))
 }
 
+/// `safeflight ARGS` in `dir`, to completion.
+fn run_in(dir: &common::TempDir, args: &[&str]) -> std::process::Output {
+    safeflight().current_dir(&dir.0).args(args).output().unwrap()
+}
+
 #[test]
 fn run_without_arguments_flies_the_builtin_maze_from_any_folder() {
     let dir = common::TempDir::new("cli-default");
@@ -57,7 +62,7 @@ fn run_and_check_name_the_file_when_a_scenario_cannot_be_set_up() {
         include_str!("../scenarios/paper_maze.ron").replace("safety_margin_m: 0.04", "safety_margin_m: 0.01");
     std::fs::write(dir.path("tight.ron"), tight).unwrap();
     for command in ["run", "check"] {
-        let out = safeflight().current_dir(&dir.0).args([command, "tight.ron"]).output().unwrap();
+        let out = run_in(&dir, &[command, "tight.ron"]);
         assert_eq!(out.status.code(), Some(2), "{command}");
         let err = String::from_utf8(out.stderr).unwrap();
         assert!(err.starts_with("error: tight.ron: drone `cf1`:"), "{command}: {err}");
@@ -75,11 +80,7 @@ fn a_goal_walled_off_is_reported_as_no_plan_found() {
         "        (name: \"wall_c\", center: (0.5, 1.0, 0.45), half_extents: (0.8, 0.025, 0.6)),\n        (name: \"wall_b\"",
     );
     std::fs::write(dir.path("blocked.ron"), blocked).unwrap();
-    let out = safeflight()
-        .current_dir(&dir.0)
-        .args(["run", "blocked.ron", "--duration", "1", "--no-log", "--quiet"])
-        .output()
-        .unwrap();
+    let out = run_in(&dir, &["run", "blocked.ron", "--duration", "1", "--no-log", "--quiet"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("did NOT reach its goal"), "{text}");
@@ -282,11 +283,7 @@ fn recorded_problems_replay_and_a_bad_manoeuvre_is_refused() {
     assert!(again.status.success());
     let (p, q) = (std::fs::read(dir.path("p.csv")).unwrap(), std::fs::read(dir.path("q.csv")).unwrap());
     assert_eq!(p, q, "the same seed gives the same file");
-    let replayed = safeflight()
-        .current_dir(&dir.0)
-        .args(["replay-filter", "p.csv", "--out", "a.csv", "--plans", "plans.csv"])
-        .output()
-        .unwrap();
+    let replayed = run_in(&dir, &["replay-filter", "p.csv", "--out", "a.csv", "--plans", "plans.csv"]);
     assert!(replayed.status.success(), "{}", String::from_utf8_lossy(&replayed.stderr));
     assert!(String::from_utf8(replayed.stdout).unwrap().starts_with("replayed 60 problems"));
     let answers = std::fs::read_to_string(dir.path("a.csv")).unwrap();
@@ -295,11 +292,7 @@ fn recorded_problems_replay_and_a_bad_manoeuvre_is_refused() {
     let plans = std::fs::read_to_string(dir.path("plans.csv")).unwrap();
     assert!(plans.starts_with("k,certified,stage,u0_N"), "{plans:.80}");
     assert_eq!(plans.lines().count(), 1 + 60 * 21);
-    let unwritable = safeflight()
-        .current_dir(&dir.0)
-        .args(["replay-filter", "p.csv", "--plans", "no/such/folder/plans.csv"])
-        .output()
-        .unwrap();
+    let unwritable = run_in(&dir, &["replay-filter", "p.csv", "--plans", "no/such/folder/plans.csv"]);
     assert_eq!(unwritable.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&unwritable.stderr).contains("cannot write no/such/folder/plans.csv"));
     let bad = safeflight()
