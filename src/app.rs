@@ -49,7 +49,10 @@ pub struct RunOptions {
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
     /// The LQR design failed for a drone.
-    #[error("drone `{drone}`: the tracking LQR (`controller.lqr`) could not be designed: {source}")]
+    #[error(
+        "drone `{drone}`: the tracking LQR (`controller.lqr`) could not be designed: {source}; {}",
+        lqr_hint(source)
+    )]
     Lqr {
         /// The drone.
         drone: String,
@@ -247,6 +250,18 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
     app.finish();
     app.cleanup();
     Ok(app)
+}
+
+/// What to change when the tracking LQR cannot be designed.
+fn lqr_hint(e: &safeflight_control::DareError) -> &'static str {
+    match e {
+        safeflight_control::DareError::NoConvergence { .. } => {
+            "the Riccati equation is too ill-conditioned for f64 here: LQR weights many orders of magnitude apart, \
+             or a vehicle whose attitude dynamics are far faster than the control step (a tiny inertia for \
+             `control_rate_hz`)"
+        }
+        safeflight_control::DareError::Singular => "the hover model cannot be stabilised with these weights",
+    }
 }
 
 /// The free space of a scenario: its room and obstacles, in scenario order.

@@ -69,6 +69,18 @@ fn run_and_check_name_the_file_when_a_scenario_cannot_be_set_up() {
         assert!(err.contains("raise `planner.safety_margin_m` to at least"), "{command}: {err}");
     }
     assert!(!dir.path("out").exists() || std::fs::read_dir(dir.path("out")).unwrap().next().is_none());
+    // An LQR the DARE cannot be solved for in f64 says what to change.
+    let stiff = include_str!("../scenarios/step_tracking.ron").replacen(
+        "    seed: 0,",
+        "    seed: 0, controller: (lqr: (motor: 1e-9)),",
+        1,
+    );
+    std::fs::write(dir.path("stiff.ron"), stiff).unwrap();
+    let out = run_in(&dir, &["check", "stiff.ron"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(err.starts_with("error: stiff.ron: drone `cf1`: the tracking LQR (`controller.lqr`)"), "{err}");
+    assert!(err.contains("ill-conditioned"), "{err}");
 }
 
 #[test]
