@@ -291,6 +291,24 @@ pub struct Summary {
     pub log_error: Option<String>,
     /// Per drone, in scenario order.
     pub drones: Vec<DroneSummary>,
+    /// The moving boxes whose constant-velocity forecast missed its error bound (the first
+    /// time each did): from then on the filter's certificate does not hold for that box.
+    pub forecast_misses: Vec<ForecastMissSummary>,
+}
+
+/// A moving box's forecast that missed its bound.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ForecastMissSummary {
+    /// The box.
+    pub obstacle: String,
+    /// When the miss was seen \[s\].
+    pub time_s: f64,
+    /// How far ahead the forecast looked \[s\].
+    pub ahead_s: f64,
+    /// Its error \[m\].
+    pub error_m: f64,
+    /// The error bound its acceleration bound allows \[m\].
+    pub bound_m: f64,
 }
 
 impl Summary {
@@ -388,6 +406,20 @@ impl Summary {
             })
             .collect();
         drones.sort_by_key(|(i, _)| *i);
+        let forecast_misses = world
+            .get_resource::<safeflight_safety::ForecastMisses>()
+            .map(|m| {
+                m.0.iter()
+                    .map(|(time_s, miss)| ForecastMissSummary {
+                        obstacle: miss.name.clone(),
+                        time_s: *time_s,
+                        ahead_s: miss.ahead_s,
+                        error_m: miss.error_m,
+                        bound_m: miss.bound_m,
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
         let sim_time_s = clock.time_s();
         Self {
             scenario: loaded.scenario.name.clone(),
@@ -408,6 +440,7 @@ impl Summary {
             log_path,
             log_error,
             drones: drones.into_iter().map(|(_, d)| d).collect(),
+            forecast_misses,
         }
     }
 
@@ -454,6 +487,13 @@ impl Summary {
             (None, None) => {
                 let _ = writeln!(out, "  log: none");
             }
+        }
+        for m in &self.forecast_misses {
+            let _ = writeln!(
+                out,
+                "  moving box `{}`: its constant-velocity forecast missed by {:.3} m at {:.2} s ahead (its acceleration bound allows {:.3} m), first at {:.2} s: from then on the filter's certificate does not hold for it",
+                m.obstacle, m.error_m, m.ahead_s, m.bound_m, m.time_s
+            );
         }
         let yields: u64 = self.drones.iter().map(|d| d.yields).sum();
         let stalled = self.drones.iter().filter(|d| d.stalled_at_end).count();

@@ -63,6 +63,30 @@ fn a_box_passing_clear_of_the_drone_is_no_collision() {
     }
 }
 
+#[test]
+fn a_forecast_that_misses_its_bound_is_named_in_the_summary() {
+    // The sine's acceleration reaches 1.0 (2 pi / 4 s)^2 = 2.47 m/s^2.
+    let with_bound = |a: f64| {
+        scenario(SINE, 0.3)
+            .replace(
+                "motion: Sine(",
+                &format!("prediction: ConstantVelocity(accel_bound_mps2: {a:?}), motion: Sine("),
+            )
+            .replace("filter: (enabled: false)", "filter: (enabled: true)")
+    };
+    let s = common::run(common::from_text(&with_bound(0.1)), &RunOptions::default());
+    assert_eq!(s.forecast_misses.len(), 1, "{}", s.to_text());
+    let m = &s.forecast_misses[0];
+    assert!(m.obstacle == "door" && m.error_m > m.bound_m && m.time_s > 0.0, "{m:?}");
+    assert!(
+        s.to_text().contains("moving box `door`: its constant-velocity forecast missed by"),
+        "{}",
+        s.to_text()
+    );
+    let s = common::run(common::from_text(&with_bound(3.0)), &RunOptions::default());
+    assert!(s.forecast_misses.is_empty() && !s.to_text().contains("forecast missed"), "{}", s.to_text());
+}
+
 fn error_of(text: &str) -> String {
     match LoadedScenario::from_text(text, "bad.ron", None) {
         Ok(_) => panic!("accepted:\n{text}"),

@@ -24,6 +24,12 @@ impl SafetyFilter {
 #[derive(bevy_ecs::prelude::Resource, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct DroneSeparation(pub bool);
 
+/// The moving boxes whose constant-velocity forecast missed its error bound, each the first
+/// time it did (the resource, filled by `filter_controls`): from then on the filter's
+/// certificate does not hold for that box.
+#[derive(bevy_ecs::prelude::Resource, Clone, Debug, Default)]
+pub struct ForecastMisses(pub Vec<(f64, crate::predictions::ForecastMiss)>);
+
 /// Counters and timings of a drone's filter over the run.
 #[derive(Component, Clone, Debug, Default)]
 pub struct FilterStats {

@@ -16,7 +16,7 @@ mod plugin;
 pub mod predictions;
 mod systems;
 
-pub use components::{DroneSeparation, FilterStats, SafetyFilter, quantile};
+pub use components::{DroneSeparation, FilterStats, ForecastMisses, SafetyFilter, quantile};
 pub use plugin::SafetyFilterPlugin;
 pub use systems::filter_controls;
 

@@ -11,6 +11,7 @@ pub struct SafetyFilterPlugin;
 impl Plugin for SafetyFilterPlugin {
     fn build(&self, app: &mut App) {
         use bevy_ecs::schedule::IntoScheduleConfigs;
+        app.init_resource::<crate::ForecastMisses>();
         app.add_systems(SimStep, filter_controls.in_set(SimSystems::Filter));
     }
 }

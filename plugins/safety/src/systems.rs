@@ -1,7 +1,7 @@
 //! The filter's system: read the drone, run the pure filter, write the command.
 
 use crate::predictions::{BoxForecast, ForecastAudit, PlanTrack, Surroundings};
-use crate::{DroneSeparation, FilterStats, SafetyFilter};
+use crate::{DroneSeparation, FilterStats, ForecastMisses, SafetyFilter};
 use bevy_ecs::prelude::*;
 use nalgebra::Vector3;
 use safeflight_core::{
@@ -183,6 +183,7 @@ pub fn filter_controls(
     scene: SceneParams,
     threads: Option<Res<DroneThreads>>,
     mut journal: Option<ResMut<Journal>>,
+    mut missed: Option<ResMut<ForecastMisses>>,
     mut buffers: Local<FilterBuffers>,
     mut drones: Query<FilterQuery>,
 ) {
@@ -209,6 +210,9 @@ pub fn filter_controls(
                 miss.name, miss.error_m, miss.ahead_s, miss.bound_m
             );
             j.push(step, time_s, None, Severity::Warning, msg);
+        }
+        if let Some(m) = missed.as_deref_mut() {
+            m.0.push((time_s, miss));
         }
     }
     let mut items: Vec<_> = drones.iter_mut().collect();
