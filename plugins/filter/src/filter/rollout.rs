@@ -194,10 +194,7 @@ impl PredictiveFilter {
     /// The current rollout becomes the plan, its states as the plant will report them: the
     /// backup's feedback compares them with the plant's measurements.
     pub(super) fn accept_nominal_as_plan(&mut self) {
-        let states = match self.lead {
-            None => self.nom_x.clone(),
-            Some(_) => self.nom_x.iter().map(|x| self.plant_view(x)).collect(),
-        };
+        let states = self.nom_x.iter().map(|x| self.plant_view(x)).collect();
         self.plan = Some(Plan { inputs: self.nom_u.clone(), states, cursor: 0 });
         self.certified_once = true;
     }
