@@ -9,7 +9,7 @@ use crate::backup::Plan;
 use crate::outcome::{FilterOutcome, FilterStatus};
 use crate::qp_layout::Row;
 use nalgebra::Vector3;
-use safeflight_vehicle::{Input, N_STATES, StateIndex};
+use safeflight_vehicle::{Input, N_INPUTS, N_STATES, StateIndex};
 use std::time::Instant;
 
 /// The dual active-set method's feasibility tolerance (QP units).
@@ -23,6 +23,11 @@ const PROVISIONAL_PROX_ITERATIONS: usize = 8;
 
 /// The proximal iterations stop when `u(0)` moves less than this between two of them \[N\].
 const PROX_TOL_N: f64 = 1e-8;
+
+/// A QP solution that changes an input of its nominal by more than this \[N\] is checked on a
+/// rollout with Jacobians (see `sequential_qp`): on the fixture's 1517 checks, 933 of the 940
+/// such plans failed their check, against 137 of the 577 closer ones. Only time depends on it.
+const FAR_STEP_N: f64 = 1e-4;
 
 /// The largest Jacobian entry outside the QP's pattern that the filter accepts.
 const DROPPED_TOL: f64 = 1e-9;
@@ -148,9 +153,14 @@ impl PredictiveFilter {
                 return Err(FilterStatus::SolutionRejected);
             }
             let qp_plan = self.plan_of(z, x);
-            // Verify on the prediction model itself (a plain rollout); if that fails, the same
-            // rollout with Jacobians is the next nominal.
-            self.rollout(Some(&qp_plan), x, None, false);
+            // Verify on the prediction model itself; if that fails, the same rollout with
+            // Jacobians is the next nominal. A plan far from its linearisation point almost
+            // never passes (the linearisation error grows with the square of the step), so its
+            // check computes the Jacobians at once instead of rolling the plan out twice (the
+            // linearisation point is kept for a multiple-shooting step).
+            let far = solve < max_solves && self.input_step_n(z) > FAR_STEP_N;
+            let last_point = far.then(|| (self.lin_x.clone(), self.lin_u.clone()));
+            let rolled_dropped = self.rollout(Some(&qp_plan), x, None, far);
             let certified = self.rollout_is_certified(space);
             if certified && answer.exact {
                 self.accept_nominal_as_plan();
@@ -166,15 +176,27 @@ impl PredictiveFilter {
                 if self.settings.sqp_back_off {
                     self.back_off(&qp_plan);
                 }
-                dropped = match progress.next(|| self.rollout_violation(), certified) {
-                    Relinearise::Rollout => self.rollout(Some(&qp_plan), x, None, true),
-                    Relinearise::Shooting { step } => self.linearise_at(&qp_plan, x, step),
+                dropped = match (progress.next(|| self.rollout_violation(), certified), last_point) {
+                    (Relinearise::Rollout, Some(_)) => rolled_dropped,
+                    (Relinearise::Rollout, None) => self.rollout(Some(&qp_plan), x, None, true),
+                    (Relinearise::Shooting { step }, last_point) => {
+                        if let Some((lin_x, lin_u)) = last_point {
+                            (self.lin_x, self.lin_u) = (lin_x, lin_u);
+                        }
+                        self.linearise_at(&qp_plan, x, step)
+                    }
                 };
                 self.set_corridors(space);
                 guess = answer.active;
             }
         }
         Err(FilterStatus::NotVerified)
+    }
+
+    /// The largest change of an input the QP solution `z` makes to its nominal \[N\].
+    fn input_step_n(&self, z: &[f64]) -> f64 {
+        let n_u = N_INPUTS * self.settings.horizon;
+        z[..n_u].iter().fold(0.0, |m: f64, v| m.max(v.abs())) * self.layout.sigma
     }
 
     /// The plan of the QP whose terminal set is widened `factor` times (the
