@@ -625,22 +625,34 @@ impl DualActiveSet {
         let b = &layout.b[layout.n_eq..];
         let mut best: Option<(usize, f64)> = None;
         let mut worst = tol;
-        for (k, ((&(col, sign), &bk), &active)) in
-            layout.row_entry.iter().zip(b).zip(&self.is_active).enumerate()
+        // The single-entry rows, by pairs on one column (see `QpLayout::row_entry`).
+        for (p, ((pair, b), active)) in layout
+            .row_entry
+            .chunks_exact(2)
+            .zip(b.chunks_exact(2))
+            .zip(self.is_active.chunks_exact(2))
+            .enumerate()
         {
-            // `sign` is ±1: the product is `z` or `-z` exactly.
-            let viol = sign * z[col] - bk;
-            if viol > worst && !active {
-                worst = viol;
-                best = Some((k, viol));
+            let value = z[pair[0].0];
+            for r in 0..2 {
+                // `sign` is ±1: the product is `z` or `-z` exactly.
+                let viol = pair[r].1 * value - b[r];
+                if viol > worst && !active[r] {
+                    worst = viol;
+                    best = Some((2 * p + r, viol));
+                }
             }
         }
-        for j in 0..layout.planes.len() {
-            let k = layout.first_plane + j;
-            let viol = layout.plane_value(z, j) - b[k];
-            if viol > worst && !self.is_active[k] {
-                worst = viol;
-                best = Some((k, viol));
+        // Step by step: plane `j` lies at step `1 + j / planes_per_step`.
+        for (i, first) in (0..layout.planes.len()).step_by(layout.planes_per_step.max(1)).enumerate() {
+            let xc = layout.x_col(1 + i);
+            for j in first..(first + layout.planes_per_step).min(layout.planes.len()) {
+                let k = layout.first_plane + j;
+                let viol = layout.plane_value_at(z, j, xc) - b[k];
+                if viol > worst && !self.is_active[k] {
+                    worst = viol;
+                    best = Some((k, viol));
+                }
             }
         }
         // Tail rows: `|w'δx(T)| <= ||w||_1 max|δx(T)|` rules most out without a product; a

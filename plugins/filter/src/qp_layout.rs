@@ -219,7 +219,8 @@ pub(crate) struct QpLayout {
     b_slot: Vec<Vec<usize>>,
     pub rows: Vec<Row>,
     /// Each single-entry inequality row (all but the planes, which come last) as `sign z[col]`
-    /// (its only entry in `A`): `(col, sign)`.
+    /// (its only entry in `A`): `(col, sign)`. They come in pairs on one column, the upper
+    /// bound and then the lower one.
     pub row_entry: Vec<(usize, f64)>,
     /// Corridor planes per step (`P`).
     pub planes_per_step: usize,
@@ -429,6 +430,10 @@ impl QpLayout {
         for (k, &(col, sign)) in row_entry.iter().enumerate() {
             a.push(self.n_eq + k, col, sign);
         }
+        assert!(
+            row_entry.chunks(2).all(|p| p.len() == 2 && p[0].0 == p[1].0),
+            "single-entry rows come in upper-lower pairs on one column"
+        );
         let plane_ids: Vec<[usize; 3]> = rows[first_plane..first_tail]
             .iter()
             .enumerate()
@@ -654,7 +659,12 @@ impl QpLayout {
 
     /// `a_j'δp(i)` of plane row `j` at `z`, summed in the order of the sparse product.
     pub(crate) fn plane_value(&self, z: &[f64], j: usize) -> f64 {
-        let (a, xc) = (&self.planes[j].a, self.x_col(self.plane_step(j)));
+        self.plane_value_at(z, j, self.x_col(self.plane_step(j)))
+    }
+
+    /// [`Self::plane_value`] with the column of the plane's step, `x_col(plane_step(j))`, given.
+    pub(crate) fn plane_value_at(&self, z: &[f64], j: usize, xc: usize) -> f64 {
+        let a = &self.planes[j].a;
         0.0 + a[0] * z[xc] + a[1] * z[xc + 1] + a[2] * z[xc + 2]
     }
 
