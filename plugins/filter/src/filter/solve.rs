@@ -25,8 +25,9 @@ const PROVISIONAL_PROX_ITERATIONS: usize = 8;
 const PROX_TOL_N: f64 = 1e-8;
 
 /// A QP solution that changes an input of its nominal by more than this \[N\] is checked on a
-/// rollout with Jacobians (see `sequential_qp`): on the fixture's 1517 checks, 933 of the 940
-/// such plans failed their check, against 137 of the 577 closer ones. Only time depends on it.
+/// rollout with Jacobians (see `sequential_qp`): on the problems recorded with `record-problems
+/// --manoeuvre diagonal-climb --seed 1`, 1431 of the 1438 such plans failed their check, against
+/// 186 of the 626 closer ones (zig-zag: 2099 of 2111 against 85 of 511). Only time depends on it.
 const FAR_STEP_N: f64 = 1e-4;
 
 /// The largest Jacobian entry outside the QP's pattern that the filter accepts.
