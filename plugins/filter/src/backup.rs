@@ -6,6 +6,16 @@
 //! used up, `kappa_f(x) = u_hover - K (x - x_hold)` holding the plan's terminal position and yaw
 //! (the hover state the terminal set was certified around). Before any plan exists, the hold
 //! point is the first measured position (flagged loudly by the filter).
+//!
+//! The first step after the plan is the hover thrust about the plan's final state itself,
+//! `u_hover - K (x - x(L))`: no torque where the plan ends as planned, so its angles and rates
+//! carry on for one step. That is the step a plan shifted by one needs to fill its horizon, and
+//! the rest of the plan ended in S_T: with the hold law there instead, a plan ending tilted
+//! (the paper's terminal set allows 0.2 rad of roll) gets a torque that levels it within one
+//! step and ends at 2-3 rad/s of roll rate, 25 times the terminal rate bound, so neither
+//! `u_des` followed by the shifted plan nor the shifted plan itself was a nominal close to a
+//! certificate. Measured on the fixture (`replay-filter`): `u_des` certified without a QP on
+//! 126 steps instead of 51, the step median 67 us instead of 144 us, the same 498 certified.
 
 use crate::lqr::Gain;
 use safeflight_vehicle::{Input, State, StateIndex, wrap_angle};
@@ -51,6 +61,9 @@ impl Plan {
         let idx = self.cursor + offset;
         let (u_ff, x_ref) = if idx < self.len() {
             (self.inputs[idx], self.states[idx])
+        } else if idx == self.len() && self.len() > 0 {
+            // The first step after the plan: hover thrust about its final state (see above).
+            (*u_hover, self.states[idx])
         } else {
             (*u_hover, self.hold_state())
         };
