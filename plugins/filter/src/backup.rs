@@ -72,3 +72,33 @@ impl Plan {
         u_ff - k * e
     }
 }
+
+#[cfg(test)]
+mod test {
+    use super::*;
+
+    /// A plan of two steps that ends tilted and rolling: its next step is the hover thrust
+    /// about that end (no torque where the plan ends as planned), the steps after it the hold.
+    #[test]
+    fn the_step_after_a_plan_carries_its_end_on_and_the_hold_follows() {
+        let u_hover = Input::repeat(0.066);
+        let mut end = State::zeros();
+        end[StateIndex::ROLL] = 0.2;
+        end[StateIndex::ROLL + 3] = 0.05;
+        let plan =
+            Plan { inputs: vec![u_hover; 2], states: vec![State::zeros(), State::zeros(), end], cursor: 0 };
+        let k = Gain::from_fn(|m, c| 0.01 * (1.0 + m as f64) * (1.0 + c as f64));
+        assert_eq!(plan.input(2, &end, &k, &u_hover), u_hover);
+        let off = end + State::from_element(1e-3);
+        assert_eq!(plan.input(2, &off, &k, &u_hover), u_hover - k * State::from_element(1e-3));
+        let hold = plan.input(3, &end, &k, &u_hover);
+        assert_eq!(hold, u_hover - k * (end - plan.hold_state()));
+        assert_ne!(hold, u_hover);
+        // Without a plan the hold applies at once.
+        let x = end;
+        assert_eq!(
+            Plan::hold(&x).input(0, &x, &k, &u_hover),
+            u_hover - k * (x - Plan::hold(&x).hold_state())
+        );
+    }
+}

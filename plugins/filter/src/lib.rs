@@ -12,7 +12,8 @@
 //! (see [`filter`] for the QP and the step, [`tube`] for robustness and the terminal set; the
 //! position constraint follows the way through the free space with a safe corridor per step,
 //! see `safeflight_free_space`). When nothing can be certified, the last
-//! certified plan's next input (with LQR feedback) is applied, then an LQR hover hold; `u_des`
+//! certified plan's next input (with LQR feedback) is applied, then (after one step of hover
+//! thrust about the plan's end) an LQR hover hold; `u_des`
 //! is never applied uncertified.
 //!
 //! ```

@@ -12,7 +12,8 @@ const BACK_OFF_GAIN: f64 = 1.25;
 impl PredictiveFilter {
     /// Rolls the prediction model out from `x` following `plan` (from its cursor): `first` (or
     /// the plan's input) at step 0, then the plan's inputs with feedback towards its states, then
-    /// the hover hold; inputs clamped to the tightened U; then the braking tail from `x(T)`.
+    /// the backup's end (see `backup`); inputs clamped to the tightened U; then the braking tail
+    /// from `x(T)`.
     /// With `jacobians`, writes the step Jacobians of the horizon into the QP. Returns the
     /// largest Jacobian entry outside the pattern.
     pub(super) fn rollout(
