@@ -238,6 +238,14 @@ fn backward<const S: usize>(layout: &QpLayout, steps: &[StepRows], mut w: [f64; 
     }
 }
 
+/// One entry of a forward substitution `L y = b`: `(b_j - sum_c L_jc y_c) / L_jj` from row `j`
+/// of `L` (`row`, its `j + 1` entries up to the diagonal) and the entries `y_0..y_{j-1}` found so
+/// far, subtracted in the order of `c`.
+fn forward_entry(row: &[f64], y: &[f64], b: f64) -> f64 {
+    let (diag, left) = row.split_last().expect("a row holds its diagonal");
+    left.iter().zip(y).fold(b, |s, (l, y)| s - l * y) / diag
+}
+
 /// `x'y` over the first `len` entries.
 fn dot(x: &[f64], y: &[f64], len: usize) -> f64 {
     x[..len].iter().zip(&y[..len]).map(|(a, b)| a * b).sum()
@@ -311,11 +319,8 @@ impl DualActiveSet {
             self.nta.push(dot(nj, &self.row, l));
         }
         for j in 0..n_a {
-            let mut s = self.nta[j];
-            for c in 0..j {
-                s -= self.l(j, c) * self.y[c];
-            }
-            self.y.push(s / self.l(j, j));
+            let s = forward_entry(&self.chol[j * self.n..j * self.n + j + 1], &self.y, self.nta[j]);
+            self.y.push(s);
         }
     }
 
@@ -324,12 +329,13 @@ impl DualActiveSet {
         let n_a = self.active.len();
         self.r.clear();
         self.r.extend_from_slice(&self.y);
+        let n = self.n;
         for j in (0..n_a).rev() {
-            let mut s = self.r[j];
-            for c in j + 1..n_a {
-                s -= self.l(c, j) * self.r[c];
-            }
-            self.r[j] = s / self.l(j, j);
+            // Column `j` of `L` below the diagonal: entries `(c, j)`, `c = j+1..n_a`, `n` apart.
+            let (head, below) = self.r.split_at_mut(j + 1);
+            let column = self.chol.get((j + 1) * n + j..).unwrap_or(&[]).iter().step_by(n);
+            let s = column.zip(below.iter()).fold(head[j], |s, (l, r)| s - l * r);
+            head[j] = s / self.chol[j * n + j];
         }
     }
 
@@ -444,11 +450,8 @@ impl DualActiveSet {
             // λ = M^-1 (N'v_0 - b_W)
             self.y.clear();
             for j in 0..self.active.len() {
-                let mut s = self.rhs[j];
-                for c in 0..j {
-                    s -= self.l(j, c) * self.y[c];
-                }
-                self.y.push(s / self.l(j, j));
+                let s = forward_entry(&self.chol[j * self.n..j * self.n + j + 1], &self.y, self.rhs[j]);
+                self.y.push(s);
             }
             self.back_substitute();
             let mut most_negative: Option<(usize, f64)> = None;
