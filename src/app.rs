@@ -398,6 +398,7 @@ pub fn filter_settings(s: &crate::scenario::Scenario, dt_s: f64) -> FilterSettin
         angle_margin_rad: f.angle_margin_rad,
         terminal: f.terminal.clone(),
         tail_proximal_weight: f.tail_weight,
+        tightened_retry: f.tightened_retry,
         moving_lookahead_s: f.moving_lookahead_s,
         plant_integration_step_s: PlantSettings { substeps: s.physics_substeps, ..Default::default() }
             .attitude_integration_step_s(dt_s),

@@ -17,7 +17,9 @@
 //! with no obstacle in a 2 km room: the fixture's problems leave the position free.
 
 use safeflight_core::stats;
-use safeflight_filter::{FilterOutcome, FilterRequest, FilterSettings, FreeSpace, PredictiveFilter, Room};
+use safeflight_filter::{
+    FilterOutcome, FilterRequest, FilterSettings, FilterStatus, FreeSpace, PredictiveFilter, Room,
+};
 use safeflight_vehicle::{Input, QuadrotorModel, State, VehicleParams};
 use serde::Deserialize;
 use std::fmt::Write;
@@ -288,10 +290,12 @@ pub fn summary(problems: &[Problem], answers: &[Answer], hover_n: f64) -> String
     let mut out = String::new();
     let n = answers.len();
     let certified = answers.iter().filter(|a| a.outcome.status.is_certified()).count();
+    let tightened = answers.iter().filter(|a| a.outcome.status == FilterStatus::SolvedTightened).count();
     let times: Vec<f64> = answers.iter().map(|a| a.outcome.solve_time_us).collect();
     let _ = writeln!(
         out,
-        "replayed {n} problems: {certified} certified ({}); step median {:.0} us, p99 {:.0} us, max {:.0} us",
+        "replayed {n} problems: {certified} certified ({}; {tightened} of the certified by the tightened retry, \
+         not eq. 7's exact minimiser); step median {:.0} us, p99 {:.0} us, max {:.0} us",
         crate::summary::counted((n - certified) as u64, "fallback", "fallbacks"),
         quantile(times.clone(), 0.5),
         quantile(times.clone(), 0.99),

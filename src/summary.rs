@@ -140,6 +140,10 @@ pub struct FilterSummary {
     pub solver_failures: u64,
     /// Fallback steps before any plan was certified (nothing guaranteed those inputs).
     pub uncertified_steps: u64,
+    /// Steps certified by the filter's tightened retry: a certified plan whose `u(0)` is the
+    /// minimiser of eq. 7 with tightened bounds, not of eq. 7 itself (see
+    /// `FilterSettings::tightened_retry`).
+    pub tightened_steps: u64,
     /// Steps that solved a QP.
     pub qp_steps: u64,
     /// Step times \[us\].
@@ -158,6 +162,7 @@ impl FilterSummary {
             infeasible: stats.infeasible,
             solver_failures: stats.solver_failures,
             uncertified_steps: stats.uncertified_steps,
+            tightened_steps: stats.tightened,
             qp_steps: stats.qp_solves,
             solve_us: SolveTimes {
                 median: safeflight_core::stats::median(&stats.solve_times_us).unwrap_or(0.0),
@@ -568,13 +573,14 @@ impl Summary {
             if let Some(f) = &d.filter {
                 let _ = writeln!(
                     out,
-                    "  filter: {} in {} steps; {} ({} infeasible, {}, {} uncertified); step {:.0} us median, {:.0} us p90, {:.0} us p99, {:.0} us max; chattering {:.2} N/s",
+                    "  filter: {} in {} steps; {} ({} infeasible, {}, {} uncertified); {} certified by the tightened retry; step {:.0} us median, {:.0} us p90, {:.0} us p99, {:.0} us max; chattering {:.2} N/s",
                     counted(f.interventions, "intervention", "interventions"),
                     f.steps,
                     counted(f.fallbacks, "fallback", "fallbacks"),
                     f.infeasible,
                     counted(f.solver_failures, "solver failure", "solver failures"),
                     f.uncertified_steps,
+                    f.tightened_steps,
                     f.solve_us.median,
                     f.solve_us.p90,
                     f.solve_us.p99,

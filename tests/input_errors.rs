@@ -221,6 +221,7 @@ fn numbers_outside_their_physical_range_name_the_field_and_the_range() {
         (filtered("clearance_m: 1e308"), "filter.clearance_m", "[0, 1] m"),
         (filtered("angle_margin_rad: NaN"), "filter.angle_margin_rad", "finite"),
         (filtered("tail_weight: -1.0"), "filter.tail_weight", "[0, 1000000]"),
+        (filtered("tightened_retry: 0.9"), "filter.tightened_retry", "[0, 0.5] of each bound's half width"),
         (
             filtered("terminal: (speed_mps: (0.0, 0.1, 0.1))"),
             "filter.terminal.speed_mps[0]",

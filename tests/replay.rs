@@ -5,6 +5,7 @@
 
 use safeflight::problem_set::{Manoeuvre, problems_csv, record};
 use safeflight::replay::{FIXTURE_SETTINGS, parse_problems, parse_settings, plans_csv, replay, summary};
+use safeflight_filter::FilterStatus;
 
 const PROBLEMS: &str = include_str!("data/psf_replay_problems.csv");
 
@@ -59,6 +60,9 @@ fn the_filter_answers_the_recorded_problems_as_ipopt_does() {
 #[test]
 fn problems_of_other_manoeuvres_get_certified_plans_or_a_status() {
     let settings = parse_settings(FIXTURE_SETTINGS, "assets/filter/psf_replay.ron").unwrap();
+    let mut exact_only = settings.clone();
+    exact_only.filter.tightened_retry = 0.0;
+    let mut tightened = 0;
     for manoeuvre in [Manoeuvre::DiagonalClimb, Manoeuvre::ZigZag, Manoeuvre::Circle] {
         let (problems, _) = record(&settings, manoeuvre, 1, 500).unwrap();
         let csv = problems_csv(&problems);
@@ -74,8 +78,20 @@ fn problems_of_other_manoeuvres_get_certified_plans_or_a_status() {
             .flat_map(|p| replay(std::slice::from_ref(p), &settings).unwrap())
             .collect();
         let certified = in_order.iter().filter(|a| a.outcome.status.is_certified()).count();
-        println!("{manoeuvre:?}: {certified} of 500 certified in order");
+        // Without the tightened retry: where it certifies, the exact sequential QP fell back.
+        let without = replay(&problems, &exact_only)
+            .unwrap()
+            .iter()
+            .filter(|a| a.outcome.status.is_certified())
+            .count();
+        let by_retry = in_order.iter().filter(|a| a.outcome.status == FilterStatus::SolvedTightened).count();
+        tightened += by_retry;
+        println!(
+            "{manoeuvre:?}: {certified} of 500 certified in order ({by_retry} by the tightened retry), \
+             {without} without the retry"
+        );
         assert!(certified >= 480, "{manoeuvre:?}: only {certified} of 500 certified");
+        assert!(certified >= without, "{manoeuvre:?}: the retry lost plans ({certified} against {without})");
         for a in in_order.iter().chain(&fresh) {
             if a.outcome.status.is_certified() {
                 let p = &problems[a.k as usize];
@@ -95,6 +111,8 @@ fn problems_of_other_manoeuvres_get_certified_plans_or_a_status() {
             }
         }
     }
+    // The braking stretches of these manoeuvres hold problems the exact sequential QP misses.
+    assert!(tightened > 0, "no plan came from the tightened retry");
 }
 
 /// The fixture's problem (its README), independently of the filter's model and checks: the

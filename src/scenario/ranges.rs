@@ -55,6 +55,8 @@ pub const BRAKING_STEPS: (usize, usize) = (0, 1000);
 pub const MAX_LQR_WEIGHT: f64 = 1.0e9;
 /// Weight of the filter's plan tail (relative to `u(0)`'s, which is one).
 pub const TAIL_WEIGHT: (f64, f64) = (0.0, 1.0e6);
+/// The filter's tightened retry, a fraction of each bound's half width (0: off).
+pub const TIGHTENED_RETRY: (f64, f64) = (0.0, 0.5);
 /// The filter's look-ahead past a plan's end for moving obstacles \[s\] (or `inf`).
 pub const MOVING_LOOKAHEAD_S: (f64, f64) = (0.0, 3600.0);
 /// The wait of a blocked drone before it yields \[s\].

@@ -223,6 +223,11 @@ pub struct FilterSpec {
     /// exact eq. 7 (`u(0)` closest to `u_des` among every certified plan; more fallbacks in
     /// closed loop, see the README).
     pub tail_weight: f64,
+    /// When no plan of the exact problem is certified: one more sequential QP with the angle,
+    /// rate and velocity bounds tightened by this fraction of their half widths, then towards
+    /// the exact bounds, before falling back (0: off; see
+    /// `safeflight_filter::FilterSettings::tightened_retry`).
+    pub tightened_retry: f64,
     /// Keep the drones apart: each drone's filter keeps its plan off the other drones' plans
     /// (one after the other, in the drones' order; see `safeflight_safety::predictions`).
     pub separate_drones: bool,
@@ -244,6 +249,7 @@ impl Default for FilterSpec {
             angle_margin_rad: 1e-3,
             terminal: safeflight_filter::TerminalSetSettings::default(),
             tail_weight: 1.0,
+            tightened_retry: 0.01,
             separate_drones: true,
             moving_lookahead_s: 1.0,
         }

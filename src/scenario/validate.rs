@@ -495,5 +495,11 @@ fn filter(f: &FilterSpec) -> Result<(), Invalid> {
     if f.moving_lookahead_s != f64::INFINITY {
         within("filter.moving_lookahead_s", f.moving_lookahead_s, ranges::MOVING_LOOKAHEAD_S, "s (or inf)")?;
     }
+    within(
+        "filter.tightened_retry",
+        f.tightened_retry,
+        ranges::TIGHTENED_RETRY,
+        "of each bound's half width",
+    )?;
     within("filter.tail_weight", f.tail_weight, ranges::TAIL_WEIGHT, "")
 }

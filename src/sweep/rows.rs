@@ -89,6 +89,7 @@ const FIXED: &[(&str, Kind, bool)] = &[
     ("infeasible", Kind::Int, false),
     ("solver_failures", Kind::Int, false),
     ("uncertified_steps", Kind::Int, false),
+    ("tightened_steps", Kind::Int, false),
     ("qp_steps", Kind::Int, false),
     ("chattering_n_per_s", Kind::Float, false),
     ("filter_us_median", Kind::Float, true),
@@ -252,6 +253,7 @@ fn drone_row(mut row: Row, d: &DroneSummary) -> Row {
         put("infeasible", json!(f.infeasible));
         put("solver_failures", json!(f.solver_failures));
         put("uncertified_steps", json!(f.uncertified_steps));
+        put("tightened_steps", json!(f.tightened_steps));
         put("qp_steps", json!(f.qp_steps));
         put("chattering_n_per_s", finite(f.chattering));
         put("filter_us_median", json!(f.solve_us.median));

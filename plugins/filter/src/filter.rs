@@ -46,7 +46,14 @@
 //!    violated state bound of the next QP is first moved inwards by the linearisation error
 //!    seen there, see `back_off`; the check keeps the true bounds). Then the next nominal: a
 //!    hover hold, then a homotopy of wider terminal sets.
-//! 4. Otherwise fall back: the last certified plan's next input with feedback, then the hover
+//! 4. Otherwise the tightened retry (`tightened_retry`): the sequential QP from the shifted plan
+//!    once more with the bounds on the angles, rates and velocities tightened by a fraction of
+//!    their half widths (1 % by default), so that a plan's linearisation error up to that much
+//!    still keeps the true bounds on the rollout, then from its plan towards the exact bounds
+//!    (a tenth, a hundredth, none) while the QPs converge. The least tightened plan certified
+//!    is applied, `SolvedTightened` unless the exact bounds were reached: a certified plan, but
+//!    `u(0)` minimises eq. 7 with tightened bounds.
+//! 5. Otherwise fall back: the last certified plan's next input with feedback, then the hover
 //!    hold. `u_des` is never applied uncertified.
 //!
 //! ## Performance note

@@ -14,6 +14,11 @@ pub enum FilterStatus {
     SolvedByActiveSet,
     /// Clarabel returned `AlmostSolved` and the solution passed the constraint check.
     AlmostSolved,
+    /// No QP of the exact problem led to a certified plan, one of the tightened retry did (see
+    /// [`crate::FilterSettings::tightened_retry`]): the plan keeps every true bound on the
+    /// rollout, and `u(0)` is the minimiser of eq. 7 with the bounds tightened, not of eq. 7
+    /// itself.
+    SolvedTightened,
     /// The solver claimed success but the solution violated the constraints by more than
     /// `accept_tol`: rejected.
     SolutionRejected,
@@ -39,11 +44,13 @@ impl FilterStatus {
                 | FilterStatus::Solved
                 | FilterStatus::SolvedByActiveSet
                 | FilterStatus::AlmostSolved
+                | FilterStatus::SolvedTightened
         )
     }
 
     /// A stable numeric code for logs: 0 certified u_des, 1 solved, 2 almost solved, 3 rejected,
-    /// 4 infeasible, 5 max iterations, 6 solver failure, 7 non-finite input, 8 not verified, 9 solved by the active-set shortcut.
+    /// 4 infeasible, 5 max iterations, 6 solver failure, 7 non-finite input, 8 not verified, 9 solved by the active-set shortcut,
+    /// 10 solved with tightened bounds.
     pub fn code(self) -> u8 {
         match self {
             FilterStatus::DesiredCertified => 0,
@@ -56,6 +63,7 @@ impl FilterStatus {
             FilterStatus::NonFiniteInput => 7,
             FilterStatus::NotVerified => 8,
             FilterStatus::SolvedByActiveSet => 9,
+            FilterStatus::SolvedTightened => 10,
         }
     }
 
@@ -66,6 +74,7 @@ impl FilterStatus {
             FilterStatus::Solved => "Solved",
             FilterStatus::SolvedByActiveSet => "SolvedByActiveSet",
             FilterStatus::AlmostSolved => "AlmostSolved",
+            FilterStatus::SolvedTightened => "SolvedTightened",
             FilterStatus::SolutionRejected => "SolutionRejected",
             FilterStatus::Infeasible => "Infeasible",
             FilterStatus::MaxIterations => "MaxIterations",
@@ -82,6 +91,7 @@ impl FilterStatus {
             FilterStatus::Solved => "the QP was solved",
             FilterStatus::SolvedByActiveSet => "the QP was solved by the active-set shortcut",
             FilterStatus::AlmostSolved => "the QP was almost solved",
+            FilterStatus::SolvedTightened => "a QP with tightened bounds was solved",
             FilterStatus::SolutionRejected => "the solver's solution violated the constraints",
             FilterStatus::Infeasible => "the QP was infeasible",
             FilterStatus::MaxIterations => "the solver hit its iteration limit",

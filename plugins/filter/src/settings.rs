@@ -205,6 +205,19 @@ pub struct FilterSettings {
     /// then from the plan of a QP with a wider terminal set (a homotopy towards the true one)
     /// before falling back. Off: one sequential QP a step.
     pub retry_nominals: bool,
+    /// When no nominal finds a certified plan of the exact problem, one more sequential QP from
+    /// the shifted plan with every bound on the angles, rates and velocities tightened by this
+    /// fraction of its half width (positions and inputs as they are), then from its plan with a
+    /// tenth and a hundredth of that, and the exact bounds (see the filter's `solve`). Each plan
+    /// is checked on the rollout against the true bounds, so a tightened QP's plan is
+    /// certified; where the QPs to the exact bounds do not converge, the step applies the
+    /// least tightened certified plan (status [`crate::FilterStatus::SolvedTightened`]: not the
+    /// exact minimiser of eq. 7) instead of falling back. Such plans exist well inside the
+    /// bounds: IPOPT solves the problems the exact sequential QP misses with every bound
+    /// tightened by 1e-3. 0: off, the step falls back. Default 0.01: on problems recorded
+    /// from the braking manoeuvres (`record-problems`, diagonal-climb and zig-zag, seed 1) it
+    /// certified 499 and 498 of 500 where the exact QPs alone certify 492 and 489.
+    pub tightened_retry: f64,
     /// Before Clarabel, solve the first-input QP by the dual active-set method, warm-started
     /// from the previous step's active set (shifted); exact when it returns (see `active_set`).
     pub active_set_shortcut: bool,
@@ -265,6 +278,7 @@ impl Default for FilterSettings {
             sqp_back_off: false,
             sqp_shooting: false,
             retry_nominals: true,
+            tightened_retry: 0.01,
             active_set_shortcut: true,
             active_set_max_iter: 300,
             solver_tol: 1e-7,
@@ -417,6 +431,12 @@ impl FilterSettings {
             "must be in (0, 1e-2)",
         )?;
         check("max_qp_solves", self.max_qp_solves as f64, self.max_qp_solves >= 1, "must be >= 1")?;
+        check(
+            "tightened_retry",
+            self.tightened_retry,
+            (0.0..=0.5).contains(&self.tightened_retry),
+            "must be in [0, 0.5] (a fraction of each bound's half width; 0: off)",
+        )?;
         check("solver_max_iter", self.solver_max_iter as f64, self.solver_max_iter >= 1, "must be >= 1")?;
         pos("accept_tol", self.accept_tol)?;
         nonneg("tail_proximal_weight", self.tail_proximal_weight)?;

@@ -9,7 +9,14 @@ use safeflight_vehicle::StateExt;
 fn active_set_shortcut_matches_clarabel_along_a_closed_loop_run() {
     let m = model();
     let k = controller_gain(&m);
-    let fast = FilterSettings { max_qp_solves: 1, certify_desired_first: false, ..Default::default() };
+    // One QP a step and no tightened retry: where that QP's plan fails its check, both fall
+    // back alike (with the retry, a step's plan would come from other QPs in each filter).
+    let fast = FilterSettings {
+        max_qp_solves: 1,
+        certify_desired_first: false,
+        tightened_retry: 0.0,
+        ..Default::default()
+    };
     let slow = FilterSettings { active_set_shortcut: false, ..fast.clone() };
     let mut a = PredictiveFilter::new(m.clone(), fast).unwrap();
     let mut b = PredictiveFilter::new(m.clone(), slow).unwrap();

@@ -160,4 +160,11 @@ fn settings_are_validated_with_typed_errors() {
         PredictiveFilter::new(m.clone(), s),
         Err(FilterError::Settings(SettingsError::TubeTooWide { .. }))
     ));
+    for bad in [-0.1, 0.6, f64::NAN] {
+        let s = FilterSettings { tightened_retry: bad, ..Default::default() };
+        assert!(matches!(
+            PredictiveFilter::new(m.clone(), s),
+            Err(FilterError::Settings(SettingsError::OutOfRange { field: "tightened_retry", .. }))
+        ));
+    }
 }

@@ -47,6 +47,9 @@ pub struct FilterStats {
     pub solver_failures: u64,
     /// Fallback steps before any plan was certified (nothing guaranteed the input).
     pub uncertified_steps: u64,
+    /// Steps certified by the tightened retry ([`FilterStatus::SolvedTightened`]: a certified
+    /// plan, not the exact minimiser of eq. 7).
+    pub tightened: u64,
     /// Moving obstacles (boxes and other drones) the filter kept its plans off, summed over
     /// the steps: over `steps`, the mean number of neighbours.
     pub moving_near_sum: u64,
@@ -80,6 +83,7 @@ impl FilterStats {
             FilterStatus::MaxIterations | FilterStatus::SolverFailure | FilterStatus::SolutionRejected
         ));
         self.uncertified_steps += u64::from(out.fallback == Some(FallbackKind::NoCertifiedPlan));
+        self.tightened += u64::from(out.status == FilterStatus::SolvedTightened);
         self.solve_times_us.push(out.solve_time_us);
         if let Some(prev) = self.last_u_safe {
             self.input_rate_sq_sum += ((out.u_safe - prev) * self.control_rate_hz).norm_squared();

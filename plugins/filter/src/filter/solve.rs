@@ -81,7 +81,7 @@ impl PredictiveFilter {
         let mut failure = None;
         let nominals = if self.settings.retry_nominals { &NOMINALS[..] } else { &NOMINALS[..1] };
         for &nominal in nominals {
-            match self.sequential_qp(req, nominal, &mut tally) {
+            match self.sequential_qp(req, nominal, &mut tally, 0.0) {
                 Ok(status) => {
                     let mut out = self.outcome(
                         self.nom_u[0],
@@ -102,24 +102,87 @@ impl PredictiveFilter {
                 }
             }
         }
+        if let Some(status) = self.tightened_retry(req, &mut tally) {
+            let u0 = self.plan.as_ref().expect("the retry accepted a plan").inputs[0];
+            let mut out = self.outcome(u0, u_des, status, tally.iterations, tally.solves, None, started);
+            if !tally.clarabel {
+                out.qp_time_us = 0.0;
+            }
+            return out;
+        }
         let status = failure.unwrap_or(FilterStatus::NotVerified);
         self.fallback(x, u_des, status, tally.iterations, tally.solves, started)
     }
 
+    /// The last try before a fallback (see [`crate::FilterSettings::tightened_retry`]): the
+    /// sequential QP from the shifted plan with the bounds tightened by `ρ` of their half
+    /// widths, where a plan's linearisation error up to that much still keeps the true bounds
+    /// on its rollout; then from each accepted plan with `ρ` times [`TIGHTENED_STEPS`], down to
+    /// the exact bounds, while the QPs converge. `Some` with the status of the least tightened
+    /// plan accepted (that plan is the filter's), `None` when none was.
+    fn tightened_retry(&mut self, req: &FilterRequest<'_>, tally: &mut Tally) -> Option<FilterStatus> {
+        let rho = self.settings.tightened_retry;
+        if rho <= 0.0 {
+            return None;
+        }
+        self.sequential_qp(req, Nominal::ShiftedPlan, tally, rho).ok()?;
+        let mut status = FilterStatus::SolvedTightened;
+        for factor in TIGHTENED_STEPS {
+            match self.sequential_qp(req, Nominal::AcceptedPlan, tally, rho * factor) {
+                Ok(exact) if factor == 0.0 => status = exact,
+                Ok(_) => {}
+                Err(_) => break,
+            }
+        }
+        Some(status)
+    }
+
+    /// The active set of this step's accepted plan, as row indices of the current layout.
+    fn accepted_active_rows(&self) -> Vec<usize> {
+        let mut out = Vec::new();
+        for &(row, obstacle) in &self.active_rows {
+            match (row, obstacle) {
+                (Row::Plane { i, .. }, Some(o)) => {
+                    out.extend(self.position.plane_row_for(&self.layout, i, o))
+                }
+                (Row::Plane { .. }, None) => {}
+                _ => out.extend(self.layout.row_index(&row)),
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
     /// The sequential QP from `nominal`: up to `max_qp_solves` QPs, each linearised around the
-    /// rollout of the last one, until a plan passes its certificate on the rollout. On success
-    /// the plan is the filter's and the status says which solver found it.
+    /// rollout of the last one, until a plan passes its certificate on the rollout. The QPs'
+    /// bounds on the angles, rates and velocities are tightened by `tightening` of their half
+    /// widths (the certificate keeps the true ones). On success the plan is the filter's and
+    /// the status says which solver found it.
     fn sequential_qp(
         &mut self,
         req: &FilterRequest<'_>,
         nominal: Nominal,
         tally: &mut Tally,
+        tightening: f64,
     ) -> Result<FilterStatus, FilterStatus> {
         let (x, space) = (req.state, req.free_space);
         self.qp_lo.copy_from_slice(&self.x_lo);
         self.qp_hi.copy_from_slice(&self.x_hi);
+        if tightening > 0.0 {
+            for (lo, hi) in self.qp_lo.iter_mut().zip(self.qp_hi.iter_mut()) {
+                for c in StateIndex::VEL..N_STATES {
+                    let half = 0.5 * (hi[c] - lo[c]);
+                    if half.is_finite() {
+                        lo[c] += tightening * half;
+                        hi[c] -= tightening * half;
+                    }
+                }
+            }
+        }
         let (mut dropped, mut guess) = match nominal {
             Nominal::ShiftedPlan => (self.rollout(None, x, None, true), self.shifted_active_rows()),
+            Nominal::AcceptedPlan => (self.rollout(None, x, None, true), self.accepted_active_rows()),
             Nominal::HoverHold => (self.rollout(Some(&Plan::hold(x)), x, None, true), Vec::new()),
             Nominal::RelaxedTerminal => (self.rollout(Some(&Plan::hold(x)), x, None, true), Vec::new()),
         };
@@ -397,6 +460,8 @@ enum Nominal {
     /// The hover hold, then the plan of a QP with a wider terminal set (see
     /// [`PredictiveFilter::relaxed_terminal_nominal`]).
     RelaxedTerminal,
+    /// The plan this step accepted already (a step of the tightened retry), from its start.
+    AcceptedPlan,
 }
 
 /// The nominals a step tries, in order.
@@ -405,6 +470,10 @@ const NOMINALS: [Nominal; 3] = [Nominal::ShiftedPlan, Nominal::HoverHold, Nomina
 /// How many times wider the terminal sets of [`Nominal::RelaxedTerminal`]'s first QPs are, in
 /// turn (each QP linearised around the rollout of the last).
 const RELAXED_TERMINAL_FACTORS: [f64; 7] = [8.0, 5.0, 3.5, 2.5, 1.8, 1.35, 1.1];
+
+/// The tightened retry's tightenings after its first, as fractions of the first: each QP
+/// sequence starts from the last one's plan, the last keeps the exact bounds.
+const TIGHTENED_STEPS: [f64; 3] = [0.1, 0.01, 0.0];
 
 /// How exactly [`PredictiveFilter::solve_qp`] must solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
