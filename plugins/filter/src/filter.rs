@@ -50,9 +50,10 @@
 //!    once more with the bounds on the angles, rates and velocities tightened by a fraction of
 //!    their half widths (1 % by default), so that a plan's linearisation error up to that much
 //!    still keeps the true bounds on the rollout, then from its plan towards the exact bounds
-//!    (a tenth, a hundredth, none) while the QPs converge. The least tightened plan certified
-//!    is applied, `SolvedTightened` unless the exact bounds were reached: a certified plan, but
-//!    `u(0)` minimises eq. 7 with tightened bounds.
+//!    (a tenth, a hundredth, none) while the QPs converge, each failed QP plan approached from
+//!    the certified one by the longest step that stays certified (so the cost only goes down).
+//!    The last certified plan is applied, `SolvedTightened` unless the exact bounds were
+//!    reached: a certified plan, but not the exact minimiser of eq. 7.
 //! 5. Otherwise fall back: the last certified plan's next input with feedback, then the hover
 //!    hold. `u_des` is never applied uncertified.
 //!

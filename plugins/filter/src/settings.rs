@@ -208,15 +208,18 @@ pub struct FilterSettings {
     /// When no nominal finds a certified plan of the exact problem, one more sequential QP from
     /// the shifted plan with every bound on the angles, rates and velocities tightened by this
     /// fraction of its half width (positions and inputs as they are), then from its plan with a
-    /// tenth and a hundredth of that, and the exact bounds (see the filter's `solve`). Each plan
-    /// is checked on the rollout against the true bounds, so a tightened QP's plan is
-    /// certified; where the QPs to the exact bounds do not converge, the step applies the
-    /// least tightened certified plan (status [`crate::FilterStatus::SolvedTightened`]: not the
-    /// exact minimiser of eq. 7) instead of falling back. Such plans exist well inside the
-    /// bounds: IPOPT solves the problems the exact sequential QP misses with every bound
-    /// tightened by 1e-3. 0: off, the step falls back. Default 0.01: on problems recorded
-    /// from the braking manoeuvres (`record-problems`, diagonal-climb and zig-zag, seed 1) it
-    /// certified 499 and 498 of 500 where the exact QPs alone certify 492 and 489.
+    /// tenth and a hundredth of that, and the exact bounds (see the filter's `solve`), each QP
+    /// plan that fails its check approached from the certified plan by the longest step that
+    /// stays certified. Each plan is checked on the rollout against the true bounds, so a
+    /// tightened QP's plan is certified; where the QPs to the exact bounds do not converge,
+    /// the step applies the last certified plan (status
+    /// [`crate::FilterStatus::SolvedTightened`]: not the exact minimiser of eq. 7) instead of
+    /// falling back. Such plans exist well inside the bounds: IPOPT solves the problems the
+    /// exact sequential QP misses with every bound tightened by 1e-3. 0: off, the step falls
+    /// back. Default 0.01: on the fixture and on problems recorded from the braking manoeuvres
+    /// (`record-problems`, diagonal-climb and zig-zag, seed 1, recorded without the retry) it
+    /// certified 500, 500 and 497 of 500 where the exact QPs alone certify 498, 492 and 489
+    /// (0.003: 499, 496, 496; 0.03: 498, 495, 495).
     pub tightened_retry: f64,
     /// Before Clarabel, solve the first-input QP by the dual active-set method, warm-started
     /// from the previous step's active set (shifted); exact when it returns (see `active_set`).

@@ -118,8 +118,11 @@ impl PredictiveFilter {
     /// sequential QP from the shifted plan with the bounds tightened by `ρ` of their half
     /// widths, where a plan's linearisation error up to that much still keeps the true bounds
     /// on its rollout; then from each accepted plan with `ρ` times [`TIGHTENED_STEPS`], down to
-    /// the exact bounds, while the QPs converge. `Some` with the status of the least tightened
-    /// plan accepted (that plan is the filter's), `None` when none was.
+    /// the exact bounds, while the QPs converge. From a certified plan, a QP plan that fails
+    /// its check is not only the next linearisation point: the longest certified step towards
+    /// it is taken first (see [`Self::certified_step_towards`]), so the plan's cost only goes
+    /// down. `Some` with the status of the last plan accepted (that plan is the filter's),
+    /// `None` when none was.
     fn tightened_retry(&mut self, req: &FilterRequest<'_>, tally: &mut Tally) -> Option<FilterStatus> {
         let rho = self.settings.tightened_retry;
         if rho <= 0.0 {
@@ -236,6 +239,17 @@ impl PredictiveFilter {
                 return Ok(answer.status);
             }
             need_exact |= certified;
+            if nominal == Nominal::AcceptedPlan && !certified && solve < max_solves {
+                // From a certified plan, a failed QP plan still points to a lower cost: the
+                // longest certified step towards it is the next plan and linearisation point.
+                if let Some(rolled) = self.certified_step_towards(&qp_plan, req) {
+                    dropped = rolled;
+                    progress = SqpProgress::new(self.settings.sqp_shooting);
+                    self.set_corridors(space);
+                    guess = answer.active;
+                    continue;
+                }
+            }
             if solve < max_solves {
                 if self.settings.sqp_back_off {
                     self.back_off(&qp_plan);
@@ -255,6 +269,31 @@ impl PredictiveFilter {
             }
         }
         Err(FilterStatus::NotVerified)
+    }
+
+    /// The longest of the steps [`CERTIFIED_STEPS`] from the filter's plan (certified this
+    /// step) towards `target` whose rollout (with Jacobians) is certified: that rollout becomes
+    /// the filter's plan, and what it dropped from the QP's pattern is returned. `None` (the
+    /// plan kept) when no step certifies. Since the target's `u(0)` costs no more than the
+    /// plan's and the cost is convex, each such step lowers the cost or keeps it.
+    fn certified_step_towards(&mut self, target: &Plan, req: &FilterRequest<'_>) -> Option<f64> {
+        let from = self.plan.clone().expect("a plan exists during a step");
+        let t = self.settings.horizon;
+        for alpha in CERTIFIED_STEPS {
+            let blend = Plan {
+                inputs: (0..t)
+                    .map(|i| from.inputs[i] + alpha * (target.inputs[i] - from.inputs[i]))
+                    .collect(),
+                states: from.states.iter().zip(&target.states).map(|(a, b)| a + alpha * (b - a)).collect(),
+                cursor: 0,
+            };
+            let dropped = self.rollout(Some(&blend), req.state, None, true);
+            if self.rollout_is_certified(req.free_space) {
+                self.accept_nominal_as_plan();
+                return Some(dropped);
+            }
+        }
+        None
     }
 
     /// The largest change of an input the QP solution `z` makes to its nominal \[N\].
@@ -474,6 +513,9 @@ const RELAXED_TERMINAL_FACTORS: [f64; 7] = [8.0, 5.0, 3.5, 2.5, 1.8, 1.35, 1.1];
 /// The tightened retry's tightenings after its first, as fractions of the first: each QP
 /// sequence starts from the last one's plan, the last keeps the exact bounds.
 const TIGHTENED_STEPS: [f64; 3] = [0.1, 0.01, 0.0];
+
+/// The steps [`PredictiveFilter::certified_step_towards`] tries, longest first.
+const CERTIFIED_STEPS: [f64; 3] = [0.5, 0.25, 0.125];
 
 /// How exactly [`PredictiveFilter::solve_qp`] must solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
