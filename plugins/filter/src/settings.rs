@@ -207,8 +207,9 @@ pub struct FilterSettings {
     pub retry_nominals: bool,
     /// When no nominal finds a certified plan of the exact problem, one more sequential QP from
     /// the shifted plan with every bound on the angles, rates and velocities tightened by this
-    /// fraction of its half width (positions and inputs as they are), then from its plan with a
-    /// tenth and a hundredth of that, and the exact bounds (see the filter's `solve`), each QP
+    /// fraction of its half width (positions and inputs as they are; if it finds nothing, 0.3
+    /// and 3 times this), then from its plan with a tenth and a hundredth of that tightening,
+    /// and the exact bounds (see the filter's `solve`), each QP
     /// plan that fails its check approached from the certified plan by the longest step that
     /// stays certified. Each plan is checked on the rollout against the true bounds, so a
     /// tightened QP's plan is certified; where the QPs to the exact bounds do not converge,

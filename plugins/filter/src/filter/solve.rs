@@ -117,8 +117,9 @@ impl PredictiveFilter {
     /// The last try before a fallback (see [`crate::FilterSettings::tightened_retry`]): the
     /// sequential QP from the shifted plan with the bounds tightened by `ρ` of their half
     /// widths, where a plan's linearisation error up to that much still keeps the true bounds
-    /// on its rollout; then from each accepted plan with `ρ` times [`TIGHTENED_STEPS`], down to
-    /// the exact bounds, while the QPs converge. From a certified plan, a QP plan that fails
+    /// on its rollout (then, if it finds nothing, by the other multiples of `ρ` in
+    /// [`TIGHTENED_FIRST`]); then from each accepted plan with that tightening times
+    /// [`TIGHTENED_STEPS`], down to the exact bounds, while the QPs converge. From a certified plan, a QP plan that fails
     /// its check is not only the next linearisation point: the longest certified step towards
     /// it is taken first (see [`Self::certified_step_towards`]), so the plan's cost only goes
     /// down. `Some` with the status of the last plan accepted (that plan is the filter's),
@@ -128,10 +129,13 @@ impl PredictiveFilter {
         if rho <= 0.0 {
             return None;
         }
-        self.sequential_qp(req, Nominal::ShiftedPlan, tally, rho).ok()?;
+        let first = TIGHTENED_FIRST
+            .iter()
+            .map(|f| (f * rho).min(MAX_TIGHTENING))
+            .find(|&tightening| self.sequential_qp(req, Nominal::ShiftedPlan, tally, tightening).is_ok())?;
         let mut status = FilterStatus::SolvedTightened;
         for factor in TIGHTENED_STEPS {
-            match self.sequential_qp(req, Nominal::AcceptedPlan, tally, rho * factor) {
+            match self.sequential_qp(req, Nominal::AcceptedPlan, tally, first * factor) {
                 Ok(exact) if factor == 0.0 => status = exact,
                 Ok(_) => {}
                 Err(_) => break,
@@ -509,6 +513,16 @@ const NOMINALS: [Nominal; 3] = [Nominal::ShiftedPlan, Nominal::HoverHold, Nomina
 /// How many times wider the terminal sets of [`Nominal::RelaxedTerminal`]'s first QPs are, in
 /// turn (each QP linearised around the rollout of the last).
 const RELAXED_TERMINAL_FACTORS: [f64; 7] = [8.0, 5.0, 3.5, 2.5, 1.8, 1.35, 1.1];
+
+/// The tightened retry's first sequential QP: its tightening in multiples of
+/// `tightened_retry`, tried in turn until one certifies a plan (at most [`MAX_TIGHTENING`]).
+/// Which one does is not monotone in the tightening: on the fixture, three copies of it with
+/// the states moved by 1e-6 and ten sets recorded with `record-problems`, the replay with the
+/// second and third certified 0-7 problems a set more than with the first alone (24 in all).
+const TIGHTENED_FIRST: [f64; 3] = [1.0, 0.3, 3.0];
+
+/// The largest tightening, a fraction of each bound's half width.
+const MAX_TIGHTENING: f64 = 0.5;
 
 /// The tightened retry's tightenings after its first, as fractions of the first: each QP
 /// sequence starts from the last one's plan, the last keeps the exact bounds.
