@@ -219,8 +219,9 @@ pub struct FilterSettings {
     /// exact sequential QP misses with every bound tightened by 1e-3. 0: off, the step falls
     /// back. Default 0.01: on the fixture and on problems recorded from the braking manoeuvres
     /// (`record-problems`, diagonal-climb and zig-zag, seed 1, recorded without the retry) it
-    /// certified 500, 500 and 497 of 500 where the exact QPs alone certify 498, 492 and 489
-    /// (0.003: 499, 496, 496; 0.03: 498, 495, 495).
+    /// certified 500, 500 and 500 of 500 where the exact QPs alone certify 498, 492 and 489
+    /// (0.01 alone, without the 0.3 and 3 times: 500, 500, 497; 0.003 alone: 499, 496, 496;
+    /// 0.03 alone: 498, 495, 495).
     pub tightened_retry: f64,
     /// Before Clarabel, solve the first-input QP by the dual active-set method, warm-started
     /// from the previous step's active set (shifted); exact when it returns (see `active_set`).
