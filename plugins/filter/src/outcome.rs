@@ -16,8 +16,8 @@ pub enum FilterStatus {
     AlmostSolved,
     /// No QP of the exact problem led to a certified plan, one of the tightened retry did (see
     /// [`crate::FilterSettings::tightened_retry`]): the plan keeps every true bound on the
-    /// rollout, and `u(0)` is the minimiser of eq. 7 with the bounds tightened, not of eq. 7
-    /// itself.
+    /// rollout, but `u(0)` is not the exact minimiser of eq. 7 (it minimises eq. 7 with the
+    /// bounds tightened, or lies on a certified step towards such a minimiser).
     SolvedTightened,
     /// The solver claimed success but the solution violated the constraints by more than
     /// `accept_tol`: rejected.
