@@ -140,9 +140,8 @@ pub struct FilterSummary {
     pub solver_failures: u64,
     /// Fallback steps before any plan was certified (nothing guaranteed those inputs).
     pub uncertified_steps: u64,
-    /// Steps certified by the filter's tightened retry: a certified plan whose `u(0)` is the
-    /// minimiser of eq. 7 with tightened bounds, not of eq. 7 itself (see
-    /// `FilterSettings::tightened_retry`).
+    /// Steps certified by the filter's tightened retry: a certified plan, not the exact
+    /// minimiser of eq. 7 (see `FilterSettings::tightened_retry`).
     pub tightened_steps: u64,
     /// Steps that solved a QP.
     pub qp_steps: u64,

@@ -296,6 +296,11 @@ impl DualActiveSet {
         self.chol[r * self.n + c]
     }
 
+    /// Row `r` of `L` up to and including its diagonal.
+    fn l_row(&self, r: usize) -> &[f64] {
+        &self.chol[r * self.n..r * self.n + r + 1]
+    }
+
     /// The scaled normal of row `k` into `self.row` (zero past its prefix); returns the prefix
     /// length.
     fn load_row(&mut self, layout: &QpLayout, k: usize) -> usize {
@@ -319,7 +324,7 @@ impl DualActiveSet {
             self.nta.push(dot(nj, &self.row, l));
         }
         for j in 0..n_a {
-            let s = forward_entry(&self.chol[j * self.n..j * self.n + j + 1], &self.y, self.nta[j]);
+            let s = forward_entry(self.l_row(j), &self.y, self.nta[j]);
             self.y.push(s);
         }
     }
@@ -450,7 +455,7 @@ impl DualActiveSet {
             // λ = M^-1 (N'v_0 - b_W)
             self.y.clear();
             for j in 0..self.active.len() {
-                let s = forward_entry(&self.chol[j * self.n..j * self.n + j + 1], &self.y, self.rhs[j]);
+                let s = forward_entry(self.l_row(j), &self.y, self.rhs[j]);
                 self.y.push(s);
             }
             self.back_substitute();

@@ -82,36 +82,34 @@ impl PredictiveFilter {
         let nominals = if self.settings.retry_nominals { &NOMINALS[..] } else { &NOMINALS[..1] };
         for &nominal in nominals {
             match self.sequential_qp(req, nominal, &mut tally, 0.0) {
-                Ok(status) => {
-                    let mut out = self.outcome(
-                        self.nom_u[0],
-                        u_des,
-                        status,
-                        tally.iterations,
-                        tally.solves,
-                        None,
-                        started,
-                    );
-                    if !tally.clarabel {
-                        out.qp_time_us = 0.0;
-                    }
-                    return out;
-                }
+                Ok(status) => return self.solved_outcome(u_des, status, &tally, started),
                 Err(status) => {
                     failure.get_or_insert(status);
                 }
             }
         }
         if let Some(status) = self.tightened_retry(req, &mut tally) {
-            let u0 = self.plan.as_ref().expect("the retry accepted a plan").inputs[0];
-            let mut out = self.outcome(u0, u_des, status, tally.iterations, tally.solves, None, started);
-            if !tally.clarabel {
-                out.qp_time_us = 0.0;
-            }
-            return out;
+            return self.solved_outcome(u_des, status, &tally, started);
         }
         let status = failure.unwrap_or(FilterStatus::NotVerified);
         self.fallback(x, u_des, status, tally.iterations, tally.solves, started)
+    }
+
+    /// The outcome of a step whose plan a sequential QP accepted: its first input, and Clarabel's
+    /// time only if Clarabel solved one of the step's QPs.
+    fn solved_outcome(
+        &self,
+        u_des: &Input,
+        status: FilterStatus,
+        tally: &Tally,
+        started: Instant,
+    ) -> FilterOutcome {
+        let u0 = self.plan.as_ref().expect("a sequential QP accepted a plan").inputs[0];
+        let mut out = self.outcome(u0, u_des, status, tally.iterations, tally.solves, None, started);
+        if !tally.clarabel {
+            out.qp_time_us = 0.0;
+        }
+        out
     }
 
     /// The last try before a fallback (see [`crate::FilterSettings::tightened_retry`]): the
