@@ -498,6 +498,18 @@ pub fn check_report(loaded: &LoadedScenario, app: &App) -> String {
                         c.planner_margin_m, c.filter_clearance_m
                     );
                 }
+                let room = f.0.terminal_speed_room();
+                if room.iter().any(|(bound, left)| left < bound) {
+                    let list = |v: [f64; 3]| v.map(|x| format!("{x:.3}")).join(", ");
+                    let largest = PredictiveFilter::largest_terminal_speed_mps(&v.0, fs)
+                        .map_or("-".to_owned(), |s| format!("({})", list(s)));
+                    let _ = write!(
+                        out,
+                        "; terminal speed box after the tube ({}) of ({}) m/s (this filter admits up to {largest})",
+                        list(room.map(|r| r.1)),
+                        list(room.map(|r| r.0))
+                    );
+                }
                 if (fs.horizon as f64) * fs.dt_s < SHORT_HORIZON_S {
                     let _ = write!(
                         out,

@@ -115,6 +115,8 @@ fn check_prints_the_filters_horizon_and_notes_a_short_one() {
     assert!(fast.contains("(0.10 ms integration lead)"), "{text}");
     assert!(usual.contains("filter horizon 20 steps (0.40 s)") && !usual.contains("note:"), "{text}");
     assert!(usual.contains("(0.50 ms integration lead)"), "{text}");
+    // paper_maze's 2 mN box: what its tube leaves of S_T, and how wide S_T could be.
+    assert!(usual.contains("terminal speed box after the tube (0.029, 0.029, 0.017) of (0.050, 0.050, 0.030) m/s (this filter admits up to ("), "{text}");
 }
 
 #[test]

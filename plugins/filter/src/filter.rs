@@ -426,6 +426,47 @@ impl PredictiveFilter {
         Some(lo)
     }
 
+    /// The largest terminal speed box \[m/s\] of the shape of `settings`' (its speeds scaled by
+    /// one factor, everything else kept) with which a filter can be built: its terminal law
+    /// stays admissible and the tube leaves the bounds non-empty. `None` when `settings`' own
+    /// box cannot. Bisection on the factor to 1e-4.
+    pub fn largest_terminal_speed_mps(model: &QuadrotorModel, settings: &FilterSettings) -> Option<[f64; 3]> {
+        let speeds = settings.terminal.speed_mps;
+        let scaled = |f: f64| speeds.map(|v| v * f);
+        let builds = |f: f64| {
+            let mut s = settings.clone();
+            s.terminal.speed_mps = scaled(f);
+            s.validate().is_ok() && Self::bounds_exist(model, &s)
+        };
+        if !builds(1.0) {
+            return None;
+        }
+        let (mut lo, mut hi) = (1.0, 2.0);
+        while builds(hi) {
+            (lo, hi) = (hi, 2.0 * hi);
+            if hi > 1e6 {
+                return Some(scaled(lo));
+            }
+        }
+        while hi - lo > 1e-4 * lo {
+            let mid = 0.5 * (lo + hi);
+            if builds(mid) { lo = mid } else { hi = mid }
+        }
+        Some(scaled(lo))
+    }
+
+    /// The terminal set's speed bound on each axis \[m/s\] and what the disturbance tube, grown
+    /// over the horizon and the braking tail, leaves of it for the plan's nominal: `(bound,
+    /// left)`.
+    pub fn terminal_speed_room(&self) -> [(f64, f64); 3] {
+        let n = self.settings.horizon + self.settings.tail_steps();
+        std::array::from_fn(|i| {
+            let c = StateIndex::VEL + i;
+            let left = self.base_hi[n][c] + self.margins[c];
+            (left + self.tube.state[n][c], left)
+        })
+    }
+
     /// Whether the tube and the terminal set of `settings` leave every bound of the QP non-empty.
     fn bounds_exist(model: &QuadrotorModel, settings: &FilterSettings) -> bool {
         let (a_h, b_h) = model.hover_discrete_jacobians(settings.dt_s);

@@ -168,3 +168,46 @@ fn settings_are_validated_with_typed_errors() {
         ));
     }
 }
+
+/// The terminal speed box after the tube is S_T less the tube's tightening at the end of the
+/// braking tail, and the largest box of its shape that `largest_terminal_speed_mps` reports
+/// builds a filter, where one a per cent wider does not.
+#[test]
+fn the_terminal_speed_room_and_the_largest_admissible_box() {
+    let m = model();
+    // `paper_maze_wind`'s filter with its old terminal set.
+    let mut settings = FilterSettings {
+        disturbance: DisturbanceBounds { force_n: [3e-3, 0.0, 0.0], torque_nm: [0.0; 3] },
+        ..Default::default()
+    };
+    settings.terminal.speed_mps = [0.05; 3];
+    settings.terminal.tilt_rad = [0.03; 2];
+    settings.terminal.body_rate_radps = [0.3, 0.3, 0.1];
+    let f = PredictiveFilter::new(m.clone(), settings.clone()).unwrap();
+    let n = settings.horizon + settings.tail_steps();
+    let room = f.terminal_speed_room();
+    for (i, (bound, left)) in room.iter().enumerate() {
+        assert!((bound - settings.terminal.speed_mps[i]).abs() < 1e-12, "{room:?}");
+        let tightening = f.tube().state[n][3 + i];
+        assert!((bound - left - tightening).abs() < 1e-12, "{room:?}");
+    }
+    // The force along x only: y and z keep their bounds, x loses most of its own.
+    assert!(room[0].1 < 0.6 * room[0].0 && room[1].1 == room[1].0, "{room:?}");
+
+    let largest = PredictiveFilter::largest_terminal_speed_mps(&m, &settings).unwrap();
+    let ratio = largest[0] / settings.terminal.speed_mps[0];
+    assert!(ratio > 1.0, "{largest:?}");
+    for (l, s) in largest.iter().zip(settings.terminal.speed_mps) {
+        assert!((l / s - ratio).abs() < 1e-12, "the shape is kept: {largest:?}");
+    }
+    let with = |speeds: [f64; 3]| {
+        let mut s = settings.clone();
+        s.terminal.speed_mps = speeds;
+        PredictiveFilter::new(m.clone(), s)
+    };
+    assert!(with(largest).is_ok());
+    assert!(matches!(
+        with(largest.map(|v| v * 1.01)),
+        Err(FilterError::Settings(SettingsError::TerminalSetNotAdmissible { .. }))
+    ));
+}
