@@ -302,7 +302,7 @@ impl PredictiveFilter {
         };
         let sigma = 0.5 * (pmax - pmin);
         let planes = settings.corridor.max_planes;
-        let tail = if n > t {
+        let mut tail = if n > t {
             let ts = &settings.terminal;
             let gain =
                 discrete_lqr_gain(&a_h, &b_h, &ts.braking_q, ts.braking_r).map_err(SettingsError::from)?;
@@ -347,8 +347,15 @@ impl PredictiveFilter {
             (&filter_lo, &filter_hi),
             (&mut qp_lo, &mut qp_hi),
         );
-        if let Some(tail) = &tail {
-            tail.write_rows(&mut layout, &position, (&qp_lo, &qp_hi), (&u_lo, &u_hi), (&nom_x, &nom_u));
+        if let Some(tail) = &mut tail {
+            tail.write_rows(
+                &predictor,
+                &mut layout,
+                &position,
+                (&qp_lo, &qp_hi),
+                (&u_lo, &u_hi),
+                (&nom_x, &nom_u),
+            );
         }
         layout.set_vectors(
             &nom_x,

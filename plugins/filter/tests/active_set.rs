@@ -38,8 +38,9 @@ fn active_set_shortcut_matches_clarabel_along_a_closed_loop_run() {
     println!("compared {compared} steps, largest |u_active_set - u_clarabel| = {worst:.2e} N");
     assert!(compared > 40, "only {compared} steps compared");
     // Both filters see the same states but keep their own plans (nominals), which differ by
-    // Clarabel's tolerance (measured 1.1e-5 N with the braking tail's rows); the answers agree
-    // far below the motor resolution.
-    assert!(worst < 2e-5, "{worst}");
+    // Clarabel's tolerance, and the braking tail's rows are linearised along each one's own
+    // nominal (measured 2.2e-5 N; 1.1e-5 N with the hover-linear rows); the answers agree far
+    // below the motor resolution.
+    assert!(worst < 5e-5, "{worst}");
     assert!(x.position().norm() > 0.5, "the drone should have moved");
 }

@@ -364,10 +364,11 @@ impl PredictiveFilter {
                 (&self.model_lo[..], &self.model_hi[..])
             }
         };
-        if let Some(tail) = &self.tail {
+        if let Some(tail) = &mut self.tail {
             let bounds = (lo, hi);
             let nominal = (&self.nom_x[..], &self.nom_u[..]);
-            tail.write_rows(&mut self.layout, &self.position, bounds, (&self.u_lo, &self.u_hi), nominal);
+            let limits = (&self.u_lo[..], &self.u_hi[..]);
+            tail.write_rows(&self.predictor, &mut self.layout, &self.position, bounds, limits, nominal);
         }
         self.layout.set_vectors(
             &self.nom_x,

@@ -9,27 +9,32 @@
 //! terminal law holds), so the plan followed by its tail is a certificate like any other; the
 //! tail is part of the plan, and the backup follows it.
 //!
-//! On the hover linearisation (at zero yaw) the tail is linear in `x(T)`: with `S` the selector
-//! of the held components (position, yaw) and `Φ_f = A - B K_f`,
+//! The tail is a function of `x(T)` alone, so each of its constraints is one row of the QP
+//! with twelve entries: the bounded quantity on the nominal's tail (rolled out on the
+//! prediction model, so the rows are exact at the nominal) plus `w'δx(T)`, its first-order
+//! change with the state at `T`. That change is the tail's derivative along the nominal's own
+//! tail ([`BrakingTail::linearise_along`]): with `S` the selector of the held components
+//! (position, yaw), the step Jacobians `(A_j, B_j)` of the prediction model along the tail and
+//! `D_j` the motors not at a limit,
 //!
 //! ```text
-//! x(T+j) = G_j x(T),   G_j = S + Φ_f^j (I - S),       u(T+j) = u_hover + H_j x(T),   H_j = -K_f Φ_f^j (I - S)
+//! G_0 = I,   H_j = -D_j K_f (G_j - S),   G_{j+1} = A_j G_j + B_j H_j
 //! ```
-//! so each of its constraints is one row of the QP with twelve entries: the bounded quantity on
-//! the nominal's tail (rolled out on the prediction model, so the rows are exact at the
-//! nominal) plus `w'δx(T)`, its hover-linear change with the state at `T`. The angle rows (and
-//! any rate or velocity bound) are written at every tail step, since the braking law's tilt
-//! peaks anywhere in the tail; the position, input and corridor rows at the first
-//! [`DENSE_STEPS`] tail steps and every [`STRIDE`]-th after (they move smoothly), and all at
-//! the last. The certificate rolls the law out on the prediction model and checks every tail
-//! step, the exact free space included.
+//! (`G_j = d x(T+j) / d x(T)`, `H_j = d u(T+j) / d x(T)`). On the hover linearisation, at zero
+//! yaw, this is `G_j = S + Φ_f^j (I - S)` with `Φ_f = A - B K_f`, which the rows used before
+//! (and still do before the first linearisation): in motion it misses couplings of up to 7 %
+//! (the yaw turns the tilt's acceleration, the thrust acts along the tilted axis), enough to
+//! make the linearised QPs miss a thin end set: `paper_maze_wind`, whose 3 mN tube leaves 0.018
+//! of S_T's 0.05 m/s along x, fell back on 95 steps a run with them and on 0.05 along the
+//! rollout (seeds 1-20). The angle rows (and any rate or velocity bound) are written at every
+//! tail step, since the braking law's tilt peaks anywhere in the tail; the position, input and
+//! corridor rows at the first [`DENSE_STEPS`] tail steps and every [`STRIDE`]-th after (they
+//! move smoothly), and all at the last. The certificate rolls the law out on the prediction
+//! model and checks every tail step, the exact free space included.
 //!
-//! At a yaw `ψ` the true closed loop is that one turned by `ψ` where the law's axes are not:
-//! the rows miss couplings of order `sin ψ` (`|ψ|` is within its bound, 0.2 rad by default),
-//! and in motion the thrust acting along the tilted axis adds a few per cent more; the
-//! certificate and the sequential QP's back-off absorb them. A law turned into the held yaw's
-//! frame, with rows to match, was tried and fell back 3.5 times as often in closed loop (283
-//! against 81 fallbacks on `paper_maze` seeds 1-16).
+//! The law's axes are the world's (a law turned into the held yaw's frame, with rows to match,
+//! was tried and fell back 3.5 times as often in closed loop: 283 against 81 fallbacks on
+//! `paper_maze` seeds 1-16).
 
 use crate::lqr::Gain;
 use crate::position::{EMPTY_SLOT_SLACK_M, PositionConstraints};
@@ -65,6 +70,28 @@ pub(super) struct BrakingTail {
     /// `H_j`, `j = 0..M`.
     h: Vec<SMatrix<f64, N_INPUTS, N_STATES>>,
     rows: Vec<TailKind>,
+    /// `S`: the held components.
+    held: StateMatrix,
+    /// The derivatives along the last tail rolled out with them (see [`Self::roll`]).
+    along: Sensitivities,
+}
+
+/// `G_j = d x(T+j) / d x(T)` (`j = 0..=M`) and `H_j = d u(T+j) / d x(T)` (`j = 0..M`) of the
+/// braking rollout, by the chain rule through its step Jacobians and its law (a motor at its
+/// limit does not move).
+struct Sensitivities {
+    g: Vec<StateMatrix>,
+    h: Vec<SMatrix<f64, N_INPUTS, N_STATES>>,
+    /// Whether `g` and `h` are set (else the hover-linear ones are used).
+    valid: bool,
+}
+
+impl BrakingTail {
+    /// The rows' `(G_j, H_j)`: along the last linearised tail, or on the hover linearisation
+    /// before the first.
+    fn sensitivities(&self) -> (&[StateMatrix], &[SMatrix<f64, N_INPUTS, N_STATES>]) {
+        if self.along.valid { (&self.along.g, &self.along.h) } else { (&self.g, &self.h) }
+    }
 }
 
 /// The held components (position, yaw) of `x`: the hover state the braking law steers to.
@@ -124,7 +151,9 @@ impl BrakingTail {
             }
             rows.extend((0..planes).map(|slot| TailKind::Plane { j, slot }));
         }
-        Self { gain, steps, g, h, rows }
+        let along =
+            Sensitivities { g: Vec::with_capacity(steps + 1), h: Vec::with_capacity(steps), valid: false };
+        Self { gain, steps, g, h, rows, held, along }
     }
 
     /// Number of QP rows.
@@ -134,17 +163,21 @@ impl BrakingTail {
 
     /// Writes every tail row into `layout` for the bounds `lo`/`hi` (states, steps `0..=N`) and
     /// `u_lo`/`u_hi` (inputs, `0..N`), the corridor of step `T` in `position` and the nominal
-    /// `(x̄, ū)` (its tail rolled out by [`Self::roll`]).
+    /// `(x̄, ū)` (its tail rolled out by [`Self::roll`]), linearised along that tail on
+    /// `predictor` (see [`Self::linearise_along`]).
     pub(super) fn write_rows(
-        &self,
+        &mut self,
+        predictor: &Predictor,
         layout: &mut QpLayout,
         position: &PositionConstraints,
         (lo, hi): (&[State], &[State]),
         (u_lo, u_hi): (&[Input], &[Input]),
         (x_nom, u_nom): (&[State], &[Input]),
     ) {
+        self.linearise_along(predictor, (x_nom, u_nom), (u_lo, u_hi));
         let (t, sigma) = (layout.t, layout.sigma);
-        let g_row = |j: usize, c: usize| -> [f64; N_STATES] { std::array::from_fn(|s| self.g[j][(c, s)]) };
+        let (gm, hm) = self.sensitivities();
+        let g_row = |j: usize, c: usize| -> [f64; N_STATES] { std::array::from_fn(|s| gm[j][(c, s)]) };
         for (k, kind) in self.rows.iter().enumerate() {
             let row = match *kind {
                 TailKind::State { j, c, upper } => {
@@ -152,7 +185,7 @@ impl BrakingTail {
                     signed(g_row(j, c), beta, x_nom[t + j][c], upper)
                 }
                 TailKind::Input { j, m, upper } => {
-                    let h: [f64; N_STATES] = std::array::from_fn(|s| self.h[j][(m, s)] / sigma);
+                    let h: [f64; N_STATES] = std::array::from_fn(|s| hm[j][(m, s)] / sigma);
                     let beta = if upper { u_hi[t + j][m] } else { -u_lo[t + j][m] } / sigma;
                     signed(h, beta, u_nom[t + j][m] / sigma, upper)
                 }
@@ -182,7 +215,8 @@ impl BrakingTail {
     pub(super) fn predict<'a>(&'a self, x_nom: &'a [State], x_t: &State) -> impl Iterator<Item = State> + 'a {
         let t = x_nom.len() - 1 - self.steps;
         let dx = x_t - x_nom[t];
-        (1..=self.steps).map(move |j| x_nom[t + j] + self.g[j] * dx)
+        let gm = self.sensitivities().0;
+        (1..=self.steps).map(move |j| x_nom[t + j] + gm[j] * dx)
     }
 
     /// Rolls the braking law out on `predictor` from `x[t]`: `x[t+1..=t+M]`, `u[t..t+M]`, the
@@ -203,6 +237,37 @@ impl BrakingTail {
             x[i + 1] = predictor.step(&x[i], &u[i]);
         }
     }
+
+    /// The tail's derivatives with respect to `x(T)` along the nominal's tail `x̄[T..]`,
+    /// `ū[T..]` (as [`Self::roll`] left it), by the chain rule through `predictor`'s step
+    /// Jacobians and the law (a motor at a limit of `u_lo`/`u_hi` does not move): what the rows
+    /// and [`Self::predict`] use from then on.
+    pub(super) fn linearise_along(
+        &mut self,
+        predictor: &Predictor,
+        (x_nom, u_nom): (&[State], &[Input]),
+        (u_lo, u_hi): (&[Input], &[Input]),
+    ) {
+        let t = x_nom.len() - 1 - self.steps;
+        let along = &mut self.along;
+        along.g.clear();
+        along.h.clear();
+        along.g.push(StateMatrix::identity());
+        for i in t..t + self.steps {
+            // d u(T+j) / d x(T) = -K_f (G_j - S), nothing on a motor at its limit.
+            let g = along.g[i - t];
+            let mut h = -self.gain * (g - self.held);
+            for m in 0..N_INPUTS {
+                if u_nom[i][m] <= u_lo[i][m] || u_nom[i][m] >= u_hi[i][m] {
+                    h.row_mut(m).fill(0.0);
+                }
+            }
+            let (_, a, b) = predictor.step_with_jacobians(&x_nom[i], &u_nom[i]);
+            along.g.push(a * g + b * h);
+            along.h.push(h);
+        }
+        along.valid = true;
+    }
 }
 
 /// `value + w'δx <= beta` for an upper bound, `-(value + w'δx) <= beta` for a lower one.
@@ -222,30 +287,33 @@ mod test {
     use std::sync::Arc;
 
     /// The largest difference, over the tail, between the finite-difference derivative of the
-    /// nonlinear braking rollout from `x0` and the rows' (`G_j`), relative to the largest entry
-    /// of `G_j`.
-    fn sensitivity_error(x0: State) -> f64 {
+    /// nonlinear braking rollout from `x0` and the rows' (`G_j`: along the rollout with
+    /// `along`, on the hover linearisation without), relative to the largest entry of `G_j`.
+    fn sensitivity_error(x0: State, along: bool) -> f64 {
         let model = Arc::new(QuadrotorModel::new(VehicleParams::crazyflie2()));
         let ts = crate::FilterSettings::default().terminal;
         let (a, b) = model.hover_discrete_jacobians(0.02);
         let gain = crate::lqr::discrete_lqr_gain(&a, &b, &ts.braking_q, ts.braking_r).unwrap();
         let m = ts.braking_steps;
-        let tail = BrakingTail::new(gain, m, (&a, &b), &[0, 1, 2, 6, 7, 8], 0);
+        let mut tail = BrakingTail::new(gain, m, (&a, &b), &[0, 1, 2, 6, 7, 8], 0);
         let predictor = Predictor::new(Linearisation::Trajectory, model.clone(), 0.02);
         let (u_lo, u_hi) = (vec![Input::repeat(0.0); m], vec![Input::repeat(1.0); m]);
         let u_hover = model.hover_input();
-        let roll = |x0: State| {
+        let roll = |tail: &BrakingTail, x0: State| {
             let (mut x, mut u) = (vec![x0; m + 1], vec![u_hover; m]);
             tail.roll(&predictor, 0, (&mut x, &mut u), (&u_lo, &u_hi), &u_hover);
-            x
+            (x, u)
         };
-        let base = roll(x0);
+        let (base, base_u) = roll(&tail, x0);
+        if along {
+            tail.linearise_along(&predictor, (&base, &base_u), (&u_lo, &u_hi));
+        }
         let mut worst: f64 = 0.0;
         for c in [3, 4, 5, 6, 7, 9, 10] {
             let h = 1e-6;
             let mut x1 = x0;
             x1[c] += h;
-            let moved = roll(x1);
+            let (moved, _) = roll(&tail, x1);
             for (j, predicted) in (1..=m).zip(tail.predict(&base, &x1)) {
                 let lin = (predicted - base[j]) / h;
                 let fd = (moved[j] - base[j]) / h;
@@ -259,16 +327,17 @@ mod test {
     fn the_rows_are_the_derivative_of_the_braking_rollout_at_hover() {
         let mut x0 = State::zeros();
         x0[2] = 1.0;
-        let err = sensitivity_error(x0);
-        assert!(err < 1e-3, "relative error {err:.3e}");
+        for along in [false, true] {
+            let err = sensitivity_error(x0, along);
+            assert!(err < 1e-3, "along {along}: relative error {err:.3e}");
+        }
     }
 
     /// In motion the hover-linear sensitivity misses cross-couplings of up to 7 % (the yaw
-    /// turns the tilt's acceleration, the thrust acts along the tilted axis): the rows'
-    /// constant term comes from the nonlinear rollout for that reason, and the sequential
-    /// QP's back-off absorbs the rest.
+    /// turns the tilt's acceleration, the thrust acts along the tilted axis); the one along the
+    /// rollout is its derivative (to the finite difference's accuracy).
     #[test]
-    fn in_motion_the_rows_miss_only_small_cross_couplings() {
+    fn in_motion_the_rows_along_the_rollout_are_its_derivative() {
         let mut x0 = State::zeros();
         x0[2] = 1.0;
         x0[3] = 0.25;
@@ -276,8 +345,10 @@ mod test {
         x0[5] = 0.07;
         x0[StateIndex::PITCH] = -0.03;
         x0[StateIndex::YAW] = 0.05;
-        let err = sensitivity_error(x0);
-        println!("relative error in motion: {err:.3e}");
-        assert!(err < 0.1, "relative error {err:.3e}");
+        let hover = sensitivity_error(x0, false);
+        let along = sensitivity_error(x0, true);
+        println!("relative error in motion: hover-linear {hover:.3e}, along the rollout {along:.3e}");
+        assert!(hover > 0.01 && hover < 0.1, "hover-linear: {hover:.3e}");
+        assert!(along < 1e-4, "along the rollout: {along:.3e}");
     }
 }
