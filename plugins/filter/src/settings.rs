@@ -186,8 +186,8 @@ pub struct FilterSettings {
     /// QP inwards by the linearisation error seen there (fewer QPs per step when the error is
     /// systematic, slightly conservative). Off (default): plain sequential QP, which converges
     /// to the exact optimum of the nonlinear problem. Measured with 6 QPs: on, the recorded
-    /// IPOPT problems certify 483 of 500 (off: 491), `paper_maze_wind` (with its terminal
-    /// speed box of 0.05 m/s then) seeds 1-12 fall back on 665 steps (off: 553), the
+    /// IPOPT problems certify 483 of 500 (off: 491), `paper_maze_wind` (with the braking
+    /// tail's hover-linear rows then) seeds 1-12 fall back on 665 steps (off: 553), the
     /// step-tracking benchmark needs 1.36 QPs per QP step at T = 20 (off: 1.48); a backed-off
     /// QP near the edge of the feasible set turns infeasible.
     pub sqp_back_off: bool,
@@ -231,7 +231,7 @@ pub struct FilterSettings {
     /// of horizon (the limit is `active_set_max_iter * ceil(T / 20)`: the number of constraints
     /// that become active grows with T; at T = 80 the method needs up to ~100 steps). With the
     /// braking tail's rows a hard step can take more than 100: measured on `paper_maze_wind`
-    /// seed 1 (with its terminal speed box of 0.05 m/s then), a limit of 100 handed 24 QPs to
+    /// seed 1 (with the braking tail's hover-linear rows then), a limit of 100 handed 24 QPs to
     /// Clarabel (24 ms each on a slow host, none of them a plan that certified), a limit of 300
     /// none, with the same decisions in 48 runs of four scenarios and the step p99 halved (41
     /// to 19 ms).
