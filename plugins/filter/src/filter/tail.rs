@@ -65,14 +65,11 @@ pub(super) struct BrakingTail {
     gain: Gain,
     /// `M` \[steps\].
     steps: usize,
-    /// `G_j`, `j = 0..=M`.
-    g: Vec<StateMatrix>,
-    /// `H_j`, `j = 0..M`.
-    h: Vec<SMatrix<f64, N_INPUTS, N_STATES>>,
     rows: Vec<TailKind>,
     /// `S`: the held components.
     held: StateMatrix,
-    /// The derivatives along the last tail rolled out with them (see [`Self::roll`]).
+    /// The rows' derivatives: along the last linearised tail (see
+    /// [`Self::linearise_along`]), on the hover linearisation before the first.
     along: Sensitivities,
 }
 
@@ -82,16 +79,6 @@ pub(super) struct BrakingTail {
 struct Sensitivities {
     g: Vec<StateMatrix>,
     h: Vec<SMatrix<f64, N_INPUTS, N_STATES>>,
-    /// Whether `g` and `h` are set (else the hover-linear ones are used).
-    valid: bool,
-}
-
-impl BrakingTail {
-    /// The rows' `(G_j, H_j)`: along the last linearised tail, or on the hover linearisation
-    /// before the first.
-    fn sensitivities(&self) -> (&[StateMatrix], &[SMatrix<f64, N_INPUTS, N_STATES>]) {
-        if self.along.valid { (&self.along.g, &self.along.h) } else { (&self.g, &self.h) }
-    }
 }
 
 /// The held components (position, yaw) of `x`: the hover state the braking law steers to.
@@ -151,9 +138,7 @@ impl BrakingTail {
             }
             rows.extend((0..planes).map(|slot| TailKind::Plane { j, slot }));
         }
-        let along =
-            Sensitivities { g: Vec::with_capacity(steps + 1), h: Vec::with_capacity(steps), valid: false };
-        Self { gain, steps, g, h, rows, held, along }
+        Self { gain, steps, rows, held, along: Sensitivities { g, h } }
     }
 
     /// Number of QP rows.
@@ -176,7 +161,7 @@ impl BrakingTail {
     ) {
         self.linearise_along(predictor, (x_nom, u_nom), (u_lo, u_hi));
         let (t, sigma) = (layout.t, layout.sigma);
-        let (gm, hm) = self.sensitivities();
+        let (gm, hm) = (&self.along.g, &self.along.h);
         let g_row = |j: usize, c: usize| -> [f64; N_STATES] { std::array::from_fn(|s| gm[j][(c, s)]) };
         for (k, kind) in self.rows.iter().enumerate() {
             let row = match *kind {
@@ -215,8 +200,7 @@ impl BrakingTail {
     pub(super) fn predict<'a>(&'a self, x_nom: &'a [State], x_t: &State) -> impl Iterator<Item = State> + 'a {
         let t = x_nom.len() - 1 - self.steps;
         let dx = x_t - x_nom[t];
-        let gm = self.sensitivities().0;
-        (1..=self.steps).map(move |j| x_nom[t + j] + gm[j] * dx)
+        (1..=self.steps).map(move |j| x_nom[t + j] + self.along.g[j] * dx)
     }
 
     /// Rolls the braking law out on `predictor` from `x[t]`: `x[t+1..=t+M]`, `u[t..t+M]`, the
@@ -266,7 +250,6 @@ impl BrakingTail {
             along.g.push(a * g + b * h);
             along.h.push(h);
         }
-        along.valid = true;
     }
 }
 
@@ -296,6 +279,7 @@ mod test {
         let gain = crate::lqr::discrete_lqr_gain(&a, &b, &ts.braking_q, ts.braking_r).unwrap();
         let m = ts.braking_steps;
         let mut tail = BrakingTail::new(gain, m, (&a, &b), &[0, 1, 2, 6, 7, 8], 0);
+        let hover_g = tail.along.g.clone();
         let predictor = Predictor::new(Linearisation::Trajectory, model.clone(), 0.02);
         let (u_lo, u_hi) = (vec![Input::repeat(0.0); m], vec![Input::repeat(1.0); m]);
         let u_hover = model.hover_input();
@@ -317,7 +301,7 @@ mod test {
             for (j, predicted) in (1..=m).zip(tail.predict(&base, &x1)) {
                 let lin = (predicted - base[j]) / h;
                 let fd = (moved[j] - base[j]) / h;
-                worst = worst.max((fd - lin).amax() / tail.g[j].amax());
+                worst = worst.max((fd - lin).amax() / hover_g[j].amax());
             }
         }
         worst
