@@ -213,6 +213,16 @@ pub(super) struct QpAnswer {
     pub exact: bool,
 }
 
+/// Bisection between `lo`, which passes `test`, and `hi`, which fails it, down to `tol`: the
+/// largest value found to pass.
+fn largest_passing(mut lo: f64, mut hi: f64, tol: f64, test: impl Fn(f64) -> bool) -> f64 {
+    while hi - lo > tol {
+        let mid = 0.5 * (lo + hi);
+        if test(mid) { lo = mid } else { hi = mid }
+    }
+    lo
+}
+
 /// The tube of `settings`' disturbance box under the ancillary feedback `k` (`phi = A - B K`),
 /// over the horizon and the braking tail.
 fn disturbance_tube(model: &QuadrotorModel, settings: &FilterSettings, phi: &StateMatrix, k: &Gain) -> Tube {
@@ -422,21 +432,16 @@ impl PredictiveFilter {
         if !with_force(0.0) {
             return None;
         }
-        let (mut lo, mut hi) = (0.0, 1.0);
-        if with_force(hi) {
-            return Some(hi);
+        if with_force(1.0) {
+            return Some(1.0);
         }
-        while hi - lo > 1e-6 {
-            let mid = 0.5 * (lo + hi);
-            if with_force(mid) { lo = mid } else { hi = mid }
-        }
-        Some(lo)
+        Some(largest_passing(0.0, 1.0, 1e-6, with_force))
     }
 
     /// The largest terminal speed box \[m/s\] of the shape of `settings`' (its speeds scaled by
     /// one factor, everything else kept) with which a filter can be built: its terminal law
     /// stays admissible and the tube leaves the bounds non-empty. `None` when `settings`' own
-    /// box cannot. Bisection on the factor to 1e-4.
+    /// box cannot. Bisection on the factor, to 1e-4 of its lower bracket.
     pub fn largest_terminal_speed_mps(model: &QuadrotorModel, settings: &FilterSettings) -> Option<[f64; 3]> {
         let speeds = settings.terminal.speed_mps;
         let scaled = |f: f64| speeds.map(|v| v * f);
@@ -455,11 +460,7 @@ impl PredictiveFilter {
                 return Some(scaled(lo));
             }
         }
-        while hi - lo > 1e-4 * lo {
-            let mid = 0.5 * (lo + hi);
-            if builds(mid) { lo = mid } else { hi = mid }
-        }
-        Some(scaled(lo))
+        Some(scaled(largest_passing(lo, hi, 1e-4 * lo, builds)))
     }
 
     /// The terminal set's speed bound on each axis \[m/s\] and what the disturbance tube, grown
