@@ -26,10 +26,18 @@
 //! (the yaw turns the tilt's acceleration, the thrust acts along the tilted axis), enough to
 //! make the linearised QPs miss a thin end set: `paper_maze_wind`, whose 3 mN tube leaves 0.018
 //! of S_T's 0.05 m/s along x, fell back on 95 steps a run with them and on 0.05 along the
-//! rollout (seeds 1-20). The angle rows (and any rate or velocity bound) are written at every
-//! tail step, since the braking law's tilt peaks anywhere in the tail; the position, input and
-//! corridor rows at the first [`DENSE_STEPS`] tail steps and every [`STRIDE`]-th after (they
-//! move smoothly), and all at the last. The certificate rolls the law out on the prediction
+//! rollout (seeds 1-20). The corridor rows (step `T`'s corridor planes at the tail's steps)
+//! keep the hover-linear `G_j`: with the derivative along the tail on them too, the filters
+//! fell back more often among other drones (seeds 1-20: `grid_16` 4569 against 2907 times,
+//! `swap_8` 1439 against 1236, `maze_crossing` 70 against 37; the hover rows everywhere: 3401,
+//! 1381, 96), while the generated clutter worlds flew 1.7 % faster (why the exact derivative
+//! does worse on the planes is not known: neither its yaw, angle or rate columns alone nor the
+//! motor limits explain it).
+//!
+//! The angle rows (and any rate or velocity bound) are written at every tail step, since the
+//! braking law's tilt peaks anywhere in the tail; the position, input and corridor rows at the
+//! first [`DENSE_STEPS`] tail steps and every [`STRIDE`]-th after (they move smoothly), and all
+//! at the last. The certificate rolls the law out on the prediction
 //! model and checks every tail step, the exact free space included.
 //!
 //! The law's axes are the world's (a law turned into the held yaw's frame, with rows to match,
@@ -71,6 +79,8 @@ pub(super) struct BrakingTail {
     /// The rows' derivatives: along the last linearised tail (see
     /// [`Self::linearise_along`]), on the hover linearisation before the first.
     along: Sensitivities,
+    /// `G_j` on the hover linearisation, which the corridor rows keep (see the module docs).
+    corridor_g: Vec<StateMatrix>,
 }
 
 /// `G_j = d x(T+j) / d x(T)` (`j = 0..=M`) and `H_j = d u(T+j) / d x(T)` (`j = 0..M`) of the
@@ -138,7 +148,7 @@ impl BrakingTail {
             }
             rows.extend((0..planes).map(|slot| TailKind::Plane { j, slot }));
         }
-        Self { gain, steps, rows, held, along: Sensitivities { g, h } }
+        Self { gain, steps, rows, held, corridor_g: g.clone(), along: Sensitivities { g, h } }
     }
 
     /// Number of QP rows.
@@ -178,7 +188,9 @@ impl BrakingTail {
                     let p = &x_nom[t + j];
                     match position.tail_plane(t + j, slot) {
                         Some(plane) => {
-                            let rows = [g_row(j, 0), g_row(j, 1), g_row(j, 2)];
+                            let g = &self.corridor_g[j];
+                            let rows: [[f64; N_STATES]; 3] =
+                                std::array::from_fn(|c| std::array::from_fn(|s| g[(c, s)]));
                             TailRow {
                                 w: std::array::from_fn(|s| (0..3).map(|c| plane.a[c] * rows[c][s]).sum()),
                                 beta: plane.beta,
