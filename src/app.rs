@@ -8,8 +8,8 @@ use rand::SeedableRng;
 use safeflight_control::{Lqr, LqrControlPlugin, LqrController};
 use safeflight_core::{
     AppliedControl, Collisions, DesiredControl, Drone, DroneThreads, InitialState, MeasuredState,
-    MissionStatus, MovingObstacle, Obstacle, Reference, Room, SceneFreeSpace, SimCorePlugin, Telemetry,
-    Vehicle,
+    MissionStatus, MovingObstacle, Obstacle, Reference, Room, RouteDetour, SceneFreeSpace, SimCorePlugin,
+    Telemetry, Vehicle,
 };
 use safeflight_filter::{
     CostKind, DisturbanceBounds, FilterSettings, Linearisation, PredictiveFilter, StateBounds,
@@ -22,7 +22,8 @@ use safeflight_mission::{
 use safeflight_physics::{DisturbanceSettings, PhysicsPlugin, PlantSettings};
 use safeflight_planner::{Budget, PlannerSettings, PlanningWorld, TrajectorySettings};
 use safeflight_replan::{
-    PlannedFlight, PlannerLog, ReplanPlugin, ReplanSettings, SpaceTimeSettings, YieldSettings, Yielding,
+    PlannedFlight, PlannerLog, ReplanPlugin, ReplanSettings, RouteWorld, SpaceTimeSettings, YieldSettings,
+    Yielding,
 };
 use safeflight_safety::{DroneSeparation, FilterStats, SafetyFilter, SafetyFilterPlugin};
 use safeflight_vehicle::{QuadrotorModel, State};
@@ -146,7 +147,9 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
         app.insert_resource(DroneSeparation(s.filter.separate_drones));
     }
     let planned = s.drones.iter().any(|d| matches!(d.mission, MissionSpec::PlanTo(_)));
-    if planned {
+    // Waypoint routes yield to parked drones on their lines (the deadlock resolution).
+    let route_yields = s.mission.resolve_deadlocks && s.drones.len() > 1;
+    if planned || route_yields {
         app.add_plugins(ReplanPlugin { settings: replan_settings(s) });
         app.insert_resource(yield_settings(s));
     }
@@ -203,6 +206,7 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
         };
         let hover = model.hover_input();
         let vehicle_model = model.clone();
+        let goal_center = goal.center;
         let mut entity = app.world_mut().spawn((
             (Drone { name: d.name.clone(), index }, Vehicle(model), InitialState(x0), MeasuredState(x0)),
             (Reference::hover(start, d.start_yaw_rad), DesiredControl(hover), AppliedControl(hover)),
@@ -211,6 +215,12 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
         ));
         if let Some(flight) = flight {
             entity.insert((Yielding::new(flight.goal), flight));
+        } else if route_yields {
+            // Without a configuration space (a start inside the margin, say) the route cannot
+            // choose a detour: it keeps its line, as without the resolution.
+            if let Ok(world) = planning_world(s, &space, vehicle_model.params.collision_radius_m) {
+                entity.insert((Yielding::new(goal_center), RouteWorld(Arc::new(world)), RouteDetour(None)));
+            }
         }
         if filtered {
             let settings = filter_settings(s, dt);

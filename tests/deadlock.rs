@@ -105,3 +105,50 @@ fn the_fields_of_the_resolution_are_validated() {
     );
     assert!(e.contains("resolve_deadlock") && e.contains("resolve_deadlocks"), "{e}");
 }
+
+/// `cf1` hovers at its only waypoint (parked from the start); `cf2` flies a waypoint route
+/// whose straight line runs through `cf1`, nearly dead centre, and the 2 mN disturbance box on.
+fn a_route_through_a_parked_drone(resolve: bool) -> String {
+    format!(
+        r#"Scenario(
+    name: "parked_on_the_line", seed: 1, duration_s: 20.0,
+    room: (min: (-1.6, -1.6, 0.0), max: (1.6, 1.6, 2.0)),
+    drones: [
+        (name: "cf1", start: (0.0, 0.0, 1.0),
+            mission: Waypoints((waypoints: [(position: (0.0, 0.0, 1.0), hold_s: 0.5)]))),
+        (name: "cf2", start: (0.011, -0.6, 1.0),
+            mission: Waypoints((max_speed_mps: Some(0.4), waypoints: [(position: (0.0, 1.3, 1.0), hold_s: 1.0)]))),
+    ],
+    disturbance: (force_box_n: (0.002, 0.002, 0.002)),
+    on_collision: Continue,
+    filter: (enabled: true),
+    mission: (resolve_deadlocks: {resolve}),
+)"#
+    )
+}
+
+#[test]
+fn a_waypoint_route_pressed_against_a_parked_drone_stays_there_without_the_resolution() {
+    let summary =
+        common::run(common::from_text(&a_route_through_a_parked_drone(false)), &RunOptions::default());
+    let text = summary.to_text();
+    let cf2 = &summary.drones[1];
+    assert!(!cf2.reached_goal && cf2.stalled_at_end && cf2.yields == 0, "{text}");
+}
+
+#[test]
+fn with_the_resolution_the_route_detours_around_the_parked_drone_and_arrives() {
+    let summary =
+        common::run(common::from_text(&a_route_through_a_parked_drone(true)), &RunOptions::default());
+    let text = summary.to_text();
+    for d in &summary.drones {
+        assert!(d.reached_goal && !d.stalled_at_end && !d.yielding_at_end, "{text}");
+        assert_eq!((d.collisions, d.violation_steps), (0, 0), "{text}");
+        assert_eq!(d.filter.as_ref().map_or(1, |f| f.uncertified_steps), 0, "{text}");
+    }
+    assert_eq!(summary.drones[0].yields, 0, "a parked drone never yields: {text}");
+    assert_eq!(summary.drones[1].yields, 1, "{text}");
+    let json: serde_json::Value = serde_json::from_str(&summary.to_json()).unwrap();
+    assert_eq!(json["drones"][1]["yields_ended"]["reached"].as_u64(), Some(1), "{text}");
+    assert!(text.contains("cf2") && text.contains("yielded 1 time"), "{text}");
+}

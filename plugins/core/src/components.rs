@@ -55,6 +55,12 @@ impl Reference {
     }
 }
 
+/// A detour point that the deadlock resolution gives a drone flying a waypoint route (world
+/// frame \[m\]): while it is set, the route's reference flies there at the route's speed limit
+/// and holds it; once it is cleared, the route goes on from there. `None`: the route itself.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct RouteDetour(pub Option<Vector3<f64>>);
+
 /// The controller's command u_des: motor thrusts \[N\].
 #[derive(Component, Clone, Debug, Default)]
 pub struct DesiredControl(pub Input);

@@ -20,7 +20,7 @@ pub use clock::{RunState, SimClock};
 pub use components::{
     AppliedControl, CollisionRecord, Collisions, DesiredControl, Drone, FilteredCommand, InitialState,
     MeasuredState, MissionPhase, MissionStatus, MovingObstacle, Obstacle, ObstaclePrediction, Reference,
-    Room, SceneFreeSpace, Vehicle,
+    Room, RouteDetour, SceneFreeSpace, Vehicle,
 };
 pub use journal::{Journal, JournalEntry, Severity};
 pub use plugin::{SimCorePlugin, pass_through_commands};

@@ -9,7 +9,8 @@ use bevy_ecs::prelude::*;
 use nalgebra::Vector3;
 use safeflight_core::{
     Collisions, Drone, Journal, MeasuredState, MissionPhase, MissionStatus, MovingObstacle, Reference,
-    RunState, SceneFreeSpace, Severity, SimClock, SimStep, SimSystems, Telemetry, TelemetryValue, Vehicle,
+    RouteDetour, RunState, SceneFreeSpace, Severity, SimClock, SimStep, SimSystems, Telemetry,
+    TelemetryValue, Vehicle,
 };
 use safeflight_free_space::Aabb;
 
@@ -56,10 +57,17 @@ impl Plugin for MissionPlugin {
 }
 
 /// Writes the reference of the current step (time `t_k`) from each waypoint route, then
-/// advances the route to `t_k + dt`.
-pub fn follow_missions(clock: Res<SimClock>, mut drones: Query<(&mut Mission, &mut Reference)>) {
-    for (mut mission, mut reference) in &mut drones {
+/// advances the route to `t_k + dt`; a route with a [`RouteDetour`] flies it (see
+/// [`RouteFollower::set_detour`]).
+pub fn follow_missions(
+    clock: Res<SimClock>,
+    mut drones: Query<(&mut Mission, &mut Reference, Option<&RouteDetour>)>,
+) {
+    for (mut mission, mut reference, detour) in &mut drones {
         if let Mission::Waypoints(route) = &mut *mission {
+            if let Some(detour) = detour {
+                route.set_detour(detour.0);
+            }
             if *reference != *route.reference() {
                 *reference = route.reference().clone();
             }

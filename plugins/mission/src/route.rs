@@ -4,6 +4,10 @@
 //! `max_speed_mps` (or jumps to it at once when no speed limit is given: a step reference). Once
 //! the reference is at a waypoint it stays there for the waypoint's `hold_s`, then moves on. Yaw
 //! is held from one waypoint to the next and set when a waypoint gives one.
+//!
+//! A detour ([`RouteFollower::set_detour`], from the deadlock resolution) takes the reference
+//! off the route: to the detour point at the same speed limit, where it holds; once the detour
+//! is cleared the route goes on from there (back to its goal, if the route had ended).
 
 use nalgebra::Vector3;
 use safeflight_core::Reference;
@@ -29,6 +33,7 @@ pub struct RouteFollower {
     target: usize,
     held_s: f64,
     reference: Reference,
+    detour: Option<Vector3<f64>>,
 }
 
 impl RouteFollower {
@@ -45,7 +50,25 @@ impl RouteFollower {
             target: 0,
             held_s: 0.0,
             reference: Reference::hover(start, start_yaw),
+            detour: None,
         }
+    }
+
+    /// Flies the reference to `detour` \[m\] and holds it there instead of following the route
+    /// (`Some`), or goes on with the route from where the reference is (`None`). A route that
+    /// had ended flies back to its last waypoint, whose hold is not repeated.
+    pub fn set_detour(&mut self, detour: Option<Vector3<f64>>) {
+        if detour == self.detour {
+            return;
+        }
+        if detour.is_none()
+            && self.is_complete()
+            && let Some(last) = self.waypoints.last()
+        {
+            self.target = self.waypoints.len() - 1;
+            self.held_s = last.hold_s;
+        }
+        self.detour = detour;
     }
 
     /// The current reference.
@@ -74,6 +97,18 @@ impl RouteFollower {
     pub fn advance(&mut self, dt: f64) -> &Reference {
         let mut remaining = dt;
         self.reference.velocity = Vector3::zeros();
+        if let Some(point) = self.detour {
+            let to_go = point - self.reference.position;
+            let distance = to_go.norm();
+            match self.max_speed_mps {
+                Some(speed) if speed * dt < distance => {
+                    self.reference.position += to_go * (speed * dt / distance);
+                    self.reference.velocity = to_go * (speed / distance);
+                }
+                _ => self.reference.position = point,
+            }
+            return &self.reference;
+        }
         // Step references jump at once, so a jump due exactly at the end of `dt` still happens.
         while self.target < self.waypoints.len() {
             let wp = &self.waypoints[self.target];
@@ -171,5 +206,53 @@ mod test {
         // 2 m at 0.5 m/s, then a 0.5 s hold.
         assert!((t - 4.5).abs() < 0.021, "{t}");
         assert_eq!(r.goal(), Vector3::new(1.0, 1.0, 0.0));
+    }
+
+    #[test]
+    fn a_detour_holds_its_point_and_an_ended_route_flies_back_to_its_goal() {
+        let goal = Vector3::new(1.0, 0.0, 0.0);
+        let mut r = RouteFollower::new(Vector3::zeros(), 0.0, vec![wp(1.0, 0.0, 0.0, 0.5)], Some(0.5));
+        let mut steps = 0;
+        while !r.is_complete() {
+            r.advance(0.02);
+            steps += 1;
+        }
+        assert_eq!(steps, 125, "2 s to the waypoint and a 0.5 s hold");
+        let detour = Vector3::new(1.0, 0.3, 0.0);
+        r.set_detour(Some(detour));
+        let p = r.advance(0.02).position;
+        assert!(((p - goal).norm() - 0.01).abs() < 1e-12, "at the speed limit: {p}");
+        for _ in 0..100 {
+            r.advance(0.02);
+        }
+        assert_eq!(r.reference().position, detour, "holds the detour point");
+        assert_eq!(r.reference().velocity, Vector3::zeros());
+        assert!(r.is_complete(), "a detour does not reopen the route by itself");
+        r.set_detour(None);
+        assert!(!r.is_complete() && !r.at_last_waypoint(), "on its way back to the goal");
+        let mut back = 0;
+        while !r.is_complete() {
+            r.advance(0.02);
+            back += 1;
+            assert!(back < 100);
+        }
+        assert_eq!(r.reference().position, goal);
+        assert_eq!(back, 30, "0.3 m at 0.5 m/s and no second hold");
+    }
+
+    #[test]
+    fn a_step_route_jumps_to_its_detour_and_resumes_its_route() {
+        let mut r = RouteFollower::new(
+            Vector3::zeros(),
+            0.0,
+            vec![wp(1.0, 0.0, 0.0, 1.0), wp(2.0, 0.0, 0.0, 1.0)],
+            None,
+        );
+        r.advance(0.02);
+        let detour = Vector3::new(0.0, 1.0, 0.0);
+        r.set_detour(Some(detour));
+        assert_eq!(r.advance(0.02).position, detour);
+        r.set_detour(None);
+        assert_eq!(r.advance(0.02).position, Vector3::new(1.0, 0.0, 0.0), "back to the waypoint it was at");
     }
 }

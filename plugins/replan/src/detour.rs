@@ -13,7 +13,8 @@
 //!
 //! Who yields:
 //! - `b` **parked** (its mission over, or holding in its goal region): `y` yields to it, whatever
-//!   the priorities (a parked drone does not move again).
+//!   the priorities (a parked drone does not move again). A drone that flies a waypoint route
+//!   yields only to a parked drone: among flying drones it keeps its line, as its route says.
 //! - both flying: `b` also slower than `slow_mps`, one in the way of the other, and `y` the
 //!   one of lower priority (`y > b`). The higher-priority drone never yields to a flying drone
 //!   of lower priority, so among flying drones the relation "yields to" only points towards
@@ -110,6 +111,8 @@ pub struct Agent<'a> {
     pub route: &'a [Vector3<f64>],
     /// Mission over, or holding in its goal region: it will not move on.
     pub parked: bool,
+    /// It yields to parked drones only (it flies a waypoint route).
+    pub parked_only: bool,
     /// It may yield (it plans its own way, flies, the resolution is on): with its planning world.
     pub world: Option<&'a PlanningWorld>,
 }
@@ -229,7 +232,7 @@ pub fn must_yield(agents: &[Agent], y: usize, b: usize, settings: &YieldSettings
     if ab.parked {
         return in_way(ay, ab, settings);
     }
-    y > b && slow(ab) && (in_way(ay, ab, settings) || in_way(ab, ay, settings))
+    !ay.parked_only && y > b && slow(ab) && (in_way(ay, ab, settings) || in_way(ab, ay, settings))
 }
 
 /// The detour of `y` around `b` (see the module docs), if any candidate is admissible.

@@ -24,4 +24,4 @@ pub use detour::{Release, YieldSettings, YieldState};
 pub use plugin::ReplanPlugin;
 pub use spacetime::{SpaceTimeSettings, SpaceTimeState, Timing, Waiting};
 pub use systems::{follow_trajectories, replan_paths};
-pub use yielding::{Yielding, resolve_deadlocks};
+pub use yielding::{RouteWorld, Yielding, resolve_deadlocks};

@@ -19,6 +19,7 @@ fn head_on(world: &PlanningWorld) -> [Agent<'_>; 2] {
         goal: Vector3::new(goal, 0.0, 1.0),
         route: &[],
         parked: false,
+        parked_only: false,
         world: Some(world),
     };
     [a(-0.15, 1.5), a(0.15, -1.5)]
@@ -78,6 +79,19 @@ fn a_drone_yields_to_a_parked_one_of_lower_priority_and_leads_around_it() {
     assert!(!must_yield(&agents, 1, 0, &settings), "a parked drone never yields");
     let d = choose_detour(&agents, 0, 1, &settings).expect("a way around");
     assert!(to_segment(&agents[1].position, &d, &agents[0].goal) >= 0.14 + settings.clear_m - 1e-12);
+}
+
+#[test]
+fn a_waypoint_route_yields_to_a_parked_drone_only() {
+    let world = open_room();
+    let mut agents = head_on(&world);
+    agents[1].parked_only = true;
+    let settings = YieldSettings::default();
+    assert!(!must_yield(&agents, 1, 0, &settings), "it keeps its line against a flying drone");
+    agents[0].parked = true;
+    assert!(must_yield(&agents, 1, 0, &settings), "a parked one on its line: it goes around");
+    let d = choose_detour(&agents, 1, 0, &settings).expect("a way around");
+    assert!(to_segment(&agents[0].position, &d, &agents[1].goal) >= 0.14 + settings.clear_m - 1e-12);
 }
 
 #[test]
