@@ -86,6 +86,14 @@ pub enum SetupError {
         /// The cause.
         source: safeflight_free_space::ClearanceError,
     },
+    /// Two drones start closer than their safety filters can certify.
+    #[error("`{field}` {message}")]
+    Start {
+        /// The scenario field (`drones[k].start`).
+        field: String,
+        /// Why, and what would do.
+        message: String,
+    },
     /// The room or an obstacle is invalid.
     #[error("{0}")]
     Geometry(safeflight_free_space::GeometryError),
@@ -146,6 +154,7 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
         app.add_plugins(SafetyFilterPlugin);
         app.insert_resource(DroneSeparation(s.filter.separate_drones));
     }
+    let mut starts = Vec::with_capacity(s.drones.len());
     let planned = s.drones.iter().any(|d| matches!(d.mission, MissionSpec::PlanTo(_)));
     // Waypoint routes yield to parked drones on their lines (the deadlock resolution).
     let route_yields = s.mission.resolve_deadlocks && s.drones.len() > 1;
@@ -234,8 +243,20 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
                     .check_tracking(filter.tracking_tube_m())
                     .map_err(|source| SetupError::Clearance { drone: d.name.clone(), source })?;
             }
+            starts.push(FilteredStart {
+                name: d.name.clone(),
+                start: v3(&d.start),
+                sphere_m: filter.clearance_radius()
+                    + settings.position_margin_m
+                    + filter.position_tube().get(1).map_or(0.0, |t| t.max()),
+                hold_m: vehicle_model.params.collision_radius_m
+                    + filter.position_tube().iter().fold(0.0_f64, |m, t| m.max(t.max())),
+            });
             entity.insert((SafetyFilter::new(filter), FilterStats::new(s.control_rate_hz)));
         }
+    }
+    if filtered && s.filter.separate_drones {
+        starts_apart(&starts)?;
     }
     // The log last: a scenario that cannot be set up leaves no log (nor replaces an earlier one).
     if let Some(path) = &options.log_path {
@@ -335,6 +356,50 @@ fn disturbance_hint(
         ),
         None => tail,
     }
+}
+
+/// A filtered drone's start as the other drones' filters see it.
+struct FilteredStart {
+    name: String,
+    start: Vector3<f64>,
+    /// The sphere its filter keeps off the others at its first plan step \[m\] (its radius, the
+    /// clearance, the position margin and the tube there).
+    sphere_m: f64,
+    /// The half size of the box in which the others' filters hold it while it has no plan
+    /// \[m\] (its collision radius plus its widest tube, see `safeflight_safety::predictions`).
+    hold_m: f64,
+}
+
+/// Whether every filtered drone's first plan can keep off every other's hold box (at the
+/// first step no drone has a plan, and each filter takes the others as holding their starts):
+/// a start inside that reach could never be certified, and the filters would fall back for
+/// the whole run.
+fn starts_apart(starts: &[FilteredStart]) -> Result<(), SetupError> {
+    for (k, a) in starts.iter().enumerate() {
+        for (j, b) in starts[..k].iter().enumerate() {
+            for (me, other) in [(a, b), (b, a)] {
+                let outside = (me.start - other.start).map(|d| (d.abs() - other.hold_m).max(0.0)).norm();
+                if outside < me.sphere_m {
+                    return Err(SetupError::Start {
+                        field: format!("drones[{k}].start"),
+                        message: format!(
+                            "= ({:.3}, {:.3}, {:.3}): `{}`'s safety filter keeps a sphere of {:.4} m around it off the box of half size {:.4} m in which `{}` holds at its start (drones[{j}]; its radius plus its widest tube), but it is {:.4} m from that box: no plan can be certified there; start them at least {:.4} m further apart",
+                            a.start.x,
+                            a.start.y,
+                            a.start.z,
+                            me.name,
+                            me.sphere_m,
+                            other.hold_m,
+                            other.name,
+                            outside,
+                            me.sphere_m - outside
+                        ),
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The configuration space of a vehicle of collision radius `radius` \[m\] in a scenario's

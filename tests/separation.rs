@@ -70,3 +70,38 @@ fn head_on_in_a_tight_corridor_the_drones_stop_short_of_each_other() {
     let d = min_distance(&common::trace(common::from_text(text), 400));
     assert!(d > 2.0 * RADIUS_M, "centre distance {d}");
 }
+
+/// Two drones hovering at their starts, `cf2` `dy` \[m\] behind `cf1` along y (and 0.011 m off
+/// its axis), with a 2 mN disturbance box.
+fn side_by_side(dy: f64) -> String {
+    format!(
+        r#"Scenario(
+    name: "side_by_side", seed: 1, duration_s: 1.0,
+    room: (min: (-1.5, -1.5, 0.0), max: (1.5, 1.5, 2.0)),
+    drones: [
+        (name: "cf1", start: (0.0, 0.0, 1.0), mission: Waypoints((waypoints: [(position: (0.0, 0.0, 1.0), hold_s: 0.5)]))),
+        (name: "cf2", start: (0.011, {:?}, 1.0), mission: Waypoints((waypoints: [(position: (0.011, {:?}, 1.0), hold_s: 0.5)]))),
+    ],
+    disturbance: (force_box_n: (0.002, 0.002, 0.002)),
+    filter: (enabled: true),
+)"#,
+        -dy, -dy
+    )
+}
+
+#[test]
+fn starts_closer_than_the_filters_can_certify_are_refused_with_the_distance_that_would_do() {
+    // 0.15 m apart: the scenario's check passes (two radii plus the clearance is 0.145 m), but
+    // `cf2`'s first plan cannot keep off the box `cf1`'s filter holds it in.
+    let loaded = common::from_text(&side_by_side(0.15));
+    let Err(e) = safeflight::build_app(&loaded, &RunOptions::default()) else { panic!("refused") };
+    let e = e.to_string();
+    assert!(e.contains("`drones[1].start`") && e.contains("`cf1`") && e.contains("further apart"), "{e}");
+    let more: f64 = e.split("at least ").nth(1).and_then(|r| r.split(' ').next()).unwrap().parse().unwrap();
+    assert!(more > 0.0 && more < 0.05, "{e}");
+    // That much further (and a millimetre): both filters certify from the first step on.
+    let summary = common::run(common::from_text(&side_by_side(0.15 + more + 1e-3)), &RunOptions::default());
+    for d in &summary.drones {
+        assert_eq!(d.filter.as_ref().map(|f| f.uncertified_steps), Some(0), "{}", summary.to_text());
+    }
+}
