@@ -246,11 +246,8 @@ pub fn build_app(loaded: &LoadedScenario, options: &RunOptions) -> Result<App, S
             starts.push(FilteredStart {
                 name: d.name.clone(),
                 start: v3(&d.start),
-                sphere_m: filter.clearance_radius()
-                    + settings.position_margin_m
-                    + filter.position_tube().get(1).map_or(0.0, |t| t.max()),
-                hold_m: vehicle_model.params.collision_radius_m
-                    + filter.position_tube().iter().fold(0.0_f64, |m, t| m.max(t.max())),
+                sphere_m: filter.first_step_clearance_m(),
+                hold_m: vehicle_model.params.collision_radius_m + filter.widest_position_tube_m(),
             });
             entity.insert((SafetyFilter::new(filter), FilterStats::new(s.control_rate_hz)));
         }

@@ -535,6 +535,21 @@ impl PredictiveFilter {
         self.position.check_tube()
     }
 
+    /// The widest entry of [`Self::position_tube`] \[m\]: other drones keep off a drone of this
+    /// filter that holds where it is by this plus its collision radius, per axis.
+    pub fn widest_position_tube_m(&self) -> f64 {
+        self.position_tube().iter().fold(0.0, |m, t| m.max(t.max()))
+    }
+
+    /// How far the plan's first step keeps the sphere's centre from any obstacle \[m\]: the
+    /// [`Self::clearance_radius`], the position margin and the tube there. A start closer to
+    /// an obstacle than this cannot be certified.
+    pub fn first_step_clearance_m(&self) -> f64 {
+        self.clearance_radius()
+            + self.settings.position_margin_m
+            + self.position_tube().get(1).map_or(0.0, |t| t.max())
+    }
+
     /// Where the next step's plans must stay when the request holds moving obstacles, for the
     /// measured state `x`: the box around `x`'s position and the rest of the last plan, grown by
     /// [`crate::REGION_MARGIN_M`]; obstacles whose reach stays

@@ -346,11 +346,6 @@ fn radius_of(vehicle: Option<&Vehicle>) -> f64 {
     vehicle.map_or(0.0, |v| v.0.params.collision_radius_m)
 }
 
-/// The widest per-axis position tube of a filter's plans \[m\].
-fn widest_tube(filter: &PredictiveFilter) -> f64 {
-    filter.position_tube().iter().fold(0.0, |m, t| m.max(t.max()))
-}
-
 /// Runs the filters of drones kept apart (see `predictions`): as if one after the other in
 /// `Drone::index` order, each against the others' tracks. Drones whose regions cannot interact
 /// this step ([`PredictiveFilter::moving_region`] grown by the reach) do not wait for each
@@ -370,7 +365,7 @@ fn filter_in_priority_order(
     threads: usize,
 ) -> Vec<safeflight_filter::FilterOutcome> {
     let n = items.len();
-    let extent = |item: &FilterItem<'_>| radius_of(item.9) + widest_tube(&item.4.0);
+    let extent = |item: &FilterItem<'_>| radius_of(item.9) + item.4.0.widest_position_tube_m();
     if tracks.len() != n {
         tracks.clear();
         for (item, job) in items.iter().zip(jobs) {
@@ -415,7 +410,7 @@ fn filter_in_priority_order(
         drop(work);
         for (me, out) in solved {
             if out.fallback.is_none() && !jobs[me].stopped && !out.predicted.is_empty() {
-                let e = extents[me] - widest_tube(&items[me].4.0);
+                let e = extents[me] - items[me].4.0.widest_position_tube_m();
                 let tube = items[me].4.0.position_tube();
                 let steps = out.predicted.iter().zip(tube).map(|(s, t)| (s.position(), t.add_scalar(e)));
                 tracks[me].set(steps);
