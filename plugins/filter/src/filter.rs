@@ -545,9 +545,7 @@ impl PredictiveFilter {
     /// [`Self::clearance_radius`], the position margin and the tube there. A start closer to
     /// an obstacle than this cannot be certified.
     pub fn first_step_clearance_m(&self) -> f64 {
-        self.clearance_radius()
-            + self.settings.position_margin_m
-            + self.position_tube().get(1).map_or(0.0, |t| t.max())
+        self.position.qp_clearance_at(1)
     }
 
     /// Where the next step's plans must stay when the request holds moving obstacles, for the

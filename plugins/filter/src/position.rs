@@ -198,6 +198,12 @@ impl PositionConstraints {
         self.radius + self.qp_shrink.iter().fold(0.0f64, |w, s| w.max(s.max()))
     }
 
+    /// How far the QP keeps the sphere's centre from an obstacle at plan step `i` \[m\]: the
+    /// radius and that step's widest tightening (tube and margin).
+    pub(crate) fn qp_clearance_at(&self, i: usize) -> f64 {
+        self.radius + self.qp_shrink.get(i).map_or(0.0, |s| s.max())
+    }
+
     /// How many moving obstacles this step's plans are kept off (those near the region).
     pub(crate) fn moving_near(&self) -> usize {
         self.moving_count
